@@ -20,8 +20,8 @@ import sys
 CHILD = r"""
 import json, resource, sys, time
 import numpy as np
-from trisplit.scene import load_scene
-from trisplit.run import simulate
+from trisplit.model.scene import load_scene
+from trisplit.model.run import simulate
 def rss():
     with open("/proc/self/status") as fh:
         for line in fh:
@@ -45,10 +45,10 @@ print(json.dumps({"target": n, "grains": r.state.n_leaves, "wall": wall, "peak":
 STRTREE = r"""
 import json, sys, time
 import numpy as np
-from trisplit.scene import load_scene
-from trisplit.run import simulate
-from trisplit.contacts import contact_pairs
-from trisplit.validate import shapely_contacts
+from trisplit.model.scene import load_scene
+from trisplit.model.run import simulate
+from trisplit.engine.contacts import contact_pairs
+from trisplit.io.validate.geometry import shapely_contacts
 n = int(float(sys.argv[1]))
 scene = load_scene(None, [f"loading.max_grains={n}", "loading.sigma_max=1e9",
                           "output.geometry=false", "output.state=false"], seed=1)

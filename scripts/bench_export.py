@@ -1,8 +1,8 @@
 """Benchmark: export and validation times and file sizes at 10^4, 10^5, 10^6 grains.
 
 Not a test. Runs ``trisplit run`` with a grain cap (no snapshot geometry),
-then times ``trisplit.export.export`` for each format on the final state and
-``trisplit.validate_files.validate_path`` on the run directory and on the VTU.
+then times ``trisplit.io.export.export`` for each format on the final state and
+``trisplit.io.validate.files.validate_path`` on the run directory and on the VTU.
 
     python scripts/bench_export.py [--sizes 1e4,1e5,1e6] [--formats vtu,png,...]
                                    [--validate-max 2e5] [--workdir DIR]
@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from trisplit.cli import main as trisplit
-from trisplit.export import export, formats
-from trisplit.validate_files import validate_path
+from trisplit.cli.main import main as trisplit
+from trisplit.io.export import export, formats
+from trisplit.io.validate.files import validate_path
 
 
 def _run(workdir: Path, n: int) -> Path:

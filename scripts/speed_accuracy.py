@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit import analysis
-from trisplit.run import simulate
-from trisplit.scene import load_scene
+from trisplit.analysis import measures as analysis
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
 
 SIGMA_FIX = 2.0
 E_GRID = np.linspace(np.log(0.5), np.log(4.0), 200)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from trisplit.cli import main
+from trisplit.cli.main import main
 
 SMALL_RUN = ["--set", "loading.sigma_max=1.5"]
 

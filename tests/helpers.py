@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from trisplit.breakage import PaperRule, start_stress
-from trisplit.grains import Grains
-from trisplit.loading import Loading, crush
-from trisplit.specimen import Specimen
+from trisplit.engine.breakage import PaperRule, start_stress
+from trisplit.engine.grains import Grains
+from trisplit.engine.loading import Loading, crush
+from trisplit.engine.specimen import Specimen
 
 SPECIMENS = {
     "paper": Specimen(5, 5),

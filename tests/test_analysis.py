@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from helpers import SPECIMENS, crushed
 
-from trisplit import analysis
-from trisplit.scene import MaterialKeys
+from trisplit.analysis import measures as analysis
+from trisplit.model.scene import MaterialKeys
 
 
 def test_grading_of_a_uniform_sample_follows_the_stated_rule():
@@ -82,7 +82,7 @@ def test_spacing_follows_a_translating_distribution():
 
 
 def test_run_writes_distributions_and_fits(tmp_path):
-    from trisplit.cli import main
+    from trisplit.cli.main import main
     import csv
 
     assert main(["run", "--out", str(tmp_path), "--quiet", "--set", "loading.sigma_max=1.5"]) == 0

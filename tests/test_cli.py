@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from trisplit.cli import main
-from trisplit.scene import load_scene
+from trisplit.cli.main import main
+from trisplit.model.scene import load_scene
 
 SMALL = ["--set", "loading.sigma_max=1.5"]
 CONTRACT_SUMMARY = {"grains", "sigma", "increments", "splits", "fractal_dimension",
@@ -86,7 +86,7 @@ def test_set_overrides_and_seed_reach_the_scene():
 
 
 def test_installed_command_runs_the_paper_scene(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "trisplit.cli", "run", "--out", str(tmp_path)],
+    proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "run", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from trisplit.analysis import sizes
-from trisplit.cli import main
-from trisplit.compare import (
+from trisplit.analysis.measures import sizes
+from trisplit.cli.main import main
+from trisplit.studies.compare import (
     FIGURE,
     TABLE,
     compare_rules,
@@ -16,7 +16,7 @@ from trisplit.compare import (
     tail_dimension,
     write_comparison,
 )
-from trisplit.rules import RULES, palmer_sanderson_dimension
+from trisplit.engine.rules import RULES, palmer_sanderson_dimension
 
 
 def eq2_counts(x: float, n: int = 34, grains: float = 1.0) -> np.ndarray:

@@ -1,10 +1,10 @@
 import pytest
 from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
 
-from trisplit.contacts import contact_pairs, locate_point
-from trisplit.grains import Grains
-from trisplit.specimen import Specimen
-from trisplit.validate import check_state
+from trisplit.engine.contacts import contact_pairs, locate_point
+from trisplit.engine.grains import Grains
+from trisplit.engine.specimen import Specimen
+from trisplit.io.validate.geometry import check_state
 
 
 def _assert_ok(state):

@@ -6,12 +6,12 @@ import pytest
 import trimesh
 from export_helpers import make_run, read_vtu_vtk
 
-from trisplit.cli import main
+from trisplit.cli.main import main
 from trisplit.errors import ExportError, RunDirError, TrisplitError
-from trisplit.export import (CELL_FIELDS, ExportOptions, export, formats, load_frames,
+from trisplit.io.export import (CELL_FIELDS, ExportOptions, export, formats, load_frames,
                              parse_roi, register_format, select_roi)
-from trisplit.export._registry import _FORMATS
-from trisplit.export.meshes import PRISM_HEIGHT, grain_mesh
+from trisplit.io.export._registry import _FORMATS
+from trisplit.io.export.meshes import PRISM_HEIGHT, grain_mesh
 
 D0 = 0.5  # mm, the default scene's
 
@@ -220,9 +220,9 @@ def test_same_run_gives_the_same_bytes(run, tmp_path):
         assert a[0].read_bytes() == b[0].read_bytes()
 
 
-EXPORT_MODULES = ["trisplit.export", "trisplit.export._load", "trisplit.export._registry",
-                  "trisplit.export._colors", "trisplit.export.vtu", "trisplit.export.meshes",
-                  "trisplit.export.image", "trisplit.cli_files", "trisplit.validate"]
+EXPORT_MODULES = ["trisplit.io.export", "trisplit.io.export._load", "trisplit.io.export._registry",
+                  "trisplit.io.export._colors", "trisplit.io.export.vtu", "trisplit.io.export.meshes",
+                  "trisplit.io.export.image", "trisplit.cli.files", "trisplit.io.validate.geometry"]
 
 
 @pytest.mark.parametrize("name", EXPORT_MODULES)
@@ -237,8 +237,8 @@ def test_docstring_examples_and_api(name):
 
 @pytest.mark.parametrize("rule", ["paper", "weibull", "epstein", "palmer-sanderson", "sammis"])
 def test_every_rule_exports_and_validates_without_special_cases(tmp_path, rule):
-    from trisplit.cli import main
-    from trisplit.validate_files import validate_path
+    from trisplit.cli.main import main
+    from trisplit.io.validate.files import validate_path
 
     run = tmp_path / rule
     assert main(["run", "--out", str(run), "--quiet", "--set", f"breakage.rule={rule}",

@@ -7,17 +7,17 @@ import mpmath
 import numpy as np
 import pytest
 
-from trisplit.breakage import PaperRule, failure_probability
-from trisplit.cli import main
+from trisplit.engine.breakage import PaperRule, failure_probability
+from trisplit.cli.main import main
 from trisplit.errors import DepthLimitError, SceneError
-from trisplit.grains import Grains
-from trisplit.lattice import float_exact_level, half_step, to_float
-from trisplit.loading import TABLE_COORD, Loading, crush
-from trisplit.memory import Budget
-from trisplit.run import simulate
-from trisplit.scene import Scene, min_size_level
-from trisplit.specimen import Specimen
-from trisplit.validate import check_state, check_state_exact
+from trisplit.engine.grains import Grains
+from trisplit.engine.lattice import float_exact_level, half_step, to_float
+from trisplit.engine.loading import TABLE_COORD, Loading, crush
+from trisplit.engine.memory import Budget
+from trisplit.model.run import simulate
+from trisplit.model.scene import Scene, min_size_level
+from trisplit.engine.specimen import Specimen
+from trisplit.io.validate.geometry import check_state, check_state_exact
 
 mpmath.mp.dps = 60
 

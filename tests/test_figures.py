@@ -5,11 +5,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from trisplit import figures as fg
-from trisplit.cli import main
+from trisplit.plots import figures as fg
+from trisplit.cli.main import main
 from trisplit.errors import RunDirError
-from trisplit.run import simulate
-from trisplit.scene import load_scene
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
 
 SMALL = ["--set", "loading.sigma_max=1.5"]
 

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from trisplit.breakage import PaperRule, start_stress
-from trisplit.grains import Grains
-from trisplit.loading import Loading, crush, stress_at
-from trisplit.records import Recorder
-from trisplit.specimen import Specimen
+from trisplit.engine.breakage import PaperRule, start_stress
+from trisplit.engine.grains import Grains
+from trisplit.engine.loading import Loading, crush, stress_at
+from trisplit.engine.records import Recorder
+from trisplit.engine.specimen import Specimen
 
 
 class ScriptedRng:

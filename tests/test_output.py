@@ -5,7 +5,7 @@ import zipfile
 
 import numpy as np
 
-from trisplit.output import atomic_write, read_npz, write_json, write_npz
+from trisplit.io.files import atomic_write, read_npz, write_json, write_npz
 
 
 def test_atomic_write_leaves_no_temporary_and_ordinary_permissions(tmp_path):

@@ -2,7 +2,7 @@
 
 "Clean" means: exit status 2, exactly one line on stderr starting
 ``trisplit: error:``, no traceback, and no ``summary.json`` in the run
-directory. Any other exception escaping :func:`trisplit.cli.main` fails the
+directory. Any other exception escaping :func:`trisplit.cli.main.main` fails the
 test. Valid values are drawn from small sets so each run takes milliseconds;
 invalid ones from every type TOML can hold.
 """
@@ -19,8 +19,8 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trisplit.cli import main
-from trisplit.scene import _RULES
+from trisplit.cli.main import main
+from trisplit.model.scene import _RULES
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from trisplit import analysis, reproduce as rp
-from trisplit.cli import main
-from trisplit.run import simulate
-from trisplit.scene import load_scene
+from trisplit.analysis import measures as analysis
+from trisplit.studies import reproduce as rp
+from trisplit.cli.main import main
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
 
 
 def test_agreement_rule_is_two_seed_sd():

@@ -12,16 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trisplit import checkpoint
-from trisplit.cli import main
+from trisplit.io import checkpoint
+from trisplit.cli.main import main
 from trisplit.errors import CapacityError
-from trisplit.grains import Grains
-from trisplit.memory import ENV_MAX_MEMORY, Budget
-from trisplit.output import atomic_write
-from trisplit.records import Recorder
-from trisplit.run import resume_run, run_scene
-from trisplit.scene import Scene
-from trisplit.specimen import Specimen
+from trisplit.engine.grains import Grains
+from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
+from trisplit.io.files import atomic_write
+from trisplit.engine.records import Recorder
+from trisplit.model.run import resume_run, run_scene
+from trisplit.model.scene import Scene
+from trisplit.engine.specimen import Specimen
 
 COMPARED = ("summary.json", "series.csv", "levels.csv", "grains.npz")
 
@@ -147,7 +147,7 @@ KILL_SCENE = ["--set", "loading.sigma_max=4", "--set", "loading.dlnsigma=0.003",
 
 def _cli(*args):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    return [sys.executable, "-m", "trisplit.cli", "run", *args], env
+    return [sys.executable, "-m", "trisplit.cli.main", "run", *args], env
 
 
 @pytest.mark.slow

@@ -10,11 +10,11 @@ import json
 import numpy as np
 import pytest
 
-from trisplit.analysis import sizes
-from trisplit.cli import main
-from trisplit.compare import tail_dimension
+from trisplit.analysis.measures import sizes
+from trisplit.cli.main import main
+from trisplit.studies.compare import tail_dimension
 from trisplit.errors import SceneError
-from trisplit.rules import (
+from trisplit.engine.rules import (
     RULES,
     EpsteinRule,
     PalmerSandersonRule,
@@ -24,9 +24,9 @@ from trisplit.rules import (
     make_rule,
     palmer_sanderson_dimension,
 )
-from trisplit.run import simulate
-from trisplit.scene import Scene
-from trisplit.validate import check_state
+from trisplit.model.run import simulate
+from trisplit.model.scene import Scene
+from trisplit.io.validate.geometry import check_state
 
 SEEDS = (0, 1, 2, 3, 4, 5)
 BOUNDED = {"max_grains": 3000}  # stress-free rules need a bound; shapely checks stay quick
@@ -107,16 +107,16 @@ def test_p_defaults_per_rule_and_is_recorded():
 def test_weibull_ignores_coordination_and_matches_the_paper_at_c3():
     w, k = WeibullRule(5.0), np.arange(6)
     assert np.array_equal(w.probability(k, 3, 1.3), w.probability(k, 17, 1.3))
-    from trisplit.breakage import PaperRule
+    from trisplit.engine.breakage import PaperRule
 
     assert np.allclose(w.probability(k, 3, 1.3), PaperRule(5.0, 5.0).probability(k, 3, 1.3))
 
 
 def test_generation_rules_split_once_per_stress():
-    from trisplit.grains import Grains
-    from trisplit.specimen import Specimen
+    from trisplit.engine.grains import Grains
+    from trisplit.engine.specimen import Specimen
 
-    from trisplit.contacts import apply_splits
+    from trisplit.engine.contacts import apply_splits
 
     rng = np.random.default_rng(0)
     for rule in (EpsteinRule(0.9), PalmerSandersonRule(0.9)):

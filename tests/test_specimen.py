@@ -1,9 +1,9 @@
 import pytest
 
 from trisplit.errors import SceneError
-from trisplit.grains import Grains
-from trisplit.specimen import Specimen
-from trisplit.validate import check_state
+from trisplit.engine.grains import Grains
+from trisplit.engine.specimen import Specimen
+from trisplit.io.validate.geometry import check_state
 
 
 @pytest.mark.parametrize("pattern", ["alike", "alternating"])

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import trisplit
-from trisplit.cli import main
-from trisplit.run import simulate
-from trisplit.scene import load_scene
-from trisplit.sweep import (COLUMNS, Sweep, SweepError, _compression_index, load_sweep,
+from trisplit.cli.main import main
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
+from trisplit.studies.sweep import (COLUMNS, Sweep, SweepError, _compression_index, load_sweep,
                             read_table, run_sweep)
 
 distributed = pytest.importorskip("distributed")

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from trisplit import theory as th
+from trisplit.analysis import theory as th
 
 LN2 = math.log(2.0)
 

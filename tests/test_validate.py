@@ -4,12 +4,12 @@ from export_helpers import make_run
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trisplit.cli import main
+from trisplit.cli.main import main
 from trisplit.errors import RunDirError
-from trisplit.export import export, load_frames
-from trisplit.export.vtu import field_values, frame_mesh, write_mesh_vtu
-from trisplit.output import read_npz, write_npz
-from trisplit.validate_files import right_angle_first, snap_to_lattice, validate_path
+from trisplit.io.export import export, load_frames
+from trisplit.io.export.vtu import field_values, frame_mesh, write_mesh_vtu
+from trisplit.io.files import read_npz, write_npz
+from trisplit.io.validate.files import right_angle_first, snap_to_lattice, validate_path
 
 TILING = {"areas sum to the specimen", "union is the specimen", "no overlaps"}
 
@@ -182,7 +182,7 @@ def test_bad_paths(tmp_path):
 
 @given(st.integers(0, 5), st.integers(0, 7), st.integers(0, 12))
 def test_right_angle_vertex_is_found_in_any_order(shift, direction, level):
-    from trisplit.lattice import to_float, vertices
+    from trisplit.engine.lattice import to_float, vertices
 
     v = to_float(vertices([2**20], [2**20], [direction], [level], 21), 21)
     order = [[0, 1, 2], [1, 2, 0], [2, 0, 1], [0, 2, 1], [2, 1, 0], [1, 0, 2]][shift]
@@ -197,10 +197,10 @@ def test_real_subprocess_export_then_validate(run, tmp_path):
     import sys
 
     out = tmp_path / "s.pvd"
-    proc = subprocess.run([sys.executable, "-m", "trisplit.cli", "export", str(run), "--format", "vtu",
+    proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "export", str(run), "--format", "vtu",
                            "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "trisplit.cli", "validate", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "validate", str(out)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "4 of 4 frame(s) valid" in proc.stdout

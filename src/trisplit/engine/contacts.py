@@ -1,0 +1,327 @@
+"""Shared-edge contacts, kept exact and local through the split tree.
+
+Two grains touch iff their boundaries share a segment of positive length; a
+grain side on a wall touches that wall (DESIGN item 3). For every live grain
+the state keeps ``cnt[g, s]``: the number of bodies across side ``s``
+(``0 = RP``, ``1 = RQ``, ``2 = PQ``). Two convex grains share at most one
+segment, so with walls (or periodic specimens of at least 3 x 3 squares) the
+coordination number is ``C = cnt[g, 0] + cnt[g, 1] + cnt[g, 2]``.
+
+A split of grain ``g`` along ``RM`` changes few counts, and only these:
+
+* the legs ``RP`` and ``RQ`` pass whole to one child each, so the bodies
+  across them keep their counts;
+* the hypotenuse ``PQ`` is cut at ``M``; the one body whose side contains
+  ``M`` in its interior (if any) now touches both children: its count rises
+  by one;
+* the children count 1 (each other) plus what lies across their halves.
+
+Finding "what lies across" is a point location in the split tree, the
+spatial index the run keeps anyway: the roots are the squares of the
+specimen (a uniform grid), and every internal node is cut by one altitude.
+A query point sits on a grain side and is pushed symbolically, by
+``eps * e + eps**2 * n`` (``e`` the direction of travel along the side,
+``n`` its outward normal), into the side and just across it, so the location is exact: all tests are signs of
+small integer combinations of lattice coordinates, never a float tolerance.
+Walking from one end of a side to the other, one neighbour at a time,
+enumerates the bodies across it; :func:`contact_pairs` does this for every
+grain and is how the run's contact set is compared with an independent
+recompute (:mod:`trisplit.io.validate.geometry`).
+
+The kernels are compiled with numba and cached on disk after the first run.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from trisplit.engine.lattice import DIR_X as _DX_NP
+from trisplit.engine.lattice import DIR_Y as _DY_NP
+
+__all__ = ["apply_splits", "contact_pairs", "locate_point"]
+
+_DX = _DX_NP.copy()
+_DY = _DY_NP.copy()
+_NOWHERE = np.iinfo(np.int64).max
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _sgn(a, b, c):
+    """Sign of ``a + eps*b + eps**2*c`` for an infinitesimal ``eps > 0``."""
+    if a != 0:
+        return 1 if a > 0 else -1
+    if b != 0:
+        return 1 if b > 0 else -1
+    if c != 0:
+        return 1 if c > 0 else -1
+    return 0
+
+
+@_jit
+def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child):
+    """Leaf containing ``(x, y) + eps*(nxd, nyd) + eps**2*(exd, eyd)``.
+
+    Callers on a side pass the direction along the side first and the
+    outward normal second: the point then lies inside the side's segment
+    and just across it, even at a corner of the specimen.
+
+    Returns ``(body, sx, sy)``: a grain id (``>= 0``) or a wall id (-1 left,
+    -2 right, -3 bottom, -4 top), and the number of periods ``sx, sy`` that
+    were subtracted to bring the point into the specimen (periodic only).
+    """
+    qx = x >> S
+    if x == (qx << S) and _sgn(0, nxd, exd) < 0:
+        qx -= 1
+    qy = y >> S
+    if y == (qy << S) and _sgn(0, nyd, eyd) < 0:
+        qy -= 1
+    sx = 0
+    sy = 0
+    if qx < 0 or qx >= nx:
+        if not periodic:
+            return (-1 if qx < 0 else -2), 0, 0
+        sx = qx // nx
+        qx -= sx * nx
+        x -= (sx * nx) << S
+    if qy < 0 or qy >= ny:
+        if not periodic:
+            return (-3 if qy < 0 else -4), 0, 0
+        sy = qy // ny
+        qy -= sy * ny
+        y -= (sy * ny) << S
+    sq = qy * nx + qx
+    lx = x - (qx << S)
+    ly = y - (qy << S)
+    if diag[sq] > 0:
+        below = _sgn(lx - ly, nxd - nyd, exd - eyd) > 0
+    else:
+        below = _sgn(lx + ly - (np.int64(1) << S), nxd + nyd, exd + eyd) < 0
+    node = 2 * sq + (0 if below else 1)
+    while child[node] >= 0:
+        d = dirs[node]
+        dx = _DX[d]
+        dy = _DY[d]
+        wx = x - rx[node]
+        wy = y - ry[node]
+        # positive side of the altitude R->M holds P, i.e. the first child
+        s = _sgn(dx * wy - dy * wx, dx * nyd - dy * nxd, dx * eyd - dy * exd)
+        node = child[node] + (0 if s > 0 else 1)
+    return node, sx, sy
+
+
+@_jit
+def _grain_vertices(g, S, rx, ry, dirs, level):
+    mag = np.int64(1) << (S - 1 - level[g] // 2)
+    vx = _DX[dirs[g]] * mag
+    vy = _DY[dirs[g]] * mag
+    Rx = rx[g]
+    Ry = ry[g]
+    return Rx, Ry, Rx + vx - vy, Ry + vy + vx, Rx + vx + vy, Ry + vy - vx
+
+
+@_jit
+def _param(ex, ey, x, y):
+    return ex * x if ex != 0 else ey * y
+
+
+@_jit
+def _across(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
+    """The body just across a side at ``(x, y)``, looking along ``(ex, ey)``.
+
+    Returns ``(body, side, t_far, fx, fy)``: the body (grain or wall), the
+    index of the grain's side lying on the line (-1 for a wall), the line
+    parameter of that side's far end and the far end itself. For a wall
+    ``t_far`` is "nowhere" (the wall runs past any side).
+    """
+    h, sx, sy = _locate(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
+    if h < 0:
+        return h, -1, _NOWHERE, x, y
+    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(h, S, rx, ry, dirs, level)
+    ox = (sx * nx) << S
+    oy = (sy * ny) << S
+    Rx += ox
+    Px += ox
+    Qx += ox
+    Ry += oy
+    Py += oy
+    Qy += oy
+    onR = ex * (Ry - y) - ey * (Rx - x) == 0
+    onP = ex * (Py - y) - ey * (Px - x) == 0
+    onQ = ex * (Qy - y) - ey * (Qx - x) == 0
+    if onR and onP:
+        side, ax, ay, bx, by = 0, Rx, Ry, Px, Py
+    elif onR and onQ:
+        side, ax, ay, bx, by = 1, Rx, Ry, Qx, Qy
+    else:
+        side, ax, ay, bx, by = 2, Px, Py, Qx, Qy
+    ta = _param(ex, ey, ax, ay)
+    tb = _param(ex, ey, bx, by)
+    if ta > tb:
+        return h, side, ta, ax, ay
+    return h, side, tb, bx, by
+
+
+@_jit
+def _sign(v):
+    if v > 0:
+        return 1
+    return -1 if v < 0 else 0
+
+
+@_jit
+def _split_all(
+    positions, leaves, n_leaves, n_nodes, increment,
+    nx, ny, S, periodic, diag,
+    rx, ry, dirs, level, child, parent, birth, cnt,
+    level_counts, level_splits,
+):
+    for pos in positions:
+        g = leaves[pos]
+        k = level[g]
+        d = dirs[g]
+        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
+        Mx = (Px + Qx) >> 1
+        My = (Py + Qy) >> 1
+        nxd = _DX[d]
+        nyd = _DY[d]
+        ex = _sign(Mx - Px)
+        ey = _sign(My - Py)
+        tM = _param(ex, ey, Mx, My)
+        # walk the far side of P -> M: count bodies across the open half PM,
+        # and find the body (if any) whose side spans M
+        x = Px
+        y = Py
+        n_pm = 0
+        spans_m = 0
+        while True:
+            h, side, t_far, fx, fy = _across(
+                x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+            )
+            n_pm += 1
+            if h < 0:
+                spans_m = 1
+                break
+            if t_far > tM:
+                spans_m = 1
+                cnt[h, side] += 1
+                break
+            if t_far == tM:
+                break
+            x = fx
+            y = fy
+        c1 = n_nodes
+        c2 = n_nodes + 1
+        n_nodes += 2
+        for c in (c1, c2):
+            rx[c] = Mx
+            ry[c] = My
+            level[c] = k + 1
+            child[c] = -1
+            parent[c] = g
+            birth[c] = increment
+        dirs[c1] = (d + 3) & 7
+        dirs[c2] = (d + 5) & 7
+        # c1 = (M; R, P): sides MR (sibling), MP (half hypotenuse), RP (old leg 0)
+        cnt[c1, 0] = 1
+        cnt[c1, 1] = n_pm
+        cnt[c1, 2] = cnt[g, 0]
+        # c2 = (M; Q, R): sides MQ (other half), MR (sibling), QR (old leg 1)
+        cnt[c2, 0] = cnt[g, 2] + spans_m - n_pm
+        cnt[c2, 1] = 1
+        cnt[c2, 2] = cnt[g, 1]
+        child[g] = c1
+        leaves[pos] = c1
+        leaves[n_leaves] = c2
+        n_leaves += 1
+        level_counts[k] -= 1
+        level_counts[k + 1] += 2
+        level_splits[k] += 1
+    return n_leaves, n_nodes
+
+
+@_jit
+def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, cnt, out):
+    n = 0
+    for g in leaf_ids:
+        verts = _grain_vertices(g, S, rx, ry, dirs, level)
+        Rx, Ry, Px, Py, Qx, Qy = verts
+        for side in range(3):
+            if side == 0:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
+            elif side == 1:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
+            else:
+                ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
+            ex = _sign(bx - ax)
+            ey = _sign(by - ay)
+            # outward normal: perpendicular to e, pointing away from the third vertex
+            nxd = -ey
+            nyd = ex
+            if nxd * (ox - ax) + nyd * (oy - ay) > 0:
+                nxd = ey
+                nyd = -ex
+            tB = _param(ex, ey, bx, by)
+            x = ax
+            y = ay
+            found = 0
+            while True:
+                h, hs, t_far, fx, fy = _across(
+                    x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                )
+                if n < out.shape[0]:
+                    out[n, 0] = g
+                    out[n, 1] = side
+                    out[n, 2] = h
+                n += 1
+                found += 1
+                if h < 0 or t_far >= tB:
+                    break
+                x = fx
+                y = fy
+            if found != cnt[g, side]:
+                return -1 - g
+    return n
+
+
+def apply_splits(state, positions: np.ndarray, increment: int) -> None:
+    """Split the grains at ``positions`` of ``state.leaves`` (in that order).
+
+    The final geometry and contact counts do not depend on the order.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.int64)
+    state.reserve(positions.size)
+    sp = state.specimen_arrays
+    state.n_leaves, state.n_nodes = _split_all(
+        positions, state.leaves, state.n_leaves, state.n_nodes, np.int32(increment),
+        *sp, state.rx, state.ry, state.dirs, state.level, state.child,
+        state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
+    )
+
+
+def contact_pairs(state) -> np.ndarray:
+    """Every (grain, side, body) contact of the live grains, by walking sides.
+
+    Returns an ``(n, 3)`` int64 array: grain id, its side index, and the body
+    across (a grain id or a negative wall id). Raises ``AssertionError`` if
+    a walk disagrees with the kept counts (the engine's own consistency).
+    """
+    leaf_ids = state.leaf_ids()
+    total = int(state.cnt[leaf_ids].sum())
+    out = np.empty((total, 3), dtype=np.int64)
+    n = _pairs(leaf_ids, *state.specimen_arrays, state.rx, state.ry, state.dirs,
+               state.level, state.child, state.cnt, out)
+    if n < 0:
+        raise AssertionError(f"contact walk disagrees with kept counts at grain {-1 - n}")
+    if n != total:
+        raise AssertionError(f"contact walk found {n} contacts, counts say {total}")
+    return out
+
+
+def locate_point(state, x: int, y: int, e: tuple[int, int], n: tuple[int, int]) -> int:
+    """Body containing the lattice point ``(x, y)`` pushed by ``eps*e + eps**2*n``."""
+    body, _, _ = _locate(np.int64(x), np.int64(y), e[0], e[1], n[0], n[1],
+                         *state.specimen_arrays, state.rx, state.ry, state.dirs, state.child)
+    return int(body)

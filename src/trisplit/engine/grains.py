@@ -1,0 +1,234 @@
+"""The state of a crushing run: every grain ever made, as numpy columns.
+
+Nodes of the split tree are indexed ``0 .. n_nodes-1``; the initial grains
+are nodes ``0 .. 2*nx*ny - 1`` (numbered as in :mod:`trisplit.engine.specimen`) and
+the two children of a split are appended together. A node is a live grain
+(a *leaf*) while ``child[node] == -1``. ``leaves[:n_leaves]`` lists the live
+grains; its order is deterministic (a split puts its first child in the
+parent's slot and appends the second), so the random draw of a round is
+tied to the same grain for the same seed.
+
+Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
+``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and
+``cnt`` 3 x int32 (12): 42 bytes per node, about 84 per live grain since a
+tree with ``N`` leaves has ``2N - N0`` nodes, plus 4 for ``leaves``.
+Every growth is projected from these figures and checked against a memory
+:class:`~trisplit.engine.memory.Budget` first; :meth:`Grains.from_columns`
+rebuilds a state from :meth:`Grains.columns` (checkpoints).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trisplit.errors import CapacityError, RunDirError
+from trisplit.engine.lattice import to_float, vertices
+from trisplit.engine.memory import Budget
+from trisplit.engine.specimen import Specimen
+
+__all__ = ["Grains", "BYTES_PER_NODE", "BYTES_PER_LEAF"]
+
+_NODE_COLUMNS = {
+    "rx": np.int64,
+    "ry": np.int64,
+    "dirs": np.int8,
+    "level": np.int8,
+    "child": np.int32,
+    "parent": np.int32,
+    "birth": np.int32,
+}
+BYTES_PER_NODE = sum(np.dtype(t).itemsize for t in _NODE_COLUMNS.values()) + 3 * 4
+BYTES_PER_LEAF = 4
+# int32 node ids and int8 levels bound the tree
+_MAX_NODES = np.iinfo(np.int32).max - 2
+
+
+class Grains:
+    """Columns of the split tree plus the live-grain list.
+
+    Parameters
+    ----------
+    specimen : Specimen
+        The initial array.
+    capacity : int, optional
+        Live grains to reserve room for up front (avoids regrowth copies);
+        a hint, cut down to what the memory budget allows.
+    budget : Budget, optional
+        Memory the state may hold (:mod:`trisplit.engine.memory`); every growth is
+        projected first and a step that does not fit raises
+        :class:`~trisplit.errors.CapacityError` before allocating.
+
+    Examples
+    --------
+    >>> g = Grains(Specimen(2, 1))
+    >>> g.n_leaves, g.coordination().tolist()
+    (4, [3, 3, 3, 3])
+    """
+
+    def __init__(self, specimen: Specimen, capacity: int | None = None,
+                 budget: Budget | None = None):
+        self.specimen = specimen
+        self.S = specimen.S
+        self.budget = budget if budget is not None else Budget()
+        self.extra: dict[str, np.ndarray] = {}
+        n0 = specimen.n_grains
+        self._check_fits(2 * n0, n0)
+        cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))
+        if cap > n0 and not self.budget.fits(self._projected(2 * cap, cap)):
+            cap = n0
+        self._alloc_nodes(2 * cap)
+        self.leaves = np.empty(cap, dtype=np.int32)
+        rx, ry, dirs = specimen.roots()
+        self.rx[:n0], self.ry[:n0], self.dirs[:n0] = rx, ry, dirs
+        self.level[:n0] = 0
+        self.child[:n0] = -1
+        self.parent[:n0] = -1
+        self.birth[:n0] = 0
+        self.cnt[:n0] = 1
+        self.leaves[:n0] = np.arange(n0, dtype=np.int32)
+        self.n_nodes = n0
+        self.n_leaves = n0
+        self.level_counts = np.zeros(specimen.max_level + 2, dtype=np.int64)
+        self.level_counts[0] = n0
+        self.level_splits = np.zeros_like(self.level_counts)
+        self.specimen_arrays = (
+            np.int64(specimen.nx), np.int64(specimen.ny), np.int64(self.S),
+            bool(specimen.periodic), specimen.diagonals(),
+        )
+
+    # -- storage ---------------------------------------------------------
+    def _alloc_nodes(self, n: int) -> None:
+        for name, dtype in _NODE_COLUMNS.items():
+            setattr(self, name, np.empty(n, dtype=dtype))
+        self.cnt = np.empty((n, 3), dtype=np.int32)
+
+    @property
+    def node_capacity(self) -> int:
+        return self.rx.shape[0]
+
+    def reserve(self, n_splits: int) -> None:
+        """Make room for ``n_splits`` more splits (two nodes, one leaf each)."""
+        need_nodes = self.n_nodes + 2 * n_splits
+        need_leaves = self.n_leaves + n_splits
+        if need_nodes > _MAX_NODES:
+            raise CapacityError(
+                f"a run can hold at most {_MAX_NODES // 2} grains (int32 node ids); "
+                f"this round would make {need_leaves}"
+            )
+        if need_nodes > self.node_capacity or need_leaves > self.leaves.shape[0]:
+            self._check_fits(max(need_nodes, self.node_capacity),
+                             max(need_leaves, self.leaves.shape[0]))
+        if need_nodes > self.node_capacity:
+            new = min(_MAX_NODES, max(need_nodes, int(self.node_capacity * 1.5)))
+            if not self.budget.fits(self._projected(new, max(need_leaves, self.leaves.shape[0]))):
+                new = need_nodes  # grow only as far as the budget allows
+            for name in (*_NODE_COLUMNS, "cnt"):
+                setattr(self, name, self._grow(getattr(self, name), new))
+            for name, old in self.extra.items():
+                self.extra[name] = self._grow(old, new)
+        if need_leaves > self.leaves.shape[0]:
+            grown = np.empty(max(need_leaves, int(self.leaves.shape[0] * 1.5)), dtype=np.int32)
+            grown[: self.n_leaves] = self.leaves[: self.n_leaves]
+            self.leaves = grown
+
+    def _projected(self, nodes: int, leaves: int) -> int:
+        """Bytes of the state's arrays at ``nodes`` node and ``leaves`` leaf capacity."""
+        per_node = BYTES_PER_NODE + sum(a.dtype.itemsize for a in self.extra.values())
+        return nodes * per_node + leaves * BYTES_PER_LEAF
+
+    def _check_fits(self, nodes: int, leaves: int) -> None:
+        need = self._projected(nodes, leaves)
+        if not self.budget.fits(need):
+            limit, why = self.budget.limit()
+            raise CapacityError(
+                f"memory: expected the grain state to fit in {limit / 1e9:.3g} GB ({why}), "
+                f"got a projected {need / 1e9:.3g} GB for {leaves} grains ({nodes} tree nodes "
+                f"x {self._projected(1, 0)} bytes); stop earlier ([loading] max_grains or "
+                f"sigma_max) or allow more ([output] max_memory_gb)"
+            )
+
+    def _grow(self, old: np.ndarray, new: int) -> np.ndarray:
+        grown = np.empty((new, *old.shape[1:]), dtype=old.dtype)
+        grown[: self.n_nodes] = old[: self.n_nodes]
+        return grown
+
+    def add_column(self, name: str, dtype) -> np.ndarray:
+        """A per-node column only some schemes need (e.g. quenched strengths)."""
+        self.extra[name] = np.empty(self.node_capacity, dtype=dtype)
+        return self.extra[name]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the state's arrays (capacity included)."""
+        base = sum(getattr(self, n).nbytes for n in (*_NODE_COLUMNS, "cnt", "leaves"))
+        return base + sum(a.nbytes for a in self.extra.values())
+
+    # -- views of the live grains ---------------------------------------
+    def leaf_ids(self) -> np.ndarray:
+        """Node ids of the live grains, in draw order."""
+        return self.leaves[: self.n_leaves]
+
+    def levels(self) -> np.ndarray:
+        return self.level[self.leaf_ids()]
+
+    def coordination(self) -> np.ndarray:
+        """Coordination number ``C`` of each live grain (DESIGN item 3)."""
+        return self.cnt[self.leaf_ids()].sum(axis=1)
+
+    def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """Exact lattice vertices ``R, P, Q`` of grains ``ids`` (default: live)."""
+        ids = self.leaf_ids() if ids is None else np.asarray(ids)
+        return vertices(self.rx[ids], self.ry[ids], self.dirs[ids], self.level[ids], self.S)
+
+    def vertices_float(self, d0: float = 1.0, ids: np.ndarray | None = None) -> np.ndarray:
+        """Vertices in length units (``d0`` per square side), ``(n, 3, 2)`` float64."""
+        return to_float(self.vertices(ids), self.S, d0)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every node's columns, trimmed to the nodes in use (for saving)."""
+        n = self.n_nodes
+        out = {name: getattr(self, name)[:n] for name in (*_NODE_COLUMNS, "cnt")}
+        out.update({name: col[:n] for name, col in self.extra.items()})
+        out["leaves"] = self.leaf_ids()
+        return out
+
+    @classmethod
+    def from_columns(cls, specimen: Specimen, columns: dict[str, np.ndarray],
+                     level_counts: np.ndarray, level_splits: np.ndarray,
+                     budget: Budget | None = None) -> Grains:
+        """Rebuild a state saved with :meth:`columns` (a checkpoint).
+
+        Columns not among the node columns and ``leaves`` become
+        :attr:`extra` columns. The rebuilt state equals the saved one in
+        every column, so a run continued from it draws and splits the same.
+
+        Examples
+        --------
+        >>> g = Grains(Specimen(2, 1))
+        >>> h = Grains.from_columns(g.specimen, g.columns(), g.level_counts, g.level_splits)
+        >>> h.n_leaves, h.n_nodes, h.coordination().tolist()
+        (4, 4, [3, 3, 3, 3])
+        """
+        names = (*_NODE_COLUMNS, "cnt", "leaves")
+        missing = [n for n in names if n not in columns]
+        if missing:
+            raise RunDirError(f"checkpoint: expected grain columns {list(names)}, "
+                              f"got none for {missing}")
+        n = int(columns["rx"].shape[0])
+        n_leaves = int(columns["leaves"].shape[0])
+        if n < specimen.n_grains or any(columns[k].shape[0] != n for k in names[:-1]):
+            raise RunDirError(f"checkpoint: expected {n} rows in every node column and at "
+                              f"least {specimen.n_grains} nodes, got mismatched columns")
+        state = cls(specimen, budget=budget)
+        state._check_fits(n, n_leaves)
+        state._alloc_nodes(n)
+        for name in (*_NODE_COLUMNS, "cnt"):
+            getattr(state, name)[:] = columns[name]
+        state.leaves = np.array(columns["leaves"], dtype=np.int32)
+        state.n_nodes, state.n_leaves = n, n_leaves
+        for name, col in columns.items():
+            if name not in names:
+                state.extra[name] = np.array(col)
+        state.level_counts = np.array(level_counts, dtype=np.int64)
+        state.level_splits = np.array(level_splits, dtype=np.int64)
+        return state

@@ -1,0 +1,237 @@
+"""The loading loop of paper section 3, eqs. (21)-(23).
+
+The stress starts where one full-size grain in 50 is expected to break
+(eq. 21) and grows by the factor ``1 + dlnsigma`` per increment (eq. 23,
+``sigma = sigma * 1.01``). At each stress the loop runs *rounds*: every
+live grain draws ``u ~ U(0, 1)`` and is selected if ``u <= Pf`` computed on
+the state at the start of the round; all selected grains then split. Rounds
+repeat while a round splits at least ``stop_fraction`` of the grains it
+started with (the paper's 2 % rule) and at least one grain; with
+``stop_fraction = 0`` they repeat until a round splits nothing.
+
+With ``scheme = "quenched"`` each grain instead draws its strength once,
+at birth (:mod:`trisplit.engine.selection`), and at each stress rounds repeat until
+no grain's load reaches its strength: cascades of splits at one stress are
+followed to the end, and ``stop_fraction`` plays no part.
+
+The loop knows nothing of files or screens: it tells observers
+(:class:`Observer`) after each increment and at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from trisplit.engine.contacts import apply_splits
+from trisplit.errors import DepthLimitError, SceneError
+from trisplit.engine.grains import Grains
+from trisplit.engine.selection import select_fresh, select_quenched
+
+__all__ = ["Loading", "Increment", "Observer", "crush", "stress_at", "TABLE_COORD", "SCHEMES"]
+
+SCHEMES = ("paper", "quenched")
+
+# Coordination numbers below this are looked up in a table; larger ones
+# (rare) are evaluated exactly per grain.
+TABLE_COORD = 64
+
+
+@dataclass(frozen=True)
+class Loading:
+    """Loading programme; stresses are normalised by ``sigma0``."""
+
+    start_survival: float = 0.98
+    dlnsigma: float = 0.01
+    stop_fraction: float = 0.02
+    sigma_max: float = 4.0
+    max_grains: int | None = None
+    max_increments: int | None = None
+    scheme: str = "paper"
+
+    def __post_init__(self):
+        if self.scheme not in SCHEMES:
+            raise SceneError(f"loading.scheme: expected one of {list(SCHEMES)}, got {self.scheme!r}")
+
+
+@dataclass
+class Increment:
+    """What one stress increment did."""
+
+    increment: int
+    sigma: float
+    grains: int
+    splits: int
+    rounds: int
+    level_splits: np.ndarray = field(repr=False)
+
+
+class Observer(Protocol):
+    def on_increment(self, state: Grains, row: Increment) -> None: ...
+
+    def on_end(self, state: Grains, reason: str) -> None: ...
+
+
+def stress_at(increment: int, sigma_start: float, dlnsigma: float) -> float:
+    """Stress of increment ``increment`` (1-based), eq. (23) without drift."""
+    return sigma_start * (1.0 + dlnsigma) ** (increment - 1)
+
+
+def _merge_tail(state, sel, tail, exact, sigma, score):
+    """Add the tail grains (C beyond the table) that the rule's exact formula selects:
+    ``score <= exact(level, C, sigma)``, with ``score`` per tail grain."""
+    if not tail.size:
+        return sel
+    ids = state.leaves[tail]
+    bound = exact(state.level[ids], state.cnt[ids].sum(axis=1), sigma)
+    return np.sort(np.concatenate([sel, tail[score(tail, ids) <= bound]]))
+
+
+class _Fresh:
+    """The paper's scheme: fresh ``u`` per grain per round, ``u <= Pf``."""
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        self.custom = getattr(rule, "select", None)
+
+    def at_stress(self, sigma, n_levels):
+        self.sigma = sigma
+        self.table = None if self.custom else self.rule.table(sigma, n_levels, TABLE_COORD)
+
+    def select(self, state):
+        if self.custom:
+            return np.asarray(self.custom(state, self.sigma, self.rng), dtype=np.int64)
+        u = self.rng.random(state.n_leaves)
+        sel, tail = select_fresh(state, u, self.table)
+        return _merge_tail(state, sel, tail, self.rule.probability, self.sigma,
+                           lambda pos, ids: u[pos])
+
+    def born(self, state, first_node):
+        pass
+
+    def done(self, n_split, n_start, stop_fraction):
+        return n_split == 0 or n_split < stop_fraction * n_start
+
+
+class _Quenched:
+    """Strength ``t = -ln u`` drawn at birth; break when ``ln x >= ln t``."""
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        if "ln_strength" not in state.extra:
+            state.add_column("ln_strength", np.float64)
+            self.born(state, 0)
+
+    def born(self, state, first_node):
+        if state.n_nodes == first_node:
+            return
+        u = self.rng.random(state.n_nodes - first_node)
+        with np.errstate(divide="ignore"):
+            state.extra["ln_strength"][first_node : state.n_nodes] = np.log(-np.log(u))
+
+    def at_stress(self, sigma, n_levels):
+        self.sigma = sigma
+        self.table = self.rule.log_table(sigma, n_levels, TABLE_COORD)
+
+    def select(self, state):
+        ln_t = state.extra["ln_strength"]
+        sel, tail = select_quenched(state, ln_t, self.table)
+        return _merge_tail(state, sel, tail, self.rule.log_load, self.sigma,
+                           lambda pos, ids: ln_t[ids])
+
+    def done(self, n_split, n_start, stop_fraction):
+        return n_split == 0
+
+
+_SCHEMES = {"paper": _Fresh, "quenched": _Quenched}
+
+
+def _stopped_after(state: Grains, loading: Loading, increment: int) -> str | None:
+    """The stop that holds once ``increment`` is done, if any."""
+    if loading.max_grains is not None and state.n_leaves >= loading.max_grains:
+        return "max_grains"
+    if loading.max_increments is not None and increment >= loading.max_increments:
+        return "max_increments"
+    return None
+
+
+def crush(
+    state: Grains,
+    rule,
+    loading: Loading,
+    rng,
+    sigma_start: float,
+    observers: tuple = (),
+    first_increment: int = 1,
+) -> str:
+    """Load ``state`` until a stop condition; return the reason it stopped.
+
+    Parameters
+    ----------
+    state : Grains
+        Modified in place.
+    rule : BreakageRule
+        Gives ``Pf`` per (level, C) at a stress.
+    loading : Loading
+    rng : numpy.random.Generator
+        The run's only source of randomness; only ``rng.random(n)`` is used
+        (one draw per live grain per round, or per new grain when quenched).
+    sigma_start : float
+        Stress of increment 1 (eq. 21 for the paper's rule).
+    observers : tuple of Observer
+    first_increment : int
+        Where to continue (a resumed run). The stops checked after increment
+        ``first_increment - 1`` (``max_grains``, ``max_increments``) are
+        checked first, so a run resumed from its last increment ends there.
+
+    Returns
+    -------
+    str
+        ``"sigma_max"``, ``"max_grains"``, ``"max_increments"`` or ``"no_grains"``.
+    """
+    n_levels = state.level_counts.size
+    lattice_max = state.specimen.max_level
+    scheme = _SCHEMES[loading.scheme](state, rule, rng)
+    increment = first_increment
+    reason = _stopped_after(state, loading, increment - 1) if increment > 1 else None
+    while reason is None:
+        sigma = stress_at(increment, sigma_start, loading.dlnsigma)
+        if sigma > loading.sigma_max * (1.0 + 1e-12):
+            reason = "sigma_max"
+            break
+        if state.n_leaves == 0:
+            reason = "no_grains"
+            break
+        scheme.at_stress(sigma, n_levels)
+        before = state.level_splits.copy()
+        splits = rounds = 0
+        while True:
+            n0 = state.n_leaves
+            sel = scheme.select(state)
+            if sel.size:
+                deepest = int(state.level[state.leaves[sel]].max())
+                if deepest >= lattice_max:
+                    raise DepthLimitError(
+                        f"a grain at level {deepest} was selected to split at increment "
+                        f"{increment}, but level {lattice_max} is the deepest the exact "
+                        f"lattice of this specimen holds; set [loading] max_level "
+                        f"(a comminution limit) to at most {lattice_max}"
+                    )
+            first_new = state.n_nodes
+            apply_splits(state, sel, increment)
+            scheme.born(state, first_new)
+            rounds += 1
+            splits += sel.size
+            if scheme.done(sel.size, n0, loading.stop_fraction):
+                break
+        row = Increment(increment, sigma, state.n_leaves, splits, rounds,
+                        state.level_splits - before)
+        for obs in observers:
+            obs.on_increment(state, row)
+        reason = _stopped_after(state, loading, increment)
+        increment += 1
+    for obs in observers:
+        obs.on_end(state, reason)
+    return reason

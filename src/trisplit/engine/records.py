@@ -1,0 +1,98 @@
+"""What a run keeps: one row per increment and the snapshots the scene asks for.
+
+:class:`Recorder` is an observer of :func:`trisplit.engine.loading.crush`. Per
+increment it keeps stress, grain count, splits, rounds and the splits and
+counts per level (enough to derive new surface, voids ratio and grading).
+Every ``snapshot_every`` increments it keeps a snapshot labelled ``A, B, C,
+...`` in stress order: counts per level always, and the grain geometry
+(exact lattice columns) only if the scene asks for it.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Recorder", "Snapshot", "snapshot_label"]
+
+
+def snapshot_label(i: int) -> str:
+    """``0 -> 'A'``, ..., ``25 -> 'Z'``, ``26 -> 'AA'``."""
+    letters = string.ascii_uppercase
+    label = ""
+    i += 1
+    while i > 0:
+        i, r = divmod(i - 1, 26)
+        label = letters[r] + label
+    return label
+
+
+@dataclass
+class Snapshot:
+    label: str
+    increment: int
+    sigma: float
+    level_counts: np.ndarray
+    geometry: dict[str, np.ndarray] | None = field(default=None, repr=False)
+
+
+def geometry_columns(state) -> dict[str, np.ndarray]:
+    """Lattice columns of the live grains, enough to rebuild every polygon."""
+    ids = state.leaf_ids()
+    return {
+        "node": ids.copy(),
+        "rx": state.rx[ids], "ry": state.ry[ids],
+        "dirs": state.dirs[ids], "level": state.level[ids],
+        "coordination": state.cnt[ids].sum(axis=1).astype(np.int32),
+        "parent": state.parent[ids], "birth": state.birth[ids],
+    }
+
+
+class Recorder:
+    """Keeps the increment rows and snapshots of one run."""
+
+    def __init__(self, snapshot_every: int = 35, geometry: bool = False):
+        self.snapshot_every = int(snapshot_every)
+        self.geometry = bool(geometry)
+        self.increment: list[int] = []
+        self.sigma: list[float] = []
+        self.grains: list[int] = []
+        self.splits: list[int] = []
+        self.rounds: list[int] = []
+        self.level_splits: list[np.ndarray] = []
+        self.level_counts: list[np.ndarray] = []
+        self.snapshots: list[Snapshot] = []
+        self.reason: str | None = None
+
+    def on_increment(self, state, row) -> None:
+        self.increment.append(row.increment)
+        self.sigma.append(row.sigma)
+        self.grains.append(row.grains)
+        self.splits.append(row.splits)
+        self.rounds.append(row.rounds)
+        self.level_splits.append(row.level_splits.copy())
+        self.level_counts.append(state.level_counts.copy())
+        if row.increment % self.snapshot_every == 0:
+            self.snapshots.append(Snapshot(
+                snapshot_label(len(self.snapshots)), row.increment, row.sigma,
+                state.level_counts.copy(),
+                geometry_columns(state) if self.geometry else None,
+            ))
+
+    def on_end(self, state, reason: str) -> None:
+        self.reason = reason
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The increment rows as arrays; per-level arrays are ``(n_inc, n_levels)``."""
+        n_levels = self.level_counts[0].size if self.level_counts else 0
+        return {
+            "increment": np.asarray(self.increment, dtype=np.int64),
+            "sigma": np.asarray(self.sigma, dtype=np.float64),
+            "grains": np.asarray(self.grains, dtype=np.int64),
+            "splits": np.asarray(self.splits, dtype=np.int64),
+            "rounds": np.asarray(self.rounds, dtype=np.int64),
+            "level_splits": np.asarray(self.level_splits, dtype=np.int64).reshape(len(self.level_splits), n_levels),
+            "level_counts": np.asarray(self.level_counts, dtype=np.int64).reshape(len(self.level_counts), n_levels),
+        }

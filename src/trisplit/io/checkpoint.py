@@ -1,0 +1,174 @@
+"""Checkpoints: everything a run needs to continue exactly where it was.
+
+:class:`Checkpointer` is an observer of :func:`trisplit.engine.loading.crush`. After
+every ``every`` increments, or once ``seconds`` have passed since the last
+checkpoint, it writes ``checkpoint.npz`` atomically (temporary file +
+rename, :func:`trisplit.io.files.atomic_write`), holding
+
+* the grain state: every node column (:meth:`Grains.columns`, ``extra``
+  columns such as quenched strengths included) and the per-level counts;
+* the recorder's increment rows and snapshots so far;
+* the random generator's ``bit_generator.state``, the next increment, the
+  wall time so far and the scene as run (JSON in ``meta``).
+
+A run continued from it (:func:`restore`, then ``crush(...,
+first_increment=next_increment)``) draws the same numbers and splits the
+same grains as the run that was stopped, so its files are byte-identical
+to an uninterrupted run's (``timing.json`` apart). Checkpoints only read
+the state: a run writes the same results with or without them.
+
+Examples
+--------
+>>> import numpy as np, tempfile, pathlib
+>>> from trisplit.engine.specimen import Specimen
+>>> from trisplit.engine.grains import Grains
+>>> from trisplit.engine.records import Recorder
+>>> rng = np.random.default_rng(4)
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint.npz"
+>>> _ = save(path, Grains(Specimen(2, 1)), rng, Recorder(), next_increment=1)
+>>> cp = load(path, Specimen(2, 1))
+>>> cp.next_increment, cp.state.n_leaves, cp.rng.random() == rng.random()
+(1, 4, True)
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.errors import RunDirError
+from trisplit.engine.grains import Grains
+from trisplit.engine.memory import Budget
+from trisplit.io.files import read_npz, write_npz
+from trisplit.engine.records import Recorder, Snapshot
+from trisplit.engine.specimen import Specimen
+
+__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load"]
+
+CHECKPOINT = "checkpoint.npz"
+_FORMAT = 1
+_ROWS = ("increment", "sigma", "grains", "splits", "rounds", "level_splits", "level_counts")
+
+
+def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
+         elapsed: float = 0.0, scene: dict | None = None) -> Path:
+    """Write a checkpoint of a run between increments (atomically)."""
+    arrays = {f"g_{k}": v for k, v in state.columns().items()}
+    arrays["g_level_counts"] = state.level_counts
+    arrays["g_level_splits"] = state.level_splits
+    rows = recorder.arrays()
+    arrays.update({f"r_{k}": rows[k] for k in _ROWS})
+    snaps = []
+    for i, sn in enumerate(recorder.snapshots):
+        arrays[f"s{i}_level_counts"] = sn.level_counts
+        for k, v in (sn.geometry or {}).items():
+            arrays[f"s{i}_geom_{k}"] = v
+        snaps.append({"label": sn.label, "increment": sn.increment, "sigma": sn.sigma,
+                      "geometry": sn.geometry is not None})
+    meta = {
+        "format": _FORMAT, "next_increment": int(next_increment),
+        "rng": rng.bit_generator.state, "elapsed": float(elapsed),
+        "snapshots": snaps, "scene": scene,
+    }
+    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    return write_npz(path, arrays, compress=False)
+
+
+@dataclass
+class Checkpoint:
+    """A run rebuilt from its checkpoint, ready to continue."""
+
+    state: Grains
+    rng: np.random.Generator
+    recorder: Recorder
+    next_increment: int
+    elapsed: float
+    scene: dict | None
+
+
+def load(path, specimen: Specimen, recorder: Recorder | None = None,
+         budget: Budget | None = None) -> Checkpoint:
+    """Read a checkpoint written by :func:`save` and rebuild the run from it.
+
+    Raises
+    ------
+    RunDirError
+        The file is missing, truncated or not a trisplit checkpoint.
+    """
+    path = Path(path)
+    try:
+        z = read_npz(path)
+        meta = json.loads(z["meta"].item())
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a trisplit checkpoint, "
+                          f"got an unreadable file ({type(exc).__name__}: {exc})") from None
+    if meta.get("format") != _FORMAT:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected format {_FORMAT}, "
+                          f"got {meta.get('format')!r}")
+    columns = {k[2:]: v for k, v in z.items()
+               if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
+    state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
+                                budget)
+    bitgen = getattr(np.random, meta["rng"]["bit_generator"])()
+    bitgen.state = meta["rng"]
+    rec = recorder if recorder is not None else Recorder()
+    for k in _ROWS:
+        rows = z[f"r_{k}"]
+        getattr(rec, k)[:] = [r.copy() for r in rows] if rows.ndim == 2 else rows.tolist()
+    rec.snapshots = []
+    for i, sn in enumerate(meta["snapshots"]):
+        geometry = None
+        if sn["geometry"]:
+            prefix = f"s{i}_geom_"
+            geometry = {k[len(prefix):]: v for k, v in z.items() if k.startswith(prefix)}
+        rec.snapshots.append(Snapshot(sn["label"], sn["increment"], sn["sigma"],
+                                      z[f"s{i}_level_counts"], geometry))
+    return Checkpoint(state, np.random.Generator(bitgen), rec, int(meta["next_increment"]),
+                      float(meta["elapsed"]), meta.get("scene"))
+
+
+class Checkpointer:
+    """Observer writing :func:`save` checkpoints by count or by time.
+
+    Parameters
+    ----------
+    path : path of ``checkpoint.npz``
+    rng : the run's generator (its state is saved, never drawn from)
+    recorder : the run's :class:`~trisplit.engine.records.Recorder`
+    every : int
+        Checkpoint after every ``every``-th increment; 0 = not by count.
+    seconds : float
+        Checkpoint when this much wall time has passed since the last one;
+        0 = not by time.
+    elapsed : float
+        Wall time of the run before this session (a resumed run).
+    scene : dict, optional
+        The scene as run, stored to check a resume against ``scene.toml``.
+    """
+
+    def __init__(self, path, rng, recorder: Recorder, every: int = 0, seconds: float = 0.0,
+                 elapsed: float = 0.0, scene: dict | None = None, clock=time.monotonic):
+        self.path, self.rng, self.recorder = Path(path), rng, recorder
+        self.every, self.seconds = int(every), float(seconds)
+        self.clock, self.scene = clock, scene
+        self.elapsed0 = float(elapsed)
+        self.t0 = self.last = clock()
+        self.written = 0
+
+    def on_increment(self, state, row) -> None:
+        now = self.clock()
+        by_count = self.every > 0 and row.increment % self.every == 0
+        by_time = self.seconds > 0 and now - self.last >= self.seconds
+        if by_count or by_time:
+            save(self.path, state, self.rng, self.recorder, row.increment + 1,
+                 self.elapsed0 + now - self.t0, self.scene)
+            self.last = self.clock()
+            self.written += 1
+
+    def on_end(self, state, reason: str) -> None:
+        pass

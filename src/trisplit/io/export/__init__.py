@@ -1,0 +1,88 @@
+"""Meshes and pictures of a run: ParaView VTU/PVD, trimesh meshes, images.
+
+``export(run_dir, fmt, at, roi, color, out)`` reads a run directory (the
+final state or snapshots that kept geometry), optionally keeps only the
+grains meeting a region of interest, and hands the frames to the format's
+writer. Formats register themselves (:func:`register_format`); adding one
+is one small module imported at the bottom of this file.
+
+Formats (default ``--at`` in brackets):
+
+* ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection, meshio [all]
+* ``glb``, ``ply``, ``stl``: one mesh of prisms coloured by grain, trimesh [last]
+* ``svg``, ``dxf``: grain outlines, ``trimesh.path`` [last]
+* ``png``, ``image-svg``: a coloured picture with a colour bar, matplotlib [last]
+
+Lengths are written in mm (the scene's unit of ``d0``), stresses as
+``sigma/sigma0``.
+
+Examples
+--------
+>>> paths = export("trisplit-out", "png", roi=(0, 0, 0.5, 0.5))   # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, load_frames, parse_roi, select_roi
+from trisplit.io.export._registry import COLORS, ExportOptions, Format, formats, get_format, register_format
+
+__all__ = ["export", "register_format", "formats", "get_format", "ExportOptions", "Format",
+           "Frame", "load_frames", "parse_roi", "select_roi", "CELL_FIELDS", "LENGTH_UNIT",
+           "COLORS", "default_out"]
+
+
+def default_out(run_dir: str | Path, fmt: Format) -> Path:
+    """``RUN_DIR/export/crushing<ext>`` (``.pvd`` for VTU)."""
+    ext = fmt.extensions[-1] if fmt.multi else fmt.extensions[0]
+    return Path(run_dir) / "export" / f"{fmt.stem}{ext}"
+
+
+def _per_frame(out: Path, label: str) -> Path:
+    return out.with_name(f"{out.stem}_{label}{out.suffix}")
+
+
+def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
+           roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
+           out: str | Path | None = None, flat: bool = False, width: int = 1600) -> list[Path]:
+    """Write a run's grains in format ``fmt``; return the files written.
+
+    Parameters
+    ----------
+    run_dir : path
+        A finished run directory (``trisplit run --out``).
+    fmt : str, optional
+        A registered format name; default: from ``out``'s extension.
+    at : str, optional
+        ``"last"`` (final state), a snapshot label, ``"all"``, or a
+        comma-separated list; default: the format's (``all`` for VTU).
+    roi : (x0, y0, x1, y1) in mm, or ``"x0,y0,x1,y1"``, optional
+        Keep only grains whose bounding box meets this rectangle.
+    color : {"size", "coordination", "birth"}
+        What images and meshes are coloured by.
+    out : path, optional
+        Output file; default ``RUN_DIR/export/crushing.<ext>``. With several
+        frames and a single-frame format, one file per frame is written as
+        ``<stem>_<label><ext>``.
+    """
+    spec = get_format(fmt, out)
+    box = parse_roi(roi) if isinstance(roi, str) else roi
+    options = ExportOptions(color=color, flat=flat, width=width, roi=box)
+    frames = [select_roi(f, box) for f in load_frames(run_dir, at or spec.at)]
+    target = Path(out) if out is not None else default_out(run_dir, spec)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if spec.multi:
+        return list(spec.writer(frames, target, options))
+    if len(frames) == 1:
+        return list(spec.writer(frames[0], target, options))
+    written: list[Path] = []
+    for frame in frames:
+        written.extend(spec.writer(frame, _per_frame(target, frame.label), options))
+    return written
+
+
+# Importing a format module registers it.
+from trisplit.io.export import vtu
+from trisplit.io.export import meshes
+from trisplit.io.export import image  # noqa: E402,F401  (order: .svg means outlines)

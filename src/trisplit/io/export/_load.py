@@ -1,0 +1,289 @@
+"""Reading a run directory into export frames: geometry plus per-grain data.
+
+A :class:`Frame` is one state of the specimen (a snapshot ``A, B, ...`` or the
+final state ``last``) as plain arrays: the exact integer vertices, the
+specimen, and the cell data every exporter writes. Lengths go out in
+millimetres (the scene's unit of ``d0``); stresses are normalised by
+``sigma0`` like everywhere else in a run.
+
+Examples
+--------
+>>> frames = load_frames("trisplit-out", "last")     # doctest: +SKIP
+>>> frames[0].label, frames[0].n                      # doctest: +SKIP
+('last', 47432)
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.errors import RunDirError, TrisplitError
+from trisplit.engine.lattice import leg_length, to_float, vertices
+from trisplit.io.files import read_npz
+from trisplit.model.run import run_dir_file
+
+__all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
+           "LENGTH_UNIT", "CELL_FIELDS"]
+
+LENGTH_UNIT = "mm"
+# Cell data every exporter can write, in this order (name -> meaning).
+CELL_FIELDS = {
+    "grain_id": "node id in the split tree (grains.npz)",
+    "level": "split level k",
+    "size_mm": "leg d = d0 * 2**(-k/2), mm",
+    "coordination": "coordination number C (grains + walls touched)",
+    "parent_id": "node id of the grain this one split from (-1 for initial grains)",
+    "birth_stress": "sigma/sigma0 of the increment the grain was made in (0 initially)",
+    "failure_probability": "Pf of eq. (13) at this frame's stress",
+}
+
+
+@dataclass
+class RunInfo:
+    """What a run directory says about itself (summary, scene, series)."""
+
+    path: Path
+    summary: dict
+    sigma_series: np.ndarray  # sigma of increment i at index i - 1
+
+    @property
+    def scene(self) -> dict:
+        return self.summary["scene"]
+
+    @property
+    def d0(self) -> float:
+        return float(self.scene["material"]["d0"])
+
+    def rule(self):
+        """The run's breakage rule, rebuilt from its scene (``[breakage] rule``)."""
+        from trisplit.engine.rules import make_rule
+        from trisplit.model.scene import Scene
+
+        return make_rule(Scene.from_dict(self.scene))
+
+    def birth_stress(self, birth: np.ndarray) -> np.ndarray:
+        """Stress of each grain's birth increment (0 for the initial grains)."""
+        birth = np.asarray(birth, dtype=np.int64)
+        table = np.concatenate([[0.0], self.sigma_series])
+        if birth.size and (birth.min() < 0 or birth.max() >= table.size):
+            raise RunDirError(f"{self.path}: birth increments must lie in 0..{table.size - 1} "
+                              f"(series.csv rows), got {int(birth.min())}..{int(birth.max())}")
+        return table[birth]
+
+
+@dataclass
+class Frame:
+    """One state of the specimen, ready to export.
+
+    ``lattice`` is ``(n, 3, 2)`` int64 vertices ``R, P, Q`` on the run's
+    integer lattice (``d0 = 2**S`` units); :meth:`points_mm` gives them in mm.
+    """
+
+    label: str
+    increment: int
+    sigma: float
+    lattice: np.ndarray
+    S: int
+    nx: int
+    ny: int
+    periodic: bool
+    d0: float
+    m: float
+    a: float
+    sigma0: float
+    max_level: int | None
+    cells: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(self.lattice.shape[0])
+
+    def verts_mm(self) -> np.ndarray:
+        """``(n, 3, 2)`` float64 vertices in mm."""
+        return to_float(self.lattice, self.S, self.d0)
+
+    def verts_d0(self) -> np.ndarray:
+        """``(n, 3, 2)`` float64 vertices in units of ``d0`` (exact on the lattice)."""
+        return to_float(self.lattice, self.S, 1.0)
+
+    def shared_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Deduplicated points ``(p, 2)`` in mm and triangles ``(n, 3)`` indexing them.
+
+        Points are merged on the exact integer coordinates, so grains that
+        share a vertex share a point and no two distinct vertices merge.
+        """
+        flat = self.lattice.reshape(-1, 2)
+        # a lexsort is ~8x faster than np.unique(axis=0) on (3n, 2) int64
+        order = np.lexsort((flat[:, 1], flat[:, 0]))
+        ordered = flat[order]
+        first = np.ones(len(ordered), dtype=bool)
+        first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+        inverse = np.empty(len(ordered), dtype=np.int64)
+        inverse[order] = np.cumsum(first) - 1
+        return to_float(ordered[first], self.S, self.d0), inverse.reshape(-1, 3)
+
+    def subset(self, keep: np.ndarray) -> Frame:
+        """The same frame restricted to grains ``keep`` (bool mask or indices)."""
+        cells = {k: v[keep] for k, v in self.cells.items()}
+        return Frame(self.label, self.increment, self.sigma, self.lattice[keep], self.S,
+                     self.nx, self.ny, self.periodic, self.d0, self.m, self.a, self.sigma0,
+                     self.max_level, cells)
+
+
+def read_run(run_dir: str | Path) -> RunInfo:
+    """Read ``summary.json`` and the stress column of ``series.csv``."""
+    path = Path(run_dir)
+    summary_path = run_dir_file(path, "summary.json", "a finished trisplit run directory",
+                                f"; run `trisplit run --out {path}` first")
+    try:
+        summary = json.loads(summary_path.read_text())
+        with open(path / "series.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        sigma = np.array([float(r["sigma"]) for r in rows], dtype=np.float64)
+    except (OSError, ValueError, KeyError) as exc:
+        raise RunDirError(f"{str(path)!r}: expected readable summary.json and series.csv, "
+                          f"got {type(exc).__name__}: {exc}") from None
+    return RunInfo(path, summary, sigma)
+
+
+def _scalar(x) -> float:
+    return np.asarray(x).reshape(-1)[0].item()
+
+
+def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
+           spec: tuple[int, int, int, bool]) -> Frame:
+    nx, ny, S, periodic = spec
+    level = np.asarray(cols["level"], dtype=np.int64)
+    lattice = vertices(cols["rx"], cols["ry"], cols["dirs"], level, S)
+    coordination = np.asarray(cols["coordination"], dtype=np.int64)
+    mat = info.scene["material"]
+    rule = info.rule()
+    cells = {
+        "grain_id": np.asarray(cols["node"], dtype=np.int64),
+        "level": level,
+        "size_mm": leg_length(level, info.d0),
+        "coordination": coordination,
+        "parent_id": np.asarray(cols["parent"], dtype=np.int64),
+        "birth_stress": info.birth_stress(cols["birth"]),
+        # rules that choose grains themselves (Epstein, Palmer-Sanderson, Sammis)
+        # have no per-grain Pf: NaN says "not defined", never a made-up value
+        "failure_probability": (rule.probability(level, coordination, sigma)
+                                if hasattr(rule, "probability") else np.full(level.size, np.nan)),
+    }
+    return Frame(label, increment, sigma, lattice, S, nx, ny, periodic, info.d0,
+                 float(getattr(rule, "m", mat["m"])), float(getattr(rule, "a", mat["a"])),
+                 float(mat["sigma0"]), getattr(rule, "max_level", None), cells)
+
+
+def _spec(info: RunInfo) -> tuple[int, int, int, bool]:
+    sp = info.scene["specimen"]
+    S = int(info.summary.get("lattice_scale_exponent", 0))
+    return int(sp["nx"]), int(sp["ny"]), S, sp["boundary"] == "periodic"
+
+
+def _snapshot_labels(info: RunInfo) -> list[str]:
+    snap = info.path / "snapshots"
+    names = sorted((p.stem for p in snap.glob("*.npz")), key=lambda s: (len(s), s))
+    return names
+
+
+def _load_snapshot(info: RunInfo, label: str) -> Frame:
+    try:
+        z = read_npz(info.path / "snapshots" / f"{label}.npz")
+        return _frame(info, label, int(_scalar(z["increment"])), float(_scalar(z["sigma"])), z,
+                      _spec(info))
+    except (OSError, ValueError, KeyError) as exc:
+        raise RunDirError(f"snapshot {label!r} in {str(info.path)!r}: expected an npz with "
+                          f"node, rx, ry, dirs, level, coordination, parent, birth; "
+                          f"got {type(exc).__name__}: {exc}") from None
+
+
+def _load_last(info: RunInfo) -> Frame:
+    path = info.path / "grains.npz"
+    if not path.exists():
+        labels = _snapshot_labels(info)
+        if not labels:
+            raise RunDirError(f"{str(info.path)!r}: expected grains.npz or a snapshot with "
+                              f"geometry for --at last, got neither (scene [output] state "
+                              f"and geometry are false)")
+        return _load_snapshot(info, labels[-1])
+    try:
+        z = read_npz(path)
+        leaves = z["leaves"]
+        nx, ny, S, periodic = (int(v) for v in z["specimen"])
+        cols = {"node": leaves, "rx": z["rx"][leaves], "ry": z["ry"][leaves],
+                "dirs": z["dirs"][leaves], "level": z["level"][leaves],
+                "coordination": z["cnt"][leaves].sum(axis=1), "parent": z["parent"][leaves],
+                "birth": z["birth"][leaves]}
+    except (OSError, ValueError, KeyError, IndexError) as exc:
+        raise RunDirError(f"{str(path)!r}: expected the final grain columns (leaves, rx, ry, "
+                          f"dirs, level, cnt, parent, birth, specimen), got "
+                          f"{type(exc).__name__}: {exc}") from None
+    n_inc = int(info.summary.get("increments", info.sigma_series.size))
+    sigma = float(info.summary.get("sigma", info.sigma_series[-1] if n_inc else 0.0))
+    return _frame(info, "last", n_inc, sigma, cols, (nx, ny, S, bool(periodic)))
+
+
+def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
+    """Frames of a run: ``at`` is a snapshot label, ``"last"`` (the final state,
+    from ``grains.npz``), ``"all"`` (every snapshot with geometry, then the
+    final state if it is later) or a comma-separated list of these."""
+    info = read_run(run_dir)
+    labels = _snapshot_labels(info)
+    wanted = [w.strip() for w in str(at).split(",") if w.strip()]
+    frames: list[Frame] = []
+    for w in wanted:
+        if w == "all":
+            frames.extend(_load_snapshot(info, lab) for lab in labels)
+            if (info.path / "grains.npz").exists():
+                last = _load_last(info)
+                if not frames or last.increment > frames[-1].increment:
+                    frames.append(last)
+        elif w == "last":
+            frames.append(_load_last(info))
+        elif w in labels:
+            frames.append(_load_snapshot(info, w))
+        else:
+            known = ", ".join(labels + ["last", "all"])
+            raise RunDirError(f"--at {w!r}: expected a snapshot with geometry in "
+                              f"{str(info.path)!r} (one of {known}), got none by that name; "
+                              f"the scene key [output] geometry decides which snapshots keep it")
+    if not frames:
+        raise RunDirError(f"--at {at!r}: expected at least one frame, got none")
+    return frames
+
+
+def parse_roi(text: str | None) -> tuple[float, float, float, float] | None:
+    """``"x0,y0,x1,y1"`` (mm) -> a tuple with ``x0 < x1`` and ``y0 < y1``.
+
+    Examples
+    --------
+    >>> parse_roi("0,0,0.5,1")
+    (0.0, 0.0, 0.5, 1.0)
+    """
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in str(text).split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 4 or not all(np.isfinite(vals)) or vals[0] >= vals[2] or vals[1] >= vals[3]:
+        raise TrisplitError(f"--roi {text!r}: expected x0,y0,x1,y1 in mm with x0 < x1 "
+                            f"and y0 < y1, got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+def select_roi(frame: Frame, roi: tuple[float, float, float, float] | None) -> Frame:
+    """Only the grains whose bounding box meets ``roi`` (mm); all if ``roi`` is None."""
+    if roi is None:
+        return frame
+    v = frame.verts_mm()
+    lo, hi = v.min(axis=1), v.max(axis=1)
+    x0, y0, x1, y1 = roi
+    keep = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+    return frame.subset(keep)

@@ -1,0 +1,186 @@
+"""The standard pictures of a sweep's results table (matplotlib, Agg).
+
+* ``D_vs_a.png``: mean fractal dimension against ``a`` for each ``m``, with
+  a 95 % confidence band of the mean (Student t over the seeds), the
+  paper's two points (D = 1.36 at a = 5, D = 1.45 at a = 4, m = 5) and
+  the D = 2 line of section 5;
+* ``Lambda_vs_m.png``: mean compression index against ``m`` for each
+  ``a``, with 95 % confidence bars;
+* ``D_map.png``: mean D over the (a, m) grid, each cell labelled.
+
+D is the table's ``D_pop`` (the eq. 25 fit from the coarsest populated
+level; equal to ``D`` while full-size grains survive). Rows with an
+``error`` or a NaN figure are left out of the means.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.studies.sweep import read_table
+from trisplit.studies.sweep_file import SweepError
+
+__all__ = ["group_stats", "plot_sweep", "PAPER_POINTS"]
+
+PAPER_POINTS = ((5.0, 1.36), (4.0, 1.45))  # (a, D) at m = 5, section 4
+_A, _M = "material.a", "material.m"
+
+
+def _t95(n: int) -> float:
+    """Two-sided 95 % Student t quantile for ``n - 1`` degrees of freedom."""
+    if n < 2:
+        return float("nan")
+    try:
+        from scipy.stats import t
+        return float(t.ppf(0.975, n - 1))
+    except ImportError:
+        table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365,
+                 8: 2.306, 9: 2.262, 10: 2.228, 11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145,
+                 15: 2.131, 20: 2.086, 25: 2.060, 30: 2.042}
+        df = n - 1
+        return table.get(df, table[max(k for k in table if k <= df)] if df < 30 else 1.96)
+
+
+def group_stats(rows: list[dict], keys: tuple[str, ...], value: str) -> dict:
+    """``{(key values): (mean, half_width_95, n)}`` of column ``value``.
+
+    Examples
+    --------
+    >>> rows = [{"k": "1", "D": "1.0", "error": ""}, {"k": "1", "D": "3.0", "error": ""}]
+    >>> mean, half, n = group_stats(rows, ("k",), "D")[(1.0,)]
+    >>> mean, n, round(half, 2)
+    (2.0, 2, 12.71)
+    """
+    groups: dict[tuple, list[float]] = defaultdict(list)
+    for row in rows:
+        if row.get("error"):
+            continue
+        try:
+            v = float(row[value])
+            k = tuple(float(row[key]) for key in keys)
+        except (KeyError, ValueError):
+            continue
+        if math.isfinite(v):
+            groups[k].append(v)
+    out = {}
+    for k, vals in sorted(groups.items()):
+        arr = np.asarray(vals)
+        half = _t95(arr.size) * arr.std(ddof=1) / math.sqrt(arr.size) if arr.size > 1 else float("nan")
+        out[k] = (float(arr.mean()), float(half), int(arr.size))
+    return out
+
+
+def _dcol(rows) -> str:
+    return "D_pop" if "D_pop" in rows[0] else "D"
+
+
+def _d_vs_a(rows, path, plt, has_m):
+    keys = (_M, _A) if has_m else (_A,)
+    stats = group_stats(rows, keys, _dcol(rows))
+    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=100)
+    series = defaultdict(list)
+    for k, v in stats.items():
+        series[k[0] if has_m else None].append((k[-1], *v))
+    for m, pts in sorted(series.items(), key=lambda kv: (kv[0] is None, kv[0])):
+        a, mean, half, _ = (np.array(c) for c in zip(*sorted(pts)))
+        label = f"m = {m:g}" if m is not None else "sweep"
+        line, = ax.plot(a, mean, "o-", ms=4, label=label)
+        ax.fill_between(a, mean - np.nan_to_num(half), mean + np.nan_to_num(half),
+                        color=line.get_color(), alpha=0.2, lw=0)
+    pa, pd = zip(*PAPER_POINTS)
+    ax.plot(pa, pd, "k*", ms=11, label="paper (m = 5)")
+    ax.axhline(2.0, color="grey", ls=":", lw=1)
+    ax.set_xlabel("coordination exponent a")
+    ax.set_ylabel("fractal dimension D (mean, 95 % CI)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _lambda_vs_m(rows, path, plt, has_a):
+    keys = (_A, _M) if has_a else (_M,)
+    stats = group_stats(rows, keys, "Lambda")
+    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=100)
+    series = defaultdict(list)
+    for k, v in stats.items():
+        series[k[0] if has_a else None].append((k[-1], *v))
+    for a, pts in sorted(series.items(), key=lambda kv: (kv[0] is None, kv[0])):
+        m, mean, half, _ = (np.array(c) for c in zip(*sorted(pts)))
+        ax.errorbar(m, mean, yerr=np.nan_to_num(half), fmt="o-", ms=4, capsize=3,
+                    label=f"a = {a:g}" if a is not None else "sweep")
+    ax.set_xlabel("Weibull modulus m")
+    ax.set_ylabel("compression index Lambda = -de/d ln sigma")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _d_map(rows, path, plt):
+    stats = group_stats(rows, (_M, _A), _dcol(rows))
+    ms = sorted({k[0] for k in stats})
+    as_ = sorted({k[1] for k in stats})
+    grid = np.full((len(ms), len(as_)), np.nan)
+    for (m, a), (mean, _, _) in stats.items():
+        grid[ms.index(m), as_.index(a)] = mean
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+    for i in range(len(ms)):
+        for j in range(len(as_)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=8,
+                        color="white" if grid[i, j] < np.nanmean(grid) else "black")
+    ax.set_xticks(range(len(as_)), [f"{a:g}" for a in as_])
+    ax.set_yticks(range(len(ms)), [f"{m:g}" for m in ms])
+    ax.set_xlabel("a")
+    ax.set_ylabel("m")
+    fig.colorbar(im, ax=ax, label="mean D")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str, str]:
+    """Draw the standard pictures of ``directory/results.csv`` into ``out``
+    (default: ``directory``).
+
+    Returns ``{file name: "written" or the reason it was skipped}``.
+    """
+    directory = Path(directory)
+    table = directory / "results.csv" if directory.is_dir() else directory
+    rows = read_table(table)
+    if not rows:
+        raise SweepError(f"--plot {str(directory)!r}: expected a sweep directory with a "
+                         f"results.csv holding rows, got none")
+    out = Path(out) if out is not None else table.parent
+    out.mkdir(parents=True, exist_ok=True)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    has_a, has_m = _A in rows[0], _M in rows[0]
+    done = {}
+    if has_a:
+        _d_vs_a(rows, out / "D_vs_a.png", plt, has_m)
+        done["D_vs_a.png"] = "written"
+    else:
+        done["D_vs_a.png"] = f"skipped: the table has no {_A} column"
+    if has_m:
+        _lambda_vs_m(rows, out / "Lambda_vs_m.png", plt, has_a)
+        done["Lambda_vs_m.png"] = "written"
+    else:
+        done["Lambda_vs_m.png"] = f"skipped: the table has no {_M} column"
+    if has_a and has_m:
+        _d_map(rows, out / "D_map.png", plt)
+        done["D_map.png"] = "written"
+    else:
+        done["D_map.png"] = f"skipped: the table needs both {_A} and {_M} columns"
+    return done

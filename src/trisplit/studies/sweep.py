@@ -1,0 +1,343 @@
+"""Parameter sweeps on Dask's distributed scheduler.
+
+A sweep file (:mod:`trisplit.studies.sweep_file`) expands into runs; each run is a
+task on a Dask cluster and streams back into a results table, one row each.
+
+**Tasks.** Each run is submitted with an explicit Dask key built from a hash
+of its resolved scene (seed included), so identical scenes share a key and
+different seeds never do.
+
+**Table.** ``results.csv`` (always; ``results.parquet`` too when pyarrow is
+installed) in the output directory, rewritten atomically at most once a
+second while runs arrive and once at the end. Rerunning the sweep into the
+same directory skips every run already in the table. A worker that dies
+loses only the runs it held; Dask reschedules them (and a run that kills
+``distributed.scheduler.allowed-failures`` workers is resubmitted once more).
+``sweep.json`` records the sweep as resolved; ``timing.json`` the wall time.
+
+Columns: ``run_id``, one per axis (the resolved scene value), ``seed``,
+``grains``, ``increments``, ``sigma``, ``stop_reason``, ``D``, ``A``,
+``D_levels``, ``D_r2`` (eq. 25 fit, :func:`trisplit.analysis.measures.fractal_dimension`,
+exactly as in the run's ``summary.json``), ``D_pop`` (the same fit started at
+the coarsest populated level: defined after every full-size grain has broken),
+``Lambda``, ``Lambda_lnsigma_from``, ``Lambda_lnsigma_to`` (compression index
+``-de/d ln sigma`` by least squares over the last half of the increments,
+that is the upper half of the run's ``ln sigma`` range), ``e`` (final voids
+ratio), ``U`` (final uniformity), ``wall_time_s``, ``set`` and ``error``
+(a run the model refuses, e.g. a depth-limit error, is kept as a row with the
+message and no figures: it would fail again).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from trisplit.analysis import measures as analysis
+from trisplit.errors import TrisplitError
+from trisplit.io.files import atomic_write, write_json
+from trisplit.model.scene import Scene
+from trisplit.studies.sweep_file import COLUMNS, Run, Sweep, SweepError, load_sweep
+
+__all__ = ["SweepError", "Sweep", "Run", "SweepResult", "load_sweep", "run_sweep",
+           "connect", "read_table", "COLUMNS"]
+
+_FLUSH_SECONDS = 1.0
+
+
+def _compression_index(sigma: np.ndarray, e: np.ndarray, fraction: float = 0.5):
+    """``Lambda = -de / d ln(sigma)`` over the last ``fraction`` of the increments.
+
+    Returns ``(Lambda, ln_sigma_from, ln_sigma_to)``; NaNs with fewer than 3 points.
+    Stress grows geometrically (eq. 23), so the last half of the increments is
+    the upper half of the ``ln sigma`` range.
+    """
+    sigma = np.asarray(sigma, dtype=np.float64)
+    n = sigma.size
+    first = n - max(int(math.ceil(fraction * n)), 0)
+    if n - first < 3:
+        return float("nan"), float("nan"), float("nan")
+    x = np.log(sigma[first:])
+    slope = np.polyfit(x, np.asarray(e, dtype=np.float64)[first:], 1)[0]
+    return float(-slope), float(x[0]), float(x[-1])
+
+
+def _fractal_from_populated(counts) -> float:
+    """Eq. (25) fitted from the coarsest *populated* level.
+
+    The summary's fit starts at level 0; once every full-size grain has broken
+    (small ``a``) ``N(L >= d0) = 0`` and that fit is NaN. This one starts at the
+    first level holding grains, so it equals ``D`` whenever level 0 is populated.
+    """
+    counts = np.asarray(counts, dtype=np.float64)
+    if not counts.any():
+        return float("nan")
+    return analysis.fractal_dimension(counts, first=int(np.flatnonzero(counts)[0])).D
+
+
+def _run_task(scene: dict, meta: dict) -> dict:
+    """Run one scene on a worker and return its table row."""
+    from trisplit.model.run import simulate
+
+    row = {**meta}
+    t0 = time.perf_counter()
+    try:
+        result = simulate(Scene.from_dict(scene, meta.get("name", "scene")))
+    except TrisplitError as exc:
+        row.update({c: "" for c in COLUMNS if c not in ("set",)})
+        row.update(error=f"{type(exc).__name__}: {exc}", wall_time_s=time.perf_counter() - t0)
+        return row
+    with np.errstate(divide="ignore", invalid="ignore"):  # a NaN D is a table entry, not news
+        s = result.summary()
+    series = result.series()
+    lam, lo, hi = _compression_index(series["sigma"], series["voids_ratio"])
+    row.update({
+        "grains": s["grains"], "increments": s["increments"], "sigma": s["sigma"],
+        "stop_reason": s["stop_reason"], "D": s["fractal_dimension"],
+        "A": s["fractal_intercept"], "D_levels": "{}-{}".format(*s["fractal_levels"]),
+        "D_r2": s["fractal_r2"], "D_pop": _fractal_from_populated(s["level_counts"]),
+        "Lambda": lam, "Lambda_lnsigma_from": lo,
+        "Lambda_lnsigma_to": hi, "e": s["voids_ratio"], "U": s["uniformity"],
+        "wall_time_s": round(result.wall_time, 4), "error": "",
+    })
+    return row
+
+
+def _cell(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return str(value)
+
+
+def read_table(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a ``results.csv`` as dicts of strings (empty list if absent)."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+class _Table:
+    """The results table: rows by run id, written whole and atomically."""
+
+    def __init__(self, out: Path, columns: list[str], order: dict[str, int]):
+        self.csv = out / "results.csv"
+        self.columns = columns
+        self.order = order
+        self.rows: dict[str, dict] = {}
+        self.dirty = False
+        self.last = 0.0
+        existing = read_table(self.csv)
+        if existing and list(existing[0]) != columns:
+            raise SweepError(f"{self.csv}: expected columns {columns}, got {list(existing[0])}; "
+                             f"this directory holds a different sweep (use another --out)")
+        for row in existing:
+            self.rows[row["run_id"]] = row
+
+    def add(self, row: dict) -> None:
+        self.rows[row["run_id"]] = row
+        self.dirty = True
+        if time.monotonic() - self.last >= _FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self, parquet: bool = False) -> None:
+        if self.dirty or not self.csv.exists():
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(self.columns)
+            rank = lambda rid: (self.order.get(rid, len(self.order)), rid)  # noqa: E731
+            for rid in sorted(self.rows, key=rank):
+                w.writerow([_cell(self.rows[rid].get(c, "")) for c in self.columns])
+            atomic_write(self.csv, buf.getvalue().encode())
+            self.dirty = False
+            self.last = time.monotonic()
+        if parquet:
+            _write_parquet(self.csv)
+
+
+def _write_parquet(csv_path: Path) -> Path | None:
+    try:
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    table = pacsv.read_csv(csv_path, convert_options=pacsv.ConvertOptions(
+        column_types={"run_id": "string", "D_levels": "string", "set": "string",
+                      "error": "string", "stop_reason": "string"}))
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    return atomic_write(csv_path.with_suffix(".parquet"), buf.getvalue())
+
+
+@contextmanager
+def connect(address: str | None = None, n_workers: int | None = None):
+    """A Dask client: to ``address``, to dask's ``scheduler-address`` config
+    (``DASK_SCHEDULER_ADDRESS``), or else to a local cluster started here with
+    one single-threaded worker process per core (``n_workers``).
+
+    Connecting gives up after dask's ``distributed.comm.timeouts.connect``.
+    """
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    address = address or dask.config.get("scheduler-address", None)
+    if address:
+        try:
+            client = Client(address)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--scheduler {address}: expected a reachable Dask scheduler, "
+                             f"got {type(exc).__name__}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did."""
+
+    out: Path
+    table: Path
+    total: int
+    skipped: int
+    ran: int
+    resubmitted: int
+    wall_time: float
+    workers: int
+
+
+def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = None,
+              n_workers: int | None = None, progress: bool = False,
+              on_result: Callable[[dict, int, int], None] | None = None,
+              max_resubmits: int = 1) -> SweepResult:
+    """Run every run of ``sweep`` not yet in ``out/results.csv`` on Dask.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    out : directory for ``results.csv``, ``results.parquet``, ``sweep.json``
+        and ``timing.json``
+    client : an existing ``distributed.Client``; else :func:`connect` is used
+        with ``address`` and ``n_workers``
+    progress : show a tqdm bar of finished runs on stderr
+    on_result : called as ``on_result(row, finished, total)`` after each run
+    max_resubmits : resubmissions of a run whose workers all died
+        (``KilledWorker``)
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {str(out)!r}: expected a directory, got a file")
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = sweep.manifest()
+    old = out / "sweep.json"
+    if old.exists():
+        previous = json.loads(old.read_text())
+        if previous.get("base_scene") != manifest["base_scene"]:
+            raise SweepError(f"{old}: expected the base scene of this sweep, got a different "
+                             f"one (use another --out)")
+    runs = sweep.runs()
+    table = _Table(out, sweep.columns, {r.run_id: r.index for r in runs})
+    write_json(old, manifest)
+    todo = [r for r in runs if r.run_id not in table.rows]
+    skipped = len(runs) - len(todo)
+    t0 = time.perf_counter()
+    if not todo:
+        counts = (0, 0, 0)
+        table.flush(parquet=True)
+    elif client is None:
+        with connect(address, n_workers) as own:
+            counts = _execute(own, sweep, todo, table, skipped, len(runs), progress,
+                              on_result, max_resubmits)
+    else:
+        counts = _execute(client, sweep, todo, table, skipped, len(runs), progress,
+                          on_result, max_resubmits)
+    wall = time.perf_counter() - t0
+    ran, resubmitted, workers = counts
+    write_json(out / "timing.json", {"wall_time_s": round(wall, 2), "runs": ran,
+                                     "skipped": skipped, "workers": workers})
+    return SweepResult(out, table.csv, len(runs), skipped, ran, resubmitted, wall, workers)
+
+
+def _execute(client, sweep, todo, table, skipped, total, progress, on_result, max_resubmits):
+    from dask.distributed import as_completed
+    from distributed import KilledWorker
+
+    workers = len(client.scheduler_info().get("workers", {}))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=skipped, unit="run", desc=f"sweep {sweep.name}",
+                   dynamic_ncols=True)
+
+    def submit(run: Run, attempt: int):
+        meta = {"run_id": run.run_id, **run.values, "seed": run.seed,
+                "set": " ".join(run.set_args), "name": sweep.base_name}
+        key = run.key if attempt == 0 else f"{run.key}-resubmit{attempt}"
+        return client.submit(_run_task, run.scene, meta, key=key)
+
+    by_key = {}
+    pending = {}
+    attempts: dict[str, int] = {}
+    for run in todo:
+        fut = submit(run, 0)
+        by_key[fut.key] = run
+        pending[fut.key] = fut
+    done = skipped
+    ran = resubmitted = 0
+    queue = as_completed(list(pending.values()))
+    try:
+        for fut in queue:
+            run = by_key.pop(fut.key)
+            pending.pop(fut.key, None)
+            if fut.status == "error":
+                exc = fut.exception()
+                n = attempts.get(run.run_id, 0)
+                if isinstance(exc, KilledWorker) and n < max_resubmits:
+                    attempts[run.run_id] = n + 1
+                    resubmitted += 1
+                    again = submit(run, n + 1)
+                    by_key[again.key] = run
+                    pending[again.key] = again
+                    queue.add(again)
+                    continue
+                raise SweepError(f"run {run.run_id} ({' '.join(run.set_args)} seed={run.seed}) "
+                                 f"failed on a worker: {type(exc).__name__}: {exc}") from exc
+            row = fut.result()
+            row.pop("name", None)
+            fut.release()
+            table.add(row)
+            done += 1
+            ran += 1
+            if bar is not None:
+                bar.update(1)
+            if on_result is not None:
+                on_result(row, done, total)
+    finally:
+        if pending:
+            client.cancel(list(pending.values()))
+        table.flush(parquet=True)
+        if bar is not None:
+            bar.close()
+    return ran, resubmitted, workers
