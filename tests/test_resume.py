@@ -19,7 +19,7 @@ from trisplit.engine.grains import Grains
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
 from trisplit.io.files import atomic_write
 from trisplit.engine.records import Recorder
-from trisplit.model.run import resume_run, run_scene
+from trisplit.io.rundir import resume_run, run_scene
 from trisplit.model.scene import Scene
 from trisplit.engine.specimen import Specimen
 

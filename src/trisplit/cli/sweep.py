@@ -7,8 +7,7 @@
 
 With no ``--scheduler`` (and no dask ``scheduler-address`` config or
 ``DASK_SCHEDULER_ADDRESS``) a local cluster of one worker process per core
-is started inside the process. Kept apart from :mod:`trisplit.cli.main` so the
-parser there only gains one call; dask is imported only when a sweep runs.
+is started inside the process. dask is imported only when a sweep runs.
 """
 
 from __future__ import annotations
@@ -18,11 +17,11 @@ from pathlib import Path
 
 from trisplit.errors import TrisplitError
 
-__all__ = ["add_sweep_parser", "cmd_sweep"]
+__all__ = ["add_parser"]
 
 
-def add_sweep_parser(sub, func) -> None:
-    """Add the ``sweep`` subcommand to an argparse subparsers object."""
+def add_parser(sub) -> None:
+    """Add ``sweep`` to an argparse subparsers object."""
     p = sub.add_parser("sweep", help="run a parameter sweep on Dask, or plot one")
     p.add_argument("sweep", nargs="?", default=None, help="sweep TOML file")
     p.add_argument("--out", default=None,
@@ -35,10 +34,10 @@ def add_sweep_parser(sub, func) -> None:
     p.add_argument("--plot", default=None, metavar="DIR",
                    help="draw the standard pictures of the sweep in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
-    p.set_defaults(func=func)
+    p.set_defaults(func=_cmd_sweep)
 
 
-def cmd_sweep(args) -> int:
+def _cmd_sweep(args) -> int:
     """Run and/or plot; user errors raise :class:`~trisplit.errors.TrisplitError`."""
     if args.sweep is None and args.plot is None:
         raise TrisplitError("sweep: expected a sweep file or --plot DIR, got neither")

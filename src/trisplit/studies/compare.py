@@ -36,7 +36,7 @@ from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
 
 __all__ = ["RuleRuns", "compare_rules", "gilvarry_fit", "gilvarry_fraction",
-           "tail_dimension", "table", "write_comparison", "cli_compare", "FIGURE", "TABLE"]
+           "tail_dimension", "table", "write_comparison", "FIGURE", "TABLE"]
 
 FIGURE = Path("figures") / "compare_rules.png"
 TABLE = Path("compare_rules.md")
@@ -279,32 +279,3 @@ def write_comparison(runs: list[RuleRuns], out: str | Path) -> dict[str, Path]:
              "level_counts": [c.tolist() for c in r.counts]} for r in runs]
     atomic_write(paths["json"], (json.dumps(data, indent=1, allow_nan=True) + "\n").encode())
     return paths
-
-
-def cli_compare(args) -> int:
-    """``trisplit compare``: run, write, and print the table (CLI only)."""
-    from trisplit.errors import TrisplitError
-    from trisplit.model.scene import load_scene
-
-    scene = load_scene(args.scene, args.set)
-    if args.grains < 100 or args.seeds < 1:
-        raise TrisplitError(f"--grains, --seeds: expected >= 100 and >= 1, got {args.grains}, {args.seeds}")
-    rules = args.rules.split(",") if args.rules else None
-    unknown = [r for r in rules or [] if r not in RULES]
-    if unknown:
-        raise TrisplitError(f"--rules: expected names from {list(RULES)}, got {unknown}")
-    params = {}
-    for item in args.p:
-        name, _, value = item.partition("=")
-        try:
-            params[name] = {"p": float(value)}
-        except ValueError:
-            raise TrisplitError(f"--p {item}: expected RULE=NUMBER, got {value!r}") from None
-        if name not in RULES:
-            raise TrisplitError(f"--p {item}: expected a rule from {list(RULES)}, got {name!r}")
-    runs = compare_rules(scene, args.grains, tuple(range(1, args.seeds + 1)), rules, params)
-    paths = write_comparison(runs, args.out)
-    if not args.quiet:
-        print(table(runs), end="")
-        print(f"-> {paths['figure']}, {paths['table']}, {paths['json']}")
-    return 0

@@ -83,6 +83,4 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
 
 # Importing a format module registers it.
-from trisplit.io.export import vtu
-from trisplit.io.export import meshes
-from trisplit.io.export import image  # noqa: E402,F401  (order: .svg means outlines)
+from trisplit.io.export import vtu, meshes, image  # noqa: E402,F401,I001  (order: .svg means outlines)

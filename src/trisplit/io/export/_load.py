@@ -25,7 +25,7 @@ import numpy as np
 from trisplit.errors import RunDirError, TrisplitError
 from trisplit.engine.lattice import leg_length, to_float, vertices
 from trisplit.io.files import read_npz
-from trisplit.model.run import run_dir_file
+from trisplit.io.rundir import run_dir_file
 
 __all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
            "LENGTH_UNIT", "CELL_FIELDS"]

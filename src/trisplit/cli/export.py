@@ -1,0 +1,42 @@
+"""``trisplit export RUN_DIR --format vtu|glb|ply|stl|svg|dxf|png|image-svg [--at SNAPSHOT|last|all]
+[--roi x0,y0,x1,y1] [--color size|coordination|birth] [--out PATH]``: prints the files written."""
+
+from __future__ import annotations
+
+import time
+
+__all__ = ["add_parser"]
+
+
+def _cmd_export(args) -> int:
+    from trisplit.io.export import export
+
+    t0 = time.perf_counter()
+    paths = export(args.run_dir, args.format, args.at, args.roi, args.color, args.out,
+                   flat=args.flat, width=args.width)
+    if not args.quiet:
+        for p in paths:
+            print(p)
+        print(f"{len(paths)} file(s), {sum(p.stat().st_size for p in paths) / 1e6:.3g} MB, "
+              f"{time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``export`` to an argparse subparsers object."""
+    from trisplit.io.export import COLORS, formats
+
+    p = sub.add_parser("export", help="write meshes or images of a run (VTU/PVD, GLB, PNG, ...)")
+    p.add_argument("run_dir", help="run directory written by `trisplit run`")
+    p.add_argument("--format", default=None, choices=list(formats()),
+                   help="output format (default: from --out's extension)")
+    p.add_argument("--at", default=None, metavar="SNAPSHOT|last|all",
+                   help="snapshot label, last (final state) or all; default: all for vtu, else last")
+    p.add_argument("--roi", default=None, metavar="x0,y0,x1,y1",
+                   help="only grains meeting this rectangle (mm)")
+    p.add_argument("--color", default="size", choices=list(COLORS), help="colour images and meshes by")
+    p.add_argument("--out", default=None, help="output path (default RUN_DIR/export/crushing.<ext>)")
+    p.add_argument("--flat", action="store_true", help="meshes: flat triangles, not prisms")
+    p.add_argument("--width", type=int, default=1600, help="image width in pixels (default 1600)")
+    p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.set_defaults(func=_cmd_export)

@@ -1,0 +1,69 @@
+"""``trisplit run [SCENE] [--out DIR] [--seed N] [--set k=v ...] [--resume DIR]``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from trisplit.cli._common import ArgumentError, Progress
+from trisplit.errors import TrisplitError
+
+__all__ = ["add_parser"]
+
+
+def _cmd_run(args) -> int:
+    from trisplit.io.rundir import read_run_scene, resume_run, run_scene
+    from trisplit.model.run import n_increments
+    from trisplit.model.scene import load_scene
+
+    if args.resume is not None:
+        given = [name for name, v in (("SCENE", args.scene), ("--set", args.set),
+                                      ("--seed", args.seed), ("--out", args.out))
+                 if v is not None and v != []]
+        if given:
+            raise ArgumentError(f"--resume: expected no other scene options (the run's own "
+                                 f"scene.toml is used), got {', '.join(given)}")
+        out = Path(args.resume)
+        scene = read_run_scene(out)
+        show = not args.quiet and sys.stderr.isatty()
+        result = resume_run(out, (Progress(n_increments(scene), show),))
+        return _report(result, out, args.quiet)
+    scene = load_scene(args.scene, args.set, args.seed)
+    out = Path(args.out or "trisplit-out")
+    if out.exists() and not out.is_dir():
+        raise TrisplitError(f"--out {str(out)!r}: expected a directory, got a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".trisplit-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, got {exc.strerror}") from None
+    show = not args.quiet and sys.stderr.isatty()
+    result = run_scene(scene, out, (Progress(n_increments(scene), show),))
+    return _report(result, out, args.quiet)
+
+
+def _report(result, out: Path, quiet: bool) -> int:
+    s = result.summary()
+    if not quiet:
+        print(f"{s['grains']} grains after {s['increments']} increments "
+              f"(sigma/sigma0 = {s['sigma']:.4g}, stop: {s['stop_reason']}); "
+              f"D = {s['fractal_dimension']:.3f} over levels {s['fractal_levels'][0]}-"
+              f"{s['fractal_levels'][1]}, e = {s['voids_ratio']:.4f}, U = {s['uniformity']:.3g}; "
+              f"{result.wall_time:.2f} s -> {out}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Add ``run`` to an argparse subparsers object."""
+    p = sub.add_parser("run", help="run a scene (default: the paper's Fig. 5 case)")
+    p.add_argument("scene", nargs="?", default=None, help="scene TOML file")
+    p.add_argument("--out", default=None, help="run directory (default ./trisplit-out)")
+    p.add_argument("--seed", type=int, default=None, help="override the scene's seed")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                     help="override a scene key (repeatable)")
+    p.add_argument("--resume", default=None, metavar="DIR",
+                     help="continue the unfinished run in DIR from its last checkpoint")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
+    p.set_defaults(func=_cmd_run)
