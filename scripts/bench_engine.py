@@ -39,7 +39,7 @@ wall = time.perf_counter() - t
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps({"target": n, "grains": r.state.n_leaves, "wall": wall, "peak": peak,
                   "base": base, "state_bytes": r.state.nbytes,
-                  "increments": len(r.recorder.sigma), "D": r.summary()["fractal_dimension"]}))
+                  "increments": len(r.recorder.sigma), "D": r.summary["fractal_dimension"]}))
 """
 
 STRTREE = r"""

@@ -52,7 +52,7 @@ def measure(overrides: list[str], seed: int) -> dict:
     t = time.perf_counter()
     r = simulate(scene)
     wall = time.perf_counter() - t
-    s = r.series()
+    s = r.series
     n0 = 2 * scene.specimen.nx * scene.specimen.ny
     i = int(np.searchsorted(s["sigma"], SIGMA_FIX, side="right")) - 1
     e = np.interp(E_GRID, np.log(s["sigma"]), s["voids_ratio"])
@@ -60,7 +60,7 @@ def measure(overrides: list[str], seed: int) -> dict:
         "wall": wall,
         "grains_fix": s["grains"][i] / n0,
         "U_fix": float(analysis.uniformity(s["level_counts"][i])),
-        "D": r.summary()["fractal_dimension"],
+        "D": r.summary["fractal_dimension"],
         "e_curve": e,
         "grains": r.state.n_leaves,
     }

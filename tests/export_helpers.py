@@ -21,9 +21,9 @@ def read_vtu_vtk(path):
     The reader does not raise on a broken file (it returns 0 cells and
     error code 0), so an ``ErrorEvent`` observer collects the errors.
     """
+    from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkCommonCore import vtkCommand
     from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    from vtkmodules.util.numpy_support import vtk_to_numpy
 
     errors = []
     reader = vtkXMLUnstructuredGridReader()

@@ -82,8 +82,9 @@ def test_spacing_follows_a_translating_distribution():
 
 
 def test_run_writes_distributions_and_fits(tmp_path):
-    from trisplit.cli.main import main
     import csv
+
+    from trisplit.cli.main import main
 
     assert main(["run", "--out", str(tmp_path), "--quiet", "--set", "loading.sigma_max=1.5"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "distributions.csv")))

@@ -4,7 +4,12 @@ import mpmath
 import numpy as np
 import pytest
 
-from trisplit.engine.breakage import PaperRule, failure_probability, log_load, start_stress
+from trisplit.engine.breakage import (
+    PaperRule,
+    failure_probability,
+    log_load,
+    start_stress,
+)
 
 
 def test_eq21_start_stress_for_m5():

@@ -7,6 +7,7 @@ import pytest
 
 from trisplit.analysis.measures import sizes
 from trisplit.cli.main import main
+from trisplit.engine.rules import RULES, palmer_sanderson_dimension
 from trisplit.studies.compare import (
     FIGURE,
     TABLE,
@@ -16,7 +17,6 @@ from trisplit.studies.compare import (
     tail_dimension,
     write_comparison,
 )
-from trisplit.engine.rules import RULES, palmer_sanderson_dimension
 
 
 def eq2_counts(x: float, n: int = 34, grains: float = 1.0) -> np.ndarray:

@@ -8,8 +8,16 @@ from export_helpers import make_run, read_vtu_vtk
 
 from trisplit.cli.main import main
 from trisplit.errors import ExportError, RunDirError, TrisplitError
-from trisplit.io.export import (CELL_FIELDS, ExportOptions, export, formats, load_frames,
-                             parse_roi, register_format, select_roi)
+from trisplit.io.export import (
+    CELL_FIELDS,
+    ExportOptions,
+    export,
+    formats,
+    load_frames,
+    parse_roi,
+    register_format,
+    select_roi,
+)
 from trisplit.io.export._registry import _FORMATS
 from trisplit.io.export.meshes import PRISM_HEIGHT, grain_mesh
 

@@ -7,17 +7,17 @@ import mpmath
 import numpy as np
 import pytest
 
-from trisplit.engine.breakage import PaperRule, failure_probability
 from trisplit.cli.main import main
-from trisplit.errors import DepthLimitError, SceneError
+from trisplit.engine.breakage import PaperRule, failure_probability
 from trisplit.engine.grains import Grains
 from trisplit.engine.lattice import float_exact_level, half_step, to_float
 from trisplit.engine.loading import TABLE_COORD, Loading, crush
 from trisplit.engine.memory import Budget
+from trisplit.engine.specimen import Specimen
+from trisplit.errors import DepthLimitError, SceneError
+from trisplit.io.validate.geometry import check_state, check_state_exact
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene, min_size_level
-from trisplit.engine.specimen import Specimen
-from trisplit.io.validate.geometry import check_state, check_state_exact
 
 mpmath.mp.dps = 60
 
@@ -270,7 +270,7 @@ def test_zero_and_one_grain():
                                     "loading": {"sigma_max": 50.0, "max_grains": 1}}))
     assert one.reason == "max_grains" and len(one.recorder.increment) == 1
     none = simulate(Scene.from_dict({"specimen": {"nx": 1, "ny": 1}, "loading": {"sigma_max": 0.1}}))
-    s = none.summary()
+    s = none.summary
     assert (s["increments"], s["grains"], s["splits"]) == (0, 2, 0)
 
 

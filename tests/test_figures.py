@@ -5,11 +5,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from trisplit.plots import figures as fg
 from trisplit.cli.main import main
 from trisplit.errors import RunDirError
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
+from trisplit.plots import figures as fg
 
 SMALL = ["--set", "loading.sigma_max=1.5"]
 
@@ -51,7 +51,7 @@ def test_figure1_is_the_50_triangles_of_the_initial_array():
 def test_panels_have_six_axes_one_curve_per_snapshot_on_log2_axes(small_run):
     snaps = [fg.SnapshotCounts(s.label, s.sigma, s.level_counts) for s in small_run.recorder.snapshots]
     assert [s.label for s in snaps] == ["A", "B", "C"]
-    fig = fg.panels(snaps, small_run.series(), 0.5, "m = 5, a = 4")
+    fig = fg.panels(snaps, small_run.series, 0.5, "m = 5, a = 4")
     axs = fig.axes
     assert len(axs) == 6
     for ax in axs[:4]:
@@ -66,7 +66,7 @@ def test_panels_have_six_axes_one_curve_per_snapshot_on_log2_axes(small_run):
         assert "σ/σ0" in ax.get_xlabel() and ax.get_xscale() == "log"
     # the e curve is the series, point for point
     e_line = axs[4].get_lines()[0]
-    np.testing.assert_allclose(e_line.get_ydata(), small_run.series()["voids_ratio"])
+    np.testing.assert_allclose(e_line.get_ydata(), small_run.series["voids_ratio"])
     # curve (a) of the last snapshot ends at 100 %
     assert axs[0].get_lines()[-1].get_ydata()[-1] == pytest.approx(100.0)
     # the legend lists the snapshots in stress order

@@ -1,8 +1,15 @@
 import numpy as np
 import pytest
 
+from trisplit.engine.lattice import (
+    DIR_X,
+    DIR_Y,
+    half_step,
+    max_level,
+    scale_exponent,
+    vertices,
+)
 from trisplit.errors import DepthLimitError
-from trisplit.engine.lattice import DIR_X, DIR_Y, half_step, max_level, scale_exponent, vertices
 
 
 def _area2(v):

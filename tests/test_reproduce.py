@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from trisplit.analysis import measures as analysis
-from trisplit.studies import reproduce as rp
 from trisplit.cli.main import main
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
+from trisplit.studies import reproduce as rp
 
 
 def test_agreement_rule_is_two_seed_sd():

@@ -12,16 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trisplit.io import checkpoint
 from trisplit.cli.main import main
-from trisplit.errors import CapacityError
 from trisplit.engine.grains import Grains
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
-from trisplit.io.files import atomic_write
 from trisplit.engine.records import Recorder
+from trisplit.engine.specimen import Specimen
+from trisplit.errors import CapacityError
+from trisplit.io import checkpoint
+from trisplit.io.files import atomic_write
 from trisplit.io.rundir import resume_run, run_scene
 from trisplit.model.scene import Scene
-from trisplit.engine.specimen import Specimen
 
 COMPARED = ("summary.json", "series.csv", "levels.csv", "grains.npz")
 

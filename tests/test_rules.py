@@ -12,8 +12,6 @@ import pytest
 
 from trisplit.analysis.measures import sizes
 from trisplit.cli.main import main
-from trisplit.studies.compare import tail_dimension
-from trisplit.errors import SceneError
 from trisplit.engine.rules import (
     RULES,
     EpsteinRule,
@@ -24,9 +22,11 @@ from trisplit.engine.rules import (
     make_rule,
     palmer_sanderson_dimension,
 )
+from trisplit.errors import SceneError
+from trisplit.io.validate.geometry import check_state
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
-from trisplit.io.validate.geometry import check_state
+from trisplit.studies.compare import tail_dimension
 
 SEEDS = (0, 1, 2, 3, 4, 5)
 BOUNDED = {"max_grains": 3000}  # stress-free rules need a bound; shapely checks stay quick
@@ -61,7 +61,7 @@ def test_every_rule_keeps_the_geometry_and_contacts_exact(name):
     assert state.n_leaves > 50
     report = check_state(state)
     assert report.ok, report.lines()
-    summary = result.summary()
+    summary = result.summary
     assert summary["scene"]["breakage"]["rule"] == name
     assert json.loads(json.dumps(summary, allow_nan=True))["grains"] == state.n_leaves
 
@@ -113,10 +113,9 @@ def test_weibull_ignores_coordination_and_matches_the_paper_at_c3():
 
 
 def test_generation_rules_split_once_per_stress():
+    from trisplit.engine.contacts import apply_splits
     from trisplit.engine.grains import Grains
     from trisplit.engine.specimen import Specimen
-
-    from trisplit.engine.contacts import apply_splits
 
     rng = np.random.default_rng(0)
     for rule in (EpsteinRule(0.9), PalmerSandersonRule(0.9)):
@@ -149,7 +148,7 @@ def test_palmer_sanderson_hierarchy_ends_when_an_order_splits_nothing():
     result = run("palmer-sanderson", 0, p=0.05, max_increments=30)
     counts = result.state.level_counts
     deepest = int(np.flatnonzero(counts)[-1])
-    assert result.summary()["increments"] == 30 and deepest < 5
+    assert result.summary["increments"] == 30 and deepest < 5
     assert result.recorder.splits[-1] == 0
 
 

@@ -1,8 +1,8 @@
 import pytest
 
-from trisplit.errors import SceneError
 from trisplit.engine.grains import Grains
 from trisplit.engine.specimen import Specimen
+from trisplit.errors import SceneError
 from trisplit.io.validate.geometry import check_state
 
 

@@ -14,8 +14,15 @@ import trisplit
 from trisplit.cli.main import main
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
-from trisplit.studies.sweep import (COLUMNS, Sweep, SweepError, _compression_index, load_sweep,
-                            read_table, run_sweep)
+from trisplit.studies.sweep import (
+    COLUMNS,
+    Sweep,
+    SweepError,
+    _compression_index,
+    load_sweep,
+    read_table,
+    run_sweep,
+)
 
 distributed = pytest.importorskip("distributed")
 
@@ -54,7 +61,7 @@ def _sweep_file(tmp_path, text=SMALL, name="small.toml"):
 
 def _alone(row):
     """The row's run, done alone: the base scene, its --set list and its seed."""
-    return simulate(load_scene(None, row["set"].split(), int(row["seed"]))).summary()
+    return simulate(load_scene(None, row["set"].split(), int(row["seed"]))).summary
 
 
 def _assert_row_is_the_single_run(row):

@@ -46,6 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trisplit.engine.numerics import in_range
+
 __all__ = [
     "sizes",
     "number_larger",
@@ -226,7 +228,7 @@ def size_at_percent_larger(counts: np.ndarray, percent: float = 50.0) -> float:
 
 def _in_range(sigma: np.ndarray, lo: float, hi: float | None) -> np.ndarray:
     hi = np.inf if hi is None else hi
-    return (sigma >= lo * (1 - 1e-12)) & (sigma <= hi * (1 + 1e-12))
+    return in_range(sigma, lo, hi)
 
 
 def spacing_slope(sigma, level_counts, lo: float = 1.0, hi: float | None = None,

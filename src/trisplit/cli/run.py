@@ -45,7 +45,7 @@ def _cmd_run(args) -> int:
 
 
 def _report(result, out: Path, quiet: bool) -> int:
-    s = result.summary()
+    s = result.summary
     if not quiet:
         print(f"{s['grains']} grains after {s['increments']} increments "
               f"(sigma/sigma0 = {s['sigma']:.4g}, stop: {s['stop_reason']}); "

@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from trisplit.errors import CapacityError, RunDirError
 from trisplit.engine.lattice import to_float, vertices
 from trisplit.engine.memory import Budget
 from trisplit.engine.specimen import Specimen
+from trisplit.errors import CapacityError, RunDirError
 
 __all__ = ["Grains", "BYTES_PER_NODE", "BYTES_PER_LEAF"]
 

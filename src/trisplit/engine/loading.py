@@ -26,9 +26,10 @@ from typing import Protocol
 import numpy as np
 
 from trisplit.engine.contacts import apply_splits
-from trisplit.errors import DepthLimitError, SceneError
 from trisplit.engine.grains import Grains
+from trisplit.engine.numerics import beyond
 from trisplit.engine.selection import select_fresh, select_quenched
+from trisplit.errors import DepthLimitError, SceneError
 
 __all__ = ["Loading", "Increment", "Observer", "crush", "stress_at", "TABLE_COORD", "SCHEMES"]
 
@@ -198,7 +199,7 @@ def crush(
     reason = _stopped_after(state, loading, increment - 1) if increment > 1 else None
     while reason is None:
         sigma = stress_at(increment, sigma_start, loading.dlnsigma)
-        if sigma > loading.sigma_max * (1.0 + 1e-12):
+        if beyond(sigma, loading.sigma_max):
             reason = "sigma_max"
             break
         if state.n_leaves == 0:

@@ -69,6 +69,7 @@ from typing import Callable
 import numpy as np
 
 from trisplit.engine.breakage import PaperRule, start_stress
+from trisplit.engine.numerics import floor_count
 
 __all__ = [
     "RULES",
@@ -267,14 +268,16 @@ class SammisRule:
         (0, 15)
         """
         f = -np.log(self.survival)
-        k = int(np.floor((self.m * np.log(sigma) - np.log(f)) / _LN2 + 1e-9))
+        k = floor_count((self.m * np.log(sigma) - np.log(f)) / _LN2)
         if self.max_level is not None:
             k = min(k, self.max_level - 1)
         return k
 
     def endangered(self, state, sigma: float) -> np.ndarray:
         """Positions of loaded grains touching a grain of the same level."""
-        from trisplit.engine.contacts import contact_pairs  # numba kernels: only when a run needs them
+        from trisplit.engine.contacts import (
+            contact_pairs,  # numba kernels: only when a run needs them
+        )
 
         pairs = contact_pairs(state)
         g, body = pairs[:, 0], pairs[:, 2]

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trisplit.errors import SceneError
 from trisplit.engine.lattice import max_level, scale_exponent
+from trisplit.errors import SceneError
 
 __all__ = ["Specimen", "PATTERNS", "BOUNDARIES", "WALLS"]
 

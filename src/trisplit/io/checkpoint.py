@@ -41,12 +41,12 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.errors import RunDirError
 from trisplit.engine.grains import Grains
 from trisplit.engine.memory import Budget
-from trisplit.io.files import read_npz, write_npz
 from trisplit.engine.records import Recorder, Snapshot
 from trisplit.engine.specimen import Specimen
+from trisplit.errors import RunDirError
+from trisplit.io.files import read_npz, write_npz
 
 __all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load"]
 

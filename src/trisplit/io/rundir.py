@@ -35,7 +35,7 @@ from trisplit.errors import CapacityError, DepthLimitError, RunDirError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import CHECKPOINT, Checkpointer
 from trisplit.io.files import atomic_write, write_csv, write_json, write_npz
-from trisplit.model.run import RunResult, _Parts
+from trisplit.model.run import Run, _Parts
 from trisplit.model.scene import Scene, load_scene
 
 __all__ = ["run_scene", "resume_run", "read_run_scene", "write_run", "run_dir_file",
@@ -47,8 +47,8 @@ SERIES_COLUMNS = ["increment", "sigma", "grains", "splits", "rounds",
                   "new_surface", "voids_ratio", "uniformity"]
 
 
-def _write_results(result: RunResult, out: Path) -> None:
-    s = result.series()
+def _write_results(result: Run, out: Path) -> None:
+    s = result.series
     write_csv(out / "series.csv", SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
     snaps = result.recorder.snapshots
     deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
@@ -81,7 +81,9 @@ def _write_results(result: RunResult, out: Path) -> None:
             "specimen": np.array([sp.nx, sp.ny, result.state.S, int(sp.periodic)], dtype=np.int64),
         })
     if result.scene.output.figures:
-        from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
+        from trisplit.plots.figures import (
+            write_run_figures,  # matplotlib only when asked for
+        )
 
         write_run_figures(out)
     write_json(out / "timing.json", {"wall_time_s": round(result.wall_time, 3)})
@@ -91,17 +93,17 @@ def _write_scene(scene: Scene, out: Path) -> None:
     atomic_write(out / "scene.toml", tomli_w.dumps(scene.to_dict()).encode())
 
 
-def write_run(result: RunResult, out: str | Path) -> Path:
+def write_run(result: Run, out: str | Path) -> Path:
     """Write a finished run's files into ``out`` (summary.json last)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _write_scene(result.scene, out)
     _write_results(result, out)
-    write_json(out / "summary.json", result.summary())
+    write_json(out / "summary.json", result.summary)
     return out
 
 
-def _execute(parts: _Parts, out: Path, observers: tuple) -> RunResult:
+def _execute(parts: _Parts, out: Path, observers: tuple) -> Run:
     """Load ``parts`` with checkpoints into ``out``; write the run, or what there is."""
     o = parts.scene.output
     saver = Checkpointer(out / CHECKPOINT, parts.rng, parts.recorder, o.checkpoint_every,
@@ -118,7 +120,7 @@ def _execute(parts: _Parts, out: Path, observers: tuple) -> RunResult:
     return result
 
 
-def _write_stopped(result: RunResult, out: Path, exc: Exception) -> None:
+def _write_stopped(result: Run, out: Path, exc: Exception) -> None:
     """The files of a run that stopped on an error: everything but summary.json.
 
     ``stopped.json`` says why; series and levels hold the increments that
@@ -144,7 +146,7 @@ def _start(out: Path) -> None:
         (out / stale).unlink(missing_ok=True)
 
 
-def run_scene(scene: Scene, out: str | Path, observers: tuple = ()) -> RunResult:
+def run_scene(scene: Scene, out: str | Path, observers: tuple = ()) -> Run:
     """Simulate ``scene`` and write its run directory ``out``.
 
     ``scene.toml`` is written first (so the run can be resumed), checkpoints
@@ -181,7 +183,7 @@ def read_run_scene(out: str | Path) -> Scene:
         raise RunDirError(f"--resume {exc}") from None
 
 
-def resume_run(out: str | Path, observers: tuple = ()) -> RunResult:
+def resume_run(out: str | Path, observers: tuple = ()) -> Run:
     """Continue the run in ``out`` from its last checkpoint and finish it.
 
     Without a checkpoint (the run stopped before its first) the run starts

@@ -1,6 +1,6 @@
 """One run in memory: scene -> specimen -> rule -> loading -> records.
 
-:func:`simulate` runs a scene and returns a :class:`RunResult`; nothing is
+:func:`simulate` runs a scene and returns a :class:`Run`; nothing is
 written. Files are :mod:`trisplit.io.rundir`'s business.
 """
 
@@ -9,24 +9,34 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.engine.breakage import start_stress
 from trisplit.engine.grains import Grains
-from trisplit.engine.loading import Loading, crush
+from trisplit.engine.loading import Loading, crush, stress_at
 from trisplit.engine.memory import Budget
+from trisplit.engine.numerics import beyond, floor_count
 from trisplit.engine.records import Recorder
 from trisplit.engine.rules import make_rule
-from trisplit.model.scene import Scene
 from trisplit.engine.specimen import Specimen
+from trisplit.model.scene import Scene
 
-__all__ = ["RunResult", "simulate", "n_increments"]
+__all__ = ["Run", "RunResult", "simulate", "n_increments"]
 
 
-@dataclass
-class RunResult:
+@dataclass(eq=False)
+class Run:
+    """A finished run: its scene, final state, records and the numbers of ``summary.json``.
+
+    ``summary`` (a dict, the content of ``summary.json``), ``series`` (numpy
+    columns of ``series.csv`` plus the per-level arrays), ``levels`` (the
+    counts per level at each snapshot) and ``snapshots`` are computed once,
+    on first use.
+    """
+
     scene: Scene
     state: Grains
     recorder: Recorder
@@ -34,6 +44,25 @@ class RunResult:
     sigma_start: float
     wall_time: float
 
+    @property
+    def snapshots(self) -> list:
+        """The snapshots ``A, B, C, ...`` (:class:`~trisplit.engine.records.Snapshot`)."""
+        return self.recorder.snapshots
+
+    @cached_property
+    def levels(self) -> dict[str, np.ndarray]:
+        """Counts per level at each snapshot: ``snapshot`` labels, ``increment``,
+        ``sigma`` and ``counts`` (snapshots x levels, zero-padded)."""
+        snaps = self.snapshots
+        width = max([sn.level_counts.size for sn in snaps] + [0])
+        counts = np.zeros((len(snaps), width), np.int64)
+        for i, sn in enumerate(snaps):
+            counts[i, : sn.level_counts.size] = sn.level_counts
+        return {"snapshot": np.array([sn.label for sn in snaps], dtype=str),
+                "increment": np.array([sn.increment for sn in snaps], np.int64),
+                "sigma": np.array([sn.sigma for sn in snaps], np.float64), "counts": counts}
+
+    @cached_property
     def series(self) -> dict[str, np.ndarray]:
         """Per-increment columns of ``series.csv`` (plus the per-level arrays)."""
         arr = self.recorder.arrays()
@@ -45,8 +74,10 @@ class RunResult:
         arr["uniformity"] = analysis.uniformity(arr["level_counts"]) if len(surface) else surface
         return arr
 
+    @cached_property
     def summary(self) -> dict:
-        s = self.series()
+        """The content of ``summary.json``."""
+        s = self.series
         counts = self.state.level_counts
         fit = analysis.fractal_dimension(counts)
         deepest = int(np.flatnonzero(counts)[-1]) if counts.any() else 0
@@ -83,7 +114,12 @@ def n_increments(scene: Scene) -> int:
     s0 = start_stress(scene.material.m, lo.start_survival)
     if lo.sigma_max < s0:
         return 0
-    n = int(math.floor(math.log(lo.sigma_max / s0) / math.log1p(lo.dlnsigma) + 1e-9)) + 1
+    n = floor_count(math.log(lo.sigma_max / s0) / math.log1p(lo.dlnsigma)) + 1
+    # the loop's own stop test decides (trisplit.engine.numerics.beyond)
+    while n > 0 and beyond(stress_at(n, s0, lo.dlnsigma), lo.sigma_max):
+        n -= 1
+    while not beyond(stress_at(n + 1, s0, lo.dlnsigma), lo.sigma_max):
+        n += 1
     return min(n, lo.max_increments) if lo.max_increments else n
 
 
@@ -117,17 +153,20 @@ class _Parts:
         return cls(scene, state, rule, loading, np.random.default_rng(scene.seed), recorder,
                    rule.start_stress(lo.start_survival))
 
-    def crush(self, observers: tuple = ()) -> RunResult:
+    def crush(self, observers: tuple = ()) -> Run:
         t0 = time.perf_counter()
         reason = crush(self.state, self.rule, self.loading, self.rng, self.sigma_start,
                        (self.recorder, *observers), self.first_increment)
         return self.result(reason, t0)
 
-    def result(self, reason: str, t0: float) -> RunResult:
-        return RunResult(self.scene, self.state, self.recorder, reason, self.sigma_start,
+    def result(self, reason: str, t0: float) -> Run:
+        return Run(self.scene, self.state, self.recorder, reason, self.sigma_start,
                          self.elapsed + time.perf_counter() - t0)
 
 
-def simulate(scene: Scene, observers: tuple = ()) -> RunResult:
+def simulate(scene: Scene, observers: tuple = ()) -> Run:
     """Run a scene in memory; no files."""
     return _Parts.fresh(scene).crush(observers)
+
+
+RunResult = Run  # the 0.1 name

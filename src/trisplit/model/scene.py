@@ -59,10 +59,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from trisplit.errors import SceneError
 from trisplit.engine.lattice import max_level, scale_exponent
+from trisplit.engine.numerics import floor_count
 from trisplit.engine.rules import DEFAULT_P, RULES, SELECTING_RULES, STRESS_FREE_RULES
 from trisplit.engine.specimen import BOUNDARIES, PATTERNS
+from trisplit.errors import SceneError
 
 __all__ = ["Scene", "SpecimenKeys", "MaterialKeys", "LoadingKeys", "BreakageKeys", "OutputKeys",
            "load_scene", "default_scene_path", "parse_set", "min_size_level"]
@@ -198,7 +199,7 @@ def min_size_level(min_size: float) -> int:
     >>> min_size_level(1.0), min_size_level(0.5), min_size_level(0.4)
     (0, 2, 2)
     """
-    k = int(math.floor(-2.0 * math.log2(min_size) + 1e-9))
+    k = floor_count(-2.0 * math.log2(min_size))
     while k > 0 and 2.0 ** (-k / 2) < min_size:  # guard the float floor
         k -= 1
     return max(k, 0)

@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis import measures as analysis
-from trisplit.errors import RunDirError
 from trisplit.engine.lattice import scale_exponent, to_float, vertices
+from trisplit.errors import RunDirError
 
 __all__ = [
     "SnapshotCounts",

@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis import measures as analysis
-from trisplit.io.files import atomic_write
 from trisplit.engine.rules import RULE_SOURCES, RULES, palmer_sanderson_dimension
+from trisplit.io.files import atomic_write
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
 

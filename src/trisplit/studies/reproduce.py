@@ -97,7 +97,7 @@ def _theory_slope(fit, mat, sig, vs) -> float:
 
 def measure(result) -> dict:
     """The per-run numbers the report aggregates over seeds."""
-    s = result.series()
+    s = result.series
     sc = result.scene
     fit = analysis.fractal_dimension(result.state.level_counts, skip_empty=True)
     snaps = result.recorder.snapshots
@@ -352,7 +352,7 @@ def _figures(out: Path, base: Scene, results: dict, formats=("png",)) -> list[st
                           output={"geometry": False, "state": False, "figures": False})
         r = simulate(sc)
         snaps = [fg.SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in r.recorder.snapshots]
-        f = fg.panels(snaps, r.series(), mat.d0,
+        f = fg.panels(snaps, r.series, mat.d0,
                       f"Fig. {fig_no}: particle size distributions and compression data, "
                       f"m = 5, a = {a:g} (seed 1)")
         fg.save(f, fd / f"fig{fig_no}", formats, dpi=100)
@@ -360,7 +360,7 @@ def _figures(out: Path, base: Scene, results: dict, formats=("png",)) -> list[st
         if a == 4.0:
             f = fg.fractured_array(r.state.vertices_float(mat.d0), r.state.levels(), mat.d0,
                                    f"Fig. 7: fractured array, m = 5, a = 4, σ/σ0 = "
-                                   f"{r.series()['sigma'][-1]:.3g}, {r.state.n_leaves} grains")
+                                   f"{r.series['sigma'][-1]:.3g}, {r.state.n_leaves} grains")
             fg.save(f, fd / "fig7", formats, dpi=110)
             written.append("fig7.png")
     a_names = [(a, f"m5_a{a:g}") for a in A_VALUES if f"m5_a{a:g}" in results]

@@ -98,8 +98,8 @@ def _run_task(scene: dict, meta: dict) -> dict:
         row.update(error=f"{type(exc).__name__}: {exc}", wall_time_s=time.perf_counter() - t0)
         return row
     with np.errstate(divide="ignore", invalid="ignore"):  # a NaN D is a table entry, not news
-        s = result.summary()
-    series = result.series()
+        s = result.summary
+    series = result.series
     lam, lo, hi = _compression_index(series["sigma"], series["voids_ratio"])
     row.update({
         "grains": s["grains"], "increments": s["increments"], "sigma": s["sigma"],

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from trisplit.engine.numerics import floor_count
 from trisplit.errors import SceneError, TrisplitError
 from trisplit.model.scene import Scene, load_scene, read_toml
 
@@ -225,7 +226,7 @@ def _axis_values(key: str, spec) -> tuple:
         step = spec["step"]
         if step == 0 or (stop - start) * step < 0:
             raise SweepError(f"{where}.step: expected a non-zero step towards stop, got {step!r}")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        n = floor_count((stop - start) / step) + 1
         if n > 100_000:
             raise SweepError(f"{where}: expected at most 100000 values, got {n}")
         if all(isinstance(spec[k], int) for k in ("start", "stop", "step")):

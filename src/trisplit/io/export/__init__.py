@@ -25,8 +25,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, load_frames, parse_roi, select_roi
-from trisplit.io.export._registry import COLORS, ExportOptions, Format, formats, get_format, register_format
+from trisplit.io.export._load import (
+    CELL_FIELDS,
+    LENGTH_UNIT,
+    Frame,
+    load_frames,
+    parse_roi,
+    select_roi,
+)
+from trisplit.io.export._registry import (
+    COLORS,
+    ExportOptions,
+    Format,
+    formats,
+    get_format,
+    register_format,
+)
 
 __all__ = ["export", "register_format", "formats", "get_format", "ExportOptions", "Format",
            "Frame", "load_frames", "parse_roi", "select_roi", "CELL_FIELDS", "LENGTH_UNIT",

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.errors import RunDirError, TrisplitError
 from trisplit.engine.lattice import leg_length, to_float, vertices
+from trisplit.errors import RunDirError, TrisplitError
 from trisplit.io.files import read_npz
 from trisplit.io.rundir import run_dir_file
 

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from trisplit.io.files import atomic_write
 from trisplit.io.export._colors import face_rgba
 from trisplit.io.export._load import Frame
 from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.files import atomic_write
 
 __all__ = ["PRISM_HEIGHT", "grain_mesh", "grain_outlines", "write_mesh", "write_outline"]
 

@@ -20,9 +20,9 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from trisplit.io.files import atomic_write
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.files import atomic_write
 
 __all__ = ["frame_mesh", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd", "write_frames"]
 
