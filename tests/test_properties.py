@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from trisplit.cli.main import main
-from trisplit.model.scene import _RULES
+from trisplit.model.scene import scene_keys
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -40,7 +40,8 @@ VALID = {
     "breakage": {"rule": ["paper", "weibull", "epstein", "palmer-sanderson", "sammis"],
                  "p": [0.3, 0.9]},
 }
-assert {t: set(k) for t, k in VALID.items()} == {t: set(k) for t, k in _RULES.items()}
+assert {t: set(k) for t, k in VALID.items()} == {t: {k.name for k in ks}
+                                                 for t, ks in scene_keys().items() if t}
 
 # values no key accepts (every numeric range starts at 0 or above)
 INVALID = st.one_of(

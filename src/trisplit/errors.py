@@ -7,8 +7,24 @@ these into exit codes.
 
 from __future__ import annotations
 
+import difflib
+
 __all__ = ["TrisplitError", "SceneError", "DepthLimitError", "CapacityError", "RunDirError",
-           "ExportError"]
+           "ExportError", "did_you_mean"]
+
+
+def did_you_mean(name: str, options) -> str:
+    """`` (did you mean 'x'?)`` for the option closest to ``name``, or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("materal", ["seed", "material"])
+    " (did you mean 'material'?)"
+    >>> did_you_mean("zzz", ["seed"])
+    ''
+    """
+    close = difflib.get_close_matches(name, [str(o) for o in options], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 class TrisplitError(Exception):
@@ -16,7 +32,7 @@ class TrisplitError(Exception):
 
 
 class SceneError(TrisplitError, ValueError):
-    """A scene file, a ``--set`` override or a scene value is invalid."""
+    """A scene file, a ``set`` override or a scene value is invalid."""
 
 
 class DepthLimitError(TrisplitError):

@@ -25,12 +25,30 @@ import numpy as np
 from trisplit.engine.lattice import max_level, scale_exponent
 from trisplit.errors import SceneError
 
-__all__ = ["Specimen", "PATTERNS", "BOUNDARIES", "WALLS"]
+__all__ = ["Specimen", "PATTERNS", "BOUNDARIES", "WALLS", "check_periodic"]
 
 PATTERNS = ("alike", "alternating")
 BOUNDARIES = ("walls", "periodic")
 # Wall bodies are negative ids in contact lists.
 WALLS = {-1: "left", -2: "right", -3: "bottom", -4: "top"}
+
+
+def check_periodic(nx: int, ny: int, boundary: str) -> None:
+    """Refuse a periodic specimen smaller than 3 x 3 (module docstring).
+
+    The one place of this check: :class:`Specimen` and the scene
+    (:func:`trisplit.model.scene.check_scene`) both call it.
+
+    Examples
+    --------
+    >>> check_periodic(2, 3, "walls")
+    >>> check_periodic(2, 3, "periodic")
+    Traceback (most recent call last):
+    ...
+    trisplit.errors.SceneError: specimen.boundary: periodic needs nx >= 3 and ny >= 3, got 2 x 3
+    """
+    if boundary == "periodic" and (nx < 3 or ny < 3):
+        raise SceneError(f"specimen.boundary: periodic needs nx >= 3 and ny >= 3, got {nx} x {ny}")
 
 
 @dataclass(frozen=True)
@@ -60,10 +78,7 @@ class Specimen:
             raise SceneError(
                 f"specimen.boundary: expected one of {list(BOUNDARIES)}, got {self.boundary!r}"
             )
-        if self.periodic and (self.nx < 3 or self.ny < 3):
-            raise SceneError(
-                f"specimen: periodic boundaries need nx >= 3 and ny >= 3, got {self.nx} x {self.ny}"
-            )
+        check_periodic(self.nx, self.ny, self.boundary)
 
     @property
     def periodic(self) -> bool:

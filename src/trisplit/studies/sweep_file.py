@@ -26,22 +26,20 @@ the figures.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
 import math
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from trisplit.engine.numerics import floor_count
-from trisplit.errors import SceneError, TrisplitError
-from trisplit.model.scene import Scene, load_scene, read_toml
+from trisplit.errors import SceneError, TrisplitError, did_you_mean
+from trisplit.model.scene import BUILTIN_SCENES, Scene, find_scene, load_scene, read_toml
 
 __all__ = ["SweepError", "Sweep", "Run", "load_sweep", "COLUMNS"]
 
@@ -102,7 +100,7 @@ class Sweep:
             raise SweepError(f"sweep: expected a table, got {type(data).__name__}")
         for key in data:
             if key not in _TOP_KEYS:
-                raise SweepError(f"{key}: unknown sweep key{_suggest(key, _TOP_KEYS)}; "
+                raise SweepError(f"{key}: unknown sweep key{did_you_mean(key, _TOP_KEYS)}; "
                                  f"expected one of {list(_TOP_KEYS)}")
         scene_ref = data.get("scene", "paper_fig5")
         if not isinstance(scene_ref, str) or not scene_ref:
@@ -180,11 +178,6 @@ class Sweep:
                 "runs": len(self._runs), "columns": self.columns}
 
 
-def _suggest(name, options) -> str:
-    close = difflib.get_close_matches(name, list(options), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
 def _flatten(where: str, table, ranges: bool) -> dict[str, Any]:
     """``{"material": {"a": 4}}`` or ``{"material.a": 4}`` -> ``{"material.a": 4}``."""
     if not isinstance(table, dict):
@@ -256,18 +249,11 @@ def _seeds(spec) -> tuple[tuple[int, ...], str]:
 
 
 def _scene_path(ref: str, root: Path | None) -> Path:
-    candidate = Path(ref)
-    if not candidate.is_absolute() and root is not None:
-        candidate = root / candidate
-    if candidate.exists():
-        return candidate
-    builtin = resources.files("trisplit.model") / "scenes" / f"{ref.removesuffix('.toml')}.toml"
-    if "/" not in ref and builtin.is_file():
-        return Path(str(builtin))
-    names = sorted(p.name.removesuffix(".toml") for p in
-                   (resources.files("trisplit.model") / "scenes").iterdir() if p.name.endswith(".toml"))
-    raise SweepError(f"scene: expected a scene file (relative to the sweep file) or a "
-                     f"built-in scene {names}, got {ref!r}")
+    try:
+        return find_scene(ref, root)
+    except SceneError:
+        raise SweepError(f"scene: expected a scene file (relative to the sweep file) or a "
+                         f"built-in scene {list(BUILTIN_SCENES)}, got {ref!r}") from None
 
 
 def _literal(value) -> str:
