@@ -142,7 +142,7 @@ def test_unreadable_scene_and_unwritable_out(tmp_path, capsys):
     (["--out", "{file}/sub"], "expected a writable directory, got Not a directory"),
     (["--seed", "abc"], "argument --seed: invalid int value: 'abc'"),
     (["--seed", "-2"], "seed: expected an integer >= 0, got -2"),
-    (["--set", "loading"], "--set loading: expected section.key=value, got no '='"),
+    (["--set", "loading"], "--set 'loading': expected section.key=value, got no '='"),
     (["--set", "a.b.c=1"], "expected section.key=value or seed=N"),
     (["--set", "material=5"], "material: expected a table [material], got 5"),
     (["--set", "loading.scheme=fast"], "loading.scheme: expected one of ['paper', 'quenched'], got 'fast'"),

@@ -2,13 +2,39 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 from trisplit.cli._common import ArgumentError, Progress
-from trisplit.errors import TrisplitError
+from trisplit.errors import SceneError, TrisplitError
+from trisplit.model.scene_files import BUILTIN_SCENES
 
 __all__ = ["add_parser"]
+
+_KEYS = "(the scene keys, rendered when --help is shown)"
+
+
+class _KeysHelp(argparse.RawDescriptionHelpFormatter):
+    """Renders the scene key list into the epilog only when help is printed
+    (importing the scene schema costs the numba import)."""
+
+    def add_text(self, text):
+        if text is _KEYS:
+            from trisplit.model.scene_doc import keys_listing
+
+            text = keys_listing()
+        super().add_text(text)
+
+
+def _overrides(items: list[str]) -> dict:
+    """``--set`` items as scene overrides; the library's ``set '...'`` becomes ``--set '...'``."""
+    from trisplit.model.scene import parse_set
+
+    try:
+        return parse_set(items)
+    except SceneError as exc:
+        raise ArgumentError(f"--{exc}") from None
 
 
 def _cmd_run(args) -> int:
@@ -28,7 +54,7 @@ def _cmd_run(args) -> int:
         show = not args.quiet and sys.stderr.isatty()
         result = resume_run(out, (Progress(n_increments(scene), show),))
         return _report(result, out, args.quiet)
-    scene = load_scene(args.scene, args.set, args.seed)
+    scene = load_scene(args.scene, _overrides(args.set), args.seed)
     out = Path(args.out or "trisplit-out")
     if out.exists() and not out.is_dir():
         raise TrisplitError(f"--out {str(out)!r}: expected a directory, got a file")
@@ -57,8 +83,11 @@ def _report(result, out: Path, quiet: bool) -> int:
 
 def add_parser(sub) -> None:
     """Add ``run`` to an argparse subparsers object."""
-    p = sub.add_parser("run", help="run a scene (default: the paper's Fig. 5 case)")
-    p.add_argument("scene", nargs="?", default=None, help="scene TOML file")
+    p = sub.add_parser("run", help="run a scene (default: the paper's Fig. 5 case)",
+                       epilog=_KEYS, formatter_class=_KeysHelp)
+    p.add_argument("scene", nargs="?", default=None,
+                   help=f"scene TOML file, or a built-in scene: {', '.join(BUILTIN_SCENES)} "
+                        f"(default {BUILTIN_SCENES[0]}); a file wins over a built-in name")
     p.add_argument("--out", default=None, help="run directory (default ./trisplit-out)")
     p.add_argument("--seed", type=int, default=None, help="override the scene's seed")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",

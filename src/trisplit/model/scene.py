@@ -56,7 +56,7 @@ from trisplit.model.scene_files import (
 
 __all__ = ["Scene", "SpecimenKeys", "MaterialKeys", "LoadingKeys", "BreakageKeys", "OutputKeys",
            "SECTIONS", "SEED", "load_scene", "default_scene_path", "find_scene", "parse_set",
-           "read_toml", "min_size_level", "check_scene", "scene_keys", "BUILTIN_SCENES"]
+           "read_toml", "min_size_level", "check_scene", "CROSS_CHECKS", "scene_keys", "BUILTIN_SCENES"]
 
 
 def _rule_names() -> tuple:
@@ -65,7 +65,7 @@ def _rule_names() -> tuple:
 
 @dataclass(frozen=True)
 class SpecimenKeys:
-    """``[specimen]``: the initial array of Fig. 1 (:mod:`trisplit.engine.specimen`)."""
+    """``[specimen]``: The initial array of Fig. 1 (trisplit.engine.specimen)."""
 
     nx: int = key(5, lo=1, unit="squares", meaning="squares across the initial array")
     ny: int = key(5, lo=1, unit="squares", meaning="squares up the initial array")
@@ -78,7 +78,7 @@ class SpecimenKeys:
 
 @dataclass(frozen=True)
 class MaterialKeys:
-    """``[material]``: the grains' strength and the specimen's state."""
+    """``[material]``: The grains' strength and the specimen's state."""
 
     m: float = key(5.0, lo=0, lo_open=True, meaning="Weibull modulus, eq. (5)")
     a: float = key(5.0, lo=0, meaning="coordination exponent a = alpha m, eqs. (13)-(14)")
@@ -99,7 +99,7 @@ class MaterialKeys:
 
 @dataclass(frozen=True)
 class LoadingKeys:
-    """``[loading]``: the stress programme of section 3 and when it stops."""
+    """``[loading]``: The stress programme of section 3 and when it stops."""
 
     start_survival: float = key(0.98, lo=0, hi=1, lo_open=True, hi_open=True,
                                 meaning="survival of a full-size grain at the start stress, "
@@ -146,7 +146,7 @@ class LoadingKeys:
 
 @dataclass(frozen=True)
 class BreakageKeys:
-    """``[breakage]``: which comminution model splits the grains (:mod:`trisplit.engine.rules`)."""
+    """``[breakage]``: Which comminution model splits the grains (docs/rules.md)."""
 
     rule: str = key("paper", choices=_rule_names,
                     meaning="breakage rule, docs/rules.md (rules added with "
@@ -158,7 +158,7 @@ class BreakageKeys:
 
 @dataclass(frozen=True)
 class OutputKeys:
-    """``[output]``: what a run keeps."""
+    """``[output]``: What a run keeps."""
 
     snapshot_every: int = key(35, lo=1, unit="increments",
                               meaning="increments between size-distribution snapshots")
@@ -199,8 +199,24 @@ def min_size_level(min_size: float) -> int:
     return max(k, 0)
 
 
+# What check_scene refuses, in words (docs/scene.md); keep in step with it.
+CROSS_CHECKS = (
+    "`specimen.boundary = \"periodic\"` needs `nx >= 3` and `ny >= 3`.",
+    "Rules that choose their grains themselves (`epstein`, `palmer-sanderson`, `sammis`) "
+    "need `loading.scheme = \"paper\"`.",
+    "Stress-free rules (`epstein`, `palmer-sanderson`) need `loading.max_grains` or "
+    "`loading.max_increments`.",
+    "`loading.max_level` is at most the exact lattice depth of the specimen "
+    "(113 for 5 x 5).",
+    "`mu = 2/9 M (1 + 2 K0) < 1` (the work equation, eq. 20).",
+    "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
+    "recorded in the run's scene.toml.",
+)
+
+
 def check_scene(scene: Scene) -> None:
-    """The checks that involve several keys; a :class:`SceneError` names them."""
+    """The checks that involve several keys (:data:`CROSS_CHECKS`); a
+    :class:`SceneError` names the keys."""
     sp, lo = scene.specimen, scene.loading
     check_periodic(sp.nx, sp.ny, sp.boundary)
     rule = scene.breakage.rule

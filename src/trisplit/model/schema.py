@@ -60,6 +60,9 @@ class Key:
             return None
         return list(self.choices() if callable(self.choices) else self.choices)
 
+    def _bound(self, v: float) -> str:
+        return str(int(v)) if self.kind is int else f"{v:g}"
+
     def describe(self) -> str:
         """What the key accepts, as an error message says it (``an integer >= 1``)."""
         if self.kind is bool:
@@ -69,9 +72,9 @@ class Key:
         text = "an integer" if self.kind is int else "a number"
         parts = []
         if self.lo > -_INF:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+            parts.append(f"{'>' if self.lo_open else '>='} {self._bound(self.lo)}")
         if self.hi < _INF:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+            parts.append(f"{'<' if self.hi_open else '<='} {self._bound(self.hi)}")
         text += (" " + " and ".join(parts)) if parts else ""
         return text + (" (or absent)" if self.optional else "")
 
