@@ -263,9 +263,7 @@ class Scene:
             if k not in known:
                 raise SceneError(f"{k}: unknown scene key{did_you_mean(k, known)}; "
                                  f"expected one of {sorted(known)}")
-        seed = data.get("seed", 1)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise SceneError(f"seed: expected an integer >= 0, got {seed!r}")
+        seed = check("seed", data.get("seed", SEED.default), SEED)
         parts = {}
         for table, klass in SECTIONS.items():
             given = data.get(table, {})
