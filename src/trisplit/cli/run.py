@@ -16,8 +16,10 @@ _KEYS = "(the scene keys, rendered when --help is shown)"
 
 
 class _KeysHelp(argparse.RawDescriptionHelpFormatter):
-    """Renders the scene key list into the epilog only when help is printed
-    (importing the scene schema costs the numba import)."""
+    """Render the scene key list into the epilog only when help is printed.
+
+    Importing the scene schema costs the numba import.
+    """
 
     def add_text(self, text):
         if text is _KEYS:
@@ -64,7 +66,8 @@ def _cmd_run(args) -> int:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, got {exc.strerror}") from None
+        raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, "
+                            f"got {exc.strerror}") from None
     show = not args.quiet and sys.stderr.isatty()
     result = run_scene(scene, out, (Progress(n_increments(scene), show),))
     return _report(result, out, args.quiet)

@@ -1,13 +1,13 @@
-"""The initial array of paper Fig. 1: ``nx`` x ``ny`` squares cut by a diagonal.
+r"""The initial array of paper Fig. 1: ``nx`` x ``ny`` squares cut by a diagonal.
 
 Square ``(i, j)`` (column ``i``, row ``j``) spans ``[i, i+1] x [j, j+1]`` in
 units of ``d0``, i.e. ``2**S`` lattice units per side. Its two triangles are
 grains ``2*(j*nx + i)`` (below the diagonal) and ``2*(j*nx + i) + 1``
 (above it). The diagonal of each square is ``+1`` (``/``, lower-left to
-upper-right) or ``-1`` (``\\``) according to the pattern:
+upper-right) or ``-1`` (``\``) according to the pattern:
 
 * ``"alike"``: every diagonal ``/`` (the default);
-* ``"alternating"``: ``/`` and ``\\`` in a checkerboard.
+* ``"alternating"``: ``/`` and ``\`` in a checkerboard.
 
 The boundary is either ``"walls"`` (left, right, bottom and top are four
 contact bodies) or ``"periodic"`` (no walls; the specimen tiles the plane).
@@ -82,10 +82,12 @@ class Specimen:
 
     @property
     def periodic(self) -> bool:
+        """Whether the specimen tiles the plane (no walls)."""
         return self.boundary == "periodic"
 
     @property
     def n_grains(self) -> int:
+        """Initial grains: two triangles per square."""
         return 2 * self.nx * self.ny
 
     @property
@@ -95,6 +97,7 @@ class Specimen:
 
     @property
     def max_level(self) -> int:
+        """Deepest level the exact lattice holds (:func:`trisplit.engine.lattice.max_level`)."""
         return max_level(self.S)
 
     def diagonals(self) -> np.ndarray:

@@ -45,7 +45,6 @@ from trisplit.engine.loading import SCHEMES
 from trisplit.engine.numerics import floor_count
 from trisplit.engine.specimen import BOUNDARIES, PATTERNS, check_periodic
 from trisplit.errors import SceneError, did_you_mean
-from trisplit.model.schema import Key, check, key, keys_of
 from trisplit.model.scene_files import (
     BUILTIN_SCENES,
     default_scene_path,
@@ -53,6 +52,7 @@ from trisplit.model.scene_files import (
     parse_set,
     read_toml,
 )
+from trisplit.model.schema import Key, check, key, keys_of
 
 __all__ = ["Scene", "SpecimenKeys", "MaterialKeys", "LoadingKeys", "BreakageKeys", "OutputKeys",
            "SECTIONS", "SEED", "load_scene", "default_scene_path", "find_scene", "parse_set",
@@ -127,8 +127,9 @@ class LoadingKeys:
 
     @property
     def comminution_level(self) -> int | None:
-        """The level at which grains stop splitting, from ``max_level`` and
-        ``min_size`` (the stricter of the two); ``None`` if neither is set.
+        """The level at which grains stop splitting (``None`` if unlimited).
+
+        It comes from ``max_level`` and ``min_size``, the stricter of the two.
 
         ``min_size`` (in units of ``d0``) maps to the level of the smallest
         size ``d_k = 2**(-k/2)`` that is still ``>= min_size``.
@@ -215,8 +216,10 @@ CROSS_CHECKS = (
 
 
 def check_scene(scene: Scene) -> None:
-    """The checks that involve several keys (:data:`CROSS_CHECKS`); a
-    :class:`SceneError` names the keys."""
+    """Check what involves several keys (:data:`CROSS_CHECKS`).
+
+    A failure raises a :class:`SceneError` naming the keys.
+    """
     sp, lo = scene.specimen, scene.loading
     check_periodic(sp.nx, sp.ny, sp.boundary)
     rule = scene.breakage.rule
@@ -256,6 +259,7 @@ class Scene:
 
     @classmethod
     def from_dict(cls, data: dict, name: str = "scene") -> Scene:
+        """Validate a dict of TOML values (every key checked against its declaration)."""
         if not isinstance(data, dict):
             raise SceneError(f"scene: expected a table of sections, got {type(data).__name__}")
         known = {"seed", *SECTIONS}

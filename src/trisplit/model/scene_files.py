@@ -48,8 +48,10 @@ def default_scene_path() -> Path:
 
 
 def find_scene(source: str | Path | None = None, root: Path | None = None) -> Path:
-    """The scene file ``source`` names: a path (relative to ``root`` if given), or a
-    built-in scene name with or without ``.toml``; ``None`` is ``paper_fig5``.
+    """The scene file ``source`` names.
+
+    ``source`` is a path (relative to ``root`` if given), or a built-in scene
+    name with or without ``.toml``; ``None`` is ``paper_fig5``.
 
     A file wins over a built-in name of the same spelling. Anything else raises
     a :class:`SceneError` listing the built-in names.

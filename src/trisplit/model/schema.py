@@ -26,8 +26,9 @@ import dataclasses
 import math
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from trisplit.errors import SceneError
 
@@ -39,8 +40,10 @@ _META = "trisplit.key"
 
 @dataclass(frozen=True)
 class Key:
-    """One scene key as declared (see :func:`key`); ``kind`` is ``int``, ``float``,
-    ``str`` or ``bool``."""
+    """One scene key as declared (see :func:`key`).
+
+    ``kind`` is ``int``, ``float``, ``str`` or ``bool``.
+    """
 
     name: str
     kind: type
@@ -121,8 +124,11 @@ def _kind(hint) -> tuple[type, bool]:
 
 
 def check(where: str, value, k: Key):
-    """``value`` for key ``k`` (floats for number keys), or a :class:`SceneError`
-    naming ``where``, what was expected and what was given."""
+    """Return ``value`` checked against ``k`` (a float for a number key).
+
+    A bad value raises a :class:`SceneError` naming ``where``, what was expected
+    and what was given.
+    """
     if k.kind is str:
         allowed = k.allowed()
         if not isinstance(value, str) or value not in allowed:

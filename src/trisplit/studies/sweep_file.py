@@ -96,6 +96,7 @@ class Sweep:
 
     @classmethod
     def from_dict(cls, data: dict, name: str = "sweep", root: Path | None = None) -> Sweep:
+        """Validate a sweep table; ``root`` is where relative scene paths start."""
         if not isinstance(data, dict):
             raise SweepError(f"sweep: expected a table, got {type(data).__name__}")
         for key in data:
@@ -160,6 +161,7 @@ class Sweep:
 
     @property
     def base_name(self) -> str:
+        """The base scene's name (its file stem)."""
         return Path(self.scene_ref).stem
 
     def runs(self) -> list[Run]:
@@ -168,9 +170,11 @@ class Sweep:
 
     @property
     def columns(self) -> list[str]:
+        """Columns of the sweep table."""
         return ["run_id", *self.axes, "seed", *COLUMNS]
 
     def manifest(self) -> dict:
+        """What the sweep directory's manifest records."""
         return {"sweep": self.name, "description": self.description, "scene": self.scene_ref,
                 "base_scene": self.base, "set": self.overrides,
                 "axes": {k: list(v) for k, v in self.axes.items()},
