@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from trisplit.analysis.measures import sizes
+from trisplit.analysis.theory import fractal_dimension_from_p as palmer_sanderson_dimension
 from trisplit.cli.main import main
-from trisplit.engine.rules import RULES, palmer_sanderson_dimension
+from trisplit.engine.rules import RULES
 from trisplit.studies.compare import (
     FIGURE,
     TABLE,

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from trisplit.analysis.measures import sizes
+from trisplit.analysis.theory import fractal_dimension_from_p as palmer_sanderson_dimension
 from trisplit.cli.main import main
 from trisplit.engine.rules import (
     RULES,
@@ -20,7 +21,6 @@ from trisplit.engine.rules import (
     WeibullRule,
     epstein_levels,
     make_rule,
-    palmer_sanderson_dimension,
 )
 from trisplit.errors import SceneError
 from trisplit.io.validate.geometry import check_state

@@ -69,7 +69,10 @@ def _out(x):
 
 
 def fractal_dimension_from_p(p, n: float = 2.0, w: float = 2.0):
-    """Eq. (29): ``D = w (1 + ln p / ln n)``.
+    """Eq. (29): ``D = w (1 + ln p / ln n)``, the Palmer-Sanderson dimension.
+
+    The package's one definition of eq. (29): the palmer-sanderson rule's
+    expected ``D`` (:mod:`trisplit.studies.compare`) comes from here.
 
     Parameters
     ----------
@@ -339,9 +342,10 @@ def uniformity_limit(D, low: float = 10.0, high: float = 60.0):
 
 
 def watershed_a(size_ratio: float = 2.0, C: int = 3) -> float:
-    """Eq. (49): the ``a`` at which a grain of coordination ``C + 1`` and its
-    neighbour of size ``1/size_ratio`` and coordination ``C`` are equally
-    likely to split: ``a = 2 ln(size_ratio) / ln((C-1)/(C-2))``.
+    """Eq. (49): the ``a`` at which a grain and its finer neighbour are equally likely to split.
+
+    The grain has coordination ``C + 1``, its neighbour size ``1/size_ratio``
+    of it and coordination ``C``: ``a = 2 ln(size_ratio) / ln((C-1)/(C-2))``.
 
     The paper's case (``d`` against ``d/2``, ``C = 3``) gives ``a = 2``.
     One GRANALOGY split shrinks a grain by ``sqrt 2``, for which the same

@@ -91,16 +91,17 @@ _LN2 = float(np.log(2.0))
 
 
 def palmer_sanderson_dimension(p, n: float = 2.0, w: float = 2.0):
-    """Eq. (29): ``D = w (1 + ln p / ln n)``.
+    """Deprecated alias of :func:`trisplit.analysis.theory.fractal_dimension_from_p` (eq. 29).
 
-    Examples
-    --------
-    >>> round(float(palmer_sanderson_dimension(0.75)), 4)  # n = 2, w = 2 (this lattice)
-    1.1699
-    >>> round(float(palmer_sanderson_dimension(0.75, n=8, w=3)), 4)  # cubes into 8
-    2.585
+    The import is lazy because analysis lies downstream of the engine.
     """
-    return w * (1.0 + np.log(p) / np.log(n))
+    import warnings
+
+    from trisplit.analysis.theory import fractal_dimension_from_p
+
+    warnings.warn("trisplit.engine.rules.palmer_sanderson_dimension is deprecated; use "
+                  "trisplit.analysis.theory.fractal_dimension_from_p", DeprecationWarning, stacklevel=2)
+    return fractal_dimension_from_p(p, n, w)
 
 
 def epstein_levels(g: int, p: float, weight: str = "mass") -> np.ndarray:

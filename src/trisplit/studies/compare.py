@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis import measures as analysis
-from trisplit.engine.rules import RULE_SOURCES, RULES, palmer_sanderson_dimension
+from trisplit.analysis.theory import fractal_dimension_from_p
+from trisplit.engine.rules import RULE_SOURCES, RULES
 from trisplit.io.files import atomic_write
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
@@ -168,7 +169,7 @@ class RuleRuns:
         return np.mean([np.pad(c, (0, n - c.size)) for c in self.counts], axis=0)
 
     def theory(self) -> str:
-        return _THEORY.get(self.rule, "").format(ps=float(palmer_sanderson_dimension(self.params.get("p", 1.0))))
+        return _THEORY.get(self.rule, "").format(ps=fractal_dimension_from_p(self.params.get("p", 1.0)))
 
 
 def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 3),
