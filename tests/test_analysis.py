@@ -99,3 +99,70 @@ def test_run_writes_distributions_and_fits(tmp_path):
     assert [f["snapshot"] for f in fits] == [r["snapshot"] for r in levels]
     fit = analysis.fractal_dimension(counts)
     assert float(fits[-1]["D"]) == pytest.approx(fit.D) and float(fits[-1]["A"]) == pytest.approx(fit.A)
+
+
+# -- one definition per quantity: the single definitions give what the duplicates gave ------
+
+
+def _old_fractal_from_populated(counts):
+    """The sweep table's former ``D_pop`` (studies/sweep.py before issue 11), kept as an oracle."""
+    counts = np.asarray(counts, dtype=np.float64)
+    if not counts.any():
+        return float("nan")
+    return analysis.fractal_dimension(counts, first=int(np.flatnonzero(counts)[0])).D
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_skip_empty_is_the_former_populated_fit(seed):
+    rng = np.random.default_rng(seed)
+    counts = np.round(10 * 2 ** (rng.uniform(0.5, 0.9) * np.arange(14))).astype(int)
+    counts[: rng.integers(0, 5)] = 0  # 0-4 empty coarse levels
+    counts[-1] = rng.integers(0, 3)
+    new = analysis.fractal_dimension(counts, skip_empty=True).D
+    old = _old_fractal_from_populated(counts)
+    assert new == old or (np.isnan(new) and np.isnan(old))
+    if counts[0] > 0:  # with full-size grains left it is the summary's D
+        assert new == analysis.fractal_dimension(counts).D
+
+
+def test_t95_is_the_former_tables_and_scipy():
+    from trisplit.analysis.stats import T95_TABLE, t95
+
+    scipy_t = pytest.importorskip("scipy.stats").t
+    # the former seed_stats table (df 1-30) is kept value for value
+    assert [t95(df + 1) for df in range(1, 31)] == list(T95_TABLE)
+    assert T95_TABLE[:3] == (12.706, 4.303, 3.182) and T95_TABLE[-1] == 2.042
+    # the former plots/sweep.py quantile (scipy) to the table's 3 decimals, and beyond df = 30
+    # (where seed_stats used 1.96) to 1e-5
+    for n in range(2, 32):
+        assert t95(n) == pytest.approx(scipy_t.ppf(0.975, n - 1), abs=5e-4)
+    for n in (32, 40, 64, 100, 1000):
+        assert t95(n) == pytest.approx(scipy_t.ppf(0.975, n - 1), abs=1e-5)
+    assert round(t95(64), 3) == 1.998 and np.isnan(t95(1))
+
+
+def test_group_stats_interval_is_seed_stats():
+    from trisplit.plots.sweep import group_stats
+
+    vals = [1.40, 1.43, 1.38, 1.45, 1.41]
+    rows = [{"a": "4", "D": repr(v), "error": ""} for v in vals]
+    mean, half, n = group_stats(rows, ("a",), "D")[(4.0,)]
+    st = analysis.seed_stats(vals)
+    assert (mean, half, n) == (st.mean, st.ci95, 5)
+    assert half == pytest.approx(2.776 * np.std(vals, ddof=1) / np.sqrt(5), rel=1e-12)
+
+
+def test_lambda_of_summary_and_sweep_is_one_fit_over_sigma_ge_1():
+    from trisplit.model.run import simulate
+    from trisplit.model.scene import load_scene
+
+    r = simulate(load_scene().replace(material={"a": 4.0}))
+    sig, e = r.series["sigma"], r.series["voids_ratio"]
+    fit = analysis.compression_fit(sig, e)
+    assert fit.Lambda == r.summary["compression_index"]
+    assert fit.ln_sigma_from == np.log(sig[sig >= 1.0][0]) and fit.ln_sigma_to == np.log(sig[-1])
+    # the sweep table's former value (last half of the increments) on this scene was 0.0829;
+    # the one definition gives the summary's 0.0815 (docs/sweeps.md)
+    half = sig.size // 2
+    former = -np.polyfit(np.log(sig[half:]), e[half:], 1)[0]
+    assert round(former, 4) == 0.0829 and round(fit.Lambda, 4) == 0.0815

@@ -18,7 +18,6 @@ from trisplit.studies.sweep import (
     COLUMNS,
     Sweep,
     SweepError,
-    _compression_index,
     load_sweep,
     read_table,
     run_sweep,
@@ -70,7 +69,8 @@ def _assert_row_is_the_single_run(row):
     assert int(row["increments"]) == s["increments"]
     assert row["stop_reason"] == s["stop_reason"]
     for col, key in (("D", "fractal_dimension"), ("A", "fractal_intercept"),
-                     ("e", "voids_ratio"), ("U", "uniformity"), ("sigma", "sigma")):
+                     ("e", "voids_ratio"), ("U", "uniformity"), ("sigma", "sigma"),
+                     ("Lambda", "compression_index")):
         assert float(row[col]) == s[key] or (math.isnan(float(row[col])) and math.isnan(s[key]))
 
 
@@ -120,13 +120,16 @@ def test_bad_sweep_files_name_the_key(data, words):
         assert w in str(err.value)
 
 
-def test_compression_index_of_a_straight_line():
+def test_lambda_columns_are_the_summary_fit_and_its_range():
+    from trisplit.analysis.compression import compression_fit
+
     sigma = 0.5 * 1.01 ** np.arange(100)
     e = 0.7 - 0.08 * np.log(sigma)
-    lam, lo, hi = _compression_index(sigma, e)
+    lam, lo, hi = compression_fit(sigma, e)
     assert lam == pytest.approx(0.08, rel=1e-12)
-    assert lo == pytest.approx(np.log(sigma[50])) and hi == pytest.approx(np.log(sigma[-1]))
-    assert math.isnan(_compression_index(sigma[:4], e[:4])[0])
+    # sigma/sigma0 >= 1 starts at 0.5 * 1.01**70 (the summary's range), not at the last half
+    assert lo == pytest.approx(np.log(sigma[70])) and hi == pytest.approx(np.log(sigma[-1]))
+    assert math.isnan(compression_fit(sigma[:70], e[:70])[0])
 
 
 def test_a_scene_path_relative_to_the_sweep_file(tmp_path):

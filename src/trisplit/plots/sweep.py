@@ -1,7 +1,8 @@
 """The standard pictures of a sweep's results table (matplotlib, Agg).
 
 * ``D_vs_a.png``: mean fractal dimension against ``a`` for each ``m``, with
-  a 95 % confidence band of the mean (Student t over the seeds), the
+  a 95 % confidence band of the mean (Student t over the seeds,
+  :func:`trisplit.analysis.stats.t95`), the
   paper's two points (D = 1.36 at a = 5, D = 1.45 at a = 4, m = 5) and
   the D = 2 line of section 5;
 * ``Lambda_vs_m.png``: mean compression index against ``m`` for each
@@ -15,12 +16,15 @@ level; equal to ``D`` while full-size grains survive). Rows with an
 
 from __future__ import annotations
 
+import io
 import math
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
+from trisplit.analysis.stats import seed_stats
+from trisplit.io.files import atomic_write
 from trisplit.studies.sweep import read_table
 from trisplit.studies.sweep_file import SweepError
 
@@ -28,21 +32,6 @@ __all__ = ["group_stats", "plot_sweep", "PAPER_POINTS"]
 
 PAPER_POINTS = ((5.0, 1.36), (4.0, 1.45))  # (a, D) at m = 5, section 4
 _A, _M = "material.a", "material.m"
-
-
-def _t95(n: int) -> float:
-    """Two-sided 95 % Student t quantile for ``n - 1`` degrees of freedom."""
-    if n < 2:
-        return float("nan")
-    try:
-        from scipy.stats import t
-        return float(t.ppf(0.975, n - 1))
-    except ImportError:
-        table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365,
-                 8: 2.306, 9: 2.262, 10: 2.228, 11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145,
-                 15: 2.131, 20: 2.086, 25: 2.060, 30: 2.042}
-        df = n - 1
-        return table.get(df, table[max(k for k in table if k <= df)] if df < 30 else 1.96)
 
 
 def group_stats(rows: list[dict], keys: tuple[str, ...], value: str) -> dict:
@@ -68,10 +57,17 @@ def group_stats(rows: list[dict], keys: tuple[str, ...], value: str) -> dict:
             groups[k].append(v)
     out = {}
     for k, vals in sorted(groups.items()):
-        arr = np.asarray(vals)
-        half = _t95(arr.size) * arr.std(ddof=1) / math.sqrt(arr.size) if arr.size > 1 else float("nan")
-        out[k] = (float(arr.mean()), float(half), int(arr.size))
+        st = seed_stats(vals)
+        out[k] = (st.mean, st.ci95, st.n)
     return out
+
+
+def _save(fig, path: Path, plt) -> None:
+    """Write ``fig`` as PNG atomically (no half-written picture on a crash)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())
 
 
 def _dcol(rows) -> str:
@@ -99,8 +95,7 @@ def _d_vs_a(rows, path, plt, has_m):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, plt)
 
 
 def _lambda_vs_m(rows, path, plt, has_a):
@@ -119,8 +114,7 @@ def _lambda_vs_m(rows, path, plt, has_a):
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, plt)
 
 
 def _d_map(rows, path, plt):
@@ -143,21 +137,29 @@ def _d_map(rows, path, plt):
     ax.set_ylabel("m")
     fig.colorbar(im, ax=ax, label="mean D")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path, plt)
 
 
 def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str, str]:
-    """Draw the standard pictures of ``directory/results.csv`` into ``out``
-    (default: ``directory``).
+    """Draw the standard pictures of ``directory/results.csv``.
 
-    Returns ``{file name: "written" or the reason it was skipped}``.
+    Parameters
+    ----------
+    directory : str or Path
+        A sweep's output directory (or its ``results.csv``).
+    out : str or Path, optional
+        Where to write the pictures (default: next to the table).
+
+    Returns
+    -------
+    dict
+        ``{file name: "written" or the reason it was skipped}``.
     """
     directory = Path(directory)
     table = directory / "results.csv" if directory.is_dir() else directory
     rows = read_table(table)
     if not rows:
-        raise SweepError(f"--plot {str(directory)!r}: expected a sweep directory with a "
+        raise SweepError(f"directory {str(directory)!r}: expected a sweep directory with a "
                          f"results.csv holding rows, got none")
     out = Path(out) if out is not None else table.parent
     out.mkdir(parents=True, exist_ok=True)

@@ -17,12 +17,14 @@ loses only the runs it held; Dask reschedules them (and a run that kills
 
 Columns: ``run_id``, one per axis (the resolved scene value), ``seed``,
 ``grains``, ``increments``, ``sigma``, ``stop_reason``, ``D``, ``A``,
-``D_levels``, ``D_r2`` (eq. 25 fit, :func:`trisplit.analysis.measures.fractal_dimension`,
-exactly as in the run's ``summary.json``), ``D_pop`` (the same fit started at
-the coarsest populated level: defined after every full-size grain has broken),
-``Lambda``, ``Lambda_lnsigma_from``, ``Lambda_lnsigma_to`` (compression index
-``-de/d ln sigma`` by least squares over the last half of the increments,
-that is the upper half of the run's ``ln sigma`` range), ``e`` (final voids
+``D_levels``, ``D_r2`` (eq. 25 fit, :func:`trisplit.analysis.fractal.fractal_dimension`,
+exactly as in the run's ``summary.json``), ``D_pop`` (the same fit with
+``skip_empty=True``, started at the coarsest populated level: defined after
+every full-size grain has broken), ``Lambda``, ``Lambda_lnsigma_from``,
+``Lambda_lnsigma_to`` (compression index ``-de/d ln sigma`` and the
+``ln sigma`` range it is fitted over, :func:`trisplit.analysis.compression.compression_fit`:
+over ``sigma/sigma0 >= 1``, exactly the run's ``summary.json``
+``compression_index``), ``e`` (final voids
 ratio), ``U`` (final uniformity), ``wall_time_s``, ``set`` and ``error``
 (a run the model refuses, e.g. a depth-limit error, is kept as a row with the
 message and no figures: it would fail again).
@@ -33,13 +35,12 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import time
+from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -53,36 +54,6 @@ __all__ = ["SweepError", "Sweep", "Run", "SweepResult", "load_sweep", "run_sweep
            "connect", "read_table", "COLUMNS"]
 
 _FLUSH_SECONDS = 1.0
-
-
-def _compression_index(sigma: np.ndarray, e: np.ndarray, fraction: float = 0.5):
-    """``Lambda = -de / d ln(sigma)`` over the last ``fraction`` of the increments.
-
-    Returns ``(Lambda, ln_sigma_from, ln_sigma_to)``; NaNs with fewer than 3 points.
-    Stress grows geometrically (eq. 23), so the last half of the increments is
-    the upper half of the ``ln sigma`` range.
-    """
-    sigma = np.asarray(sigma, dtype=np.float64)
-    n = sigma.size
-    first = n - max(int(math.ceil(fraction * n)), 0)
-    if n - first < 3:
-        return float("nan"), float("nan"), float("nan")
-    x = np.log(sigma[first:])
-    slope = np.polyfit(x, np.asarray(e, dtype=np.float64)[first:], 1)[0]
-    return float(-slope), float(x[0]), float(x[-1])
-
-
-def _fractal_from_populated(counts) -> float:
-    """Eq. (25) fitted from the coarsest *populated* level.
-
-    The summary's fit starts at level 0; once every full-size grain has broken
-    (small ``a``) ``N(L >= d0) = 0`` and that fit is NaN. This one starts at the
-    first level holding grains, so it equals ``D`` whenever level 0 is populated.
-    """
-    counts = np.asarray(counts, dtype=np.float64)
-    if not counts.any():
-        return float("nan")
-    return analysis.fractal_dimension(counts, first=int(np.flatnonzero(counts)[0])).D
 
 
 def _run_task(scene: dict, meta: dict) -> dict:
@@ -100,12 +71,12 @@ def _run_task(scene: dict, meta: dict) -> dict:
     with np.errstate(divide="ignore", invalid="ignore"):  # a NaN D is a table entry, not news
         s = result.summary
     series = result.series
-    lam, lo, hi = _compression_index(series["sigma"], series["voids_ratio"])
+    lam, lo, hi = analysis.compression_fit(series["sigma"], series["voids_ratio"])
     row.update({
         "grains": s["grains"], "increments": s["increments"], "sigma": s["sigma"],
         "stop_reason": s["stop_reason"], "D": s["fractal_dimension"],
         "A": s["fractal_intercept"], "D_levels": "{}-{}".format(*s["fractal_levels"]),
-        "D_r2": s["fractal_r2"], "D_pop": _fractal_from_populated(s["level_counts"]),
+        "D_r2": s["fractal_r2"], "D_pop": analysis.fractal_dimension(s["level_counts"], skip_empty=True).D,
         "Lambda": lam, "Lambda_lnsigma_from": lo,
         "Lambda_lnsigma_to": hi, "e": s["voids_ratio"], "U": s["uniformity"],
         "wall_time_s": round(result.wall_time, 4), "error": "",
@@ -141,7 +112,7 @@ class _Table:
         existing = read_table(self.csv)
         if existing and list(existing[0]) != columns:
             raise SweepError(f"{self.csv}: expected columns {columns}, got {list(existing[0])}; "
-                             f"this directory holds a different sweep (use another --out)")
+                             f"this directory holds a different sweep (pass another out directory)")
         for row in existing:
             self.rows[row["run_id"]] = row
 
@@ -182,7 +153,9 @@ def _write_parquet(csv_path: Path) -> Path | None:
 
 @contextmanager
 def connect(address: str | None = None, n_workers: int | None = None):
-    """A Dask client: to ``address``, to dask's ``scheduler-address`` config
+    """A Dask client, as a context manager.
+
+    To ``address``, to dask's ``scheduler-address`` config
     (``DASK_SCHEDULER_ADDRESS``), or else to a local cluster started here with
     one single-threaded worker process per core (``n_workers``).
 
@@ -196,7 +169,7 @@ def connect(address: str | None = None, n_workers: int | None = None):
         try:
             client = Client(address)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise SweepError(f"--scheduler {address}: expected a reachable Dask scheduler, "
+            raise SweepError(f"address {address!r}: expected a reachable Dask scheduler, "
                              f"got {type(exc).__name__}: {exc}") from None
         try:
             yield client
@@ -247,7 +220,7 @@ def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = 
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise SweepError(f"--out {str(out)!r}: expected a directory, got a file")
+        raise SweepError(f"out {str(out)!r}: expected a directory, got a file")
     out.mkdir(parents=True, exist_ok=True)
     manifest = sweep.manifest()
     old = out / "sweep.json"
@@ -255,7 +228,7 @@ def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = 
         previous = json.loads(old.read_text())
         if previous.get("base_scene") != manifest["base_scene"]:
             raise SweepError(f"{old}: expected the base scene of this sweep, got a different "
-                             f"one (use another --out)")
+                             f"one (pass another out directory)")
     runs = sweep.runs()
     table = _Table(out, sweep.columns, {r.run_id: r.index for r in runs})
     write_json(old, manifest)
