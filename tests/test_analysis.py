@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-from helpers import SPECIMENS, crushed
 
+from helpers import SPECIMENS, crushed
 from trisplit.analysis import measures as analysis
 from trisplit.model.scene import MaterialKeys
 

@@ -114,7 +114,10 @@ def test_eq47_48_toughness_scaling():
     assert th.toughness_exponent(1.36, 5.0) == pytest.approx(1 - 5 * 0.36 / 4)  # 0.55
     # eq. (47) from eq. (44) with sigma0 ~ sqrt(Gamma): doubling Gamma
     D, m = 1.5, 6.0
-    lam = lambda g: th.lambda_eq44(D, m, g, 50e6 * math.sqrt(g / 50.0), 0.5e-3, 0.5)
+
+    def lam(g):
+        return th.lambda_eq44(D, m, g, 50e6 * math.sqrt(g / 50.0), 0.5e-3, 0.5)
+
     assert math.log(lam(100.0) / lam(50.0)) / LN2 == pytest.approx(th.toughness_exponent(D, m))
 
 
