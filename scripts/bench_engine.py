@@ -60,7 +60,8 @@ v = s.vertices_float()
 t = time.perf_counter(); ref = shapely_contacts(v, 5, 5); t_tree = time.perf_counter() - t
 index = np.full(s.n_nodes, -1); index[s.leaf_ids()] = np.arange(s.n_leaves)
 body = pairs[:, 2]
-mine = np.unique(np.stack([index[pairs[:, 0]], np.where(body >= 0, index[np.maximum(body, 0)], body)], 1), axis=0)
+other = np.where(body >= 0, index[np.maximum(body, 0)], body)
+mine = np.unique(np.stack([index[pairs[:, 0]], other], 1), axis=0)
 agree = mine.shape == ref.shape and bool((mine == ref).all())
 print(json.dumps({"grains": s.n_leaves, "walk": t_walk, "strtree": t_tree,
                   "pairs": int(mine.shape[0]), "agree": agree}))

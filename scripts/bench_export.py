@@ -49,7 +49,8 @@ def main() -> None:
         grains = json.loads((run / "summary.json").read_text())["grains"]
         for fmt in args.formats.split(","):
             t0 = time.perf_counter()
-            paths = export(run, fmt, at="last", out=workdir / f"out_{n}" / f"g.{formats()[fmt].extensions[0][1:]}")
+            target = workdir / f"out_{n}" / f"g.{formats()[fmt].extensions[0][1:]}"
+            paths = export(run, fmt, at="last", out=target)
             dt = time.perf_counter() - t0
             rows.append((fmt, grains, dt, _mb(paths)))
             print(f"{fmt:<16}{grains:>10}{dt:>10.2f}{rows[-1][3]:>10.2f}", flush=True)
