@@ -9,15 +9,17 @@ from trisplit.analysis import measures as analysis
 from trisplit.cli.main import main
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
+from trisplit.studies import cases
 from trisplit.studies import reproduce as rp
+from trisplit.studies.report import agree
 
 
 def test_agreement_rule_is_two_seed_sd():
     st = analysis.SeedStats(1.40, 0.02, 10, 0.014)
-    assert rp._agree(1.36, st) == "yes"          # exactly 2 sd off
-    assert rp._agree(1.45, st).startswith("no (-")  # the mean is below the paper
-    assert "2.5 sd" in rp._agree(1.45, st)
-    assert rp._agree(1.0, analysis.SeedStats(np.nan, np.nan, 0, np.nan)) == "n/a"
+    assert agree(1.36, st) == "yes"          # exactly 2 sd off
+    assert agree(1.45, st).startswith("no (-")  # the mean is below the paper
+    assert "2.5 sd" in agree(1.45, st)
+    assert agree(1.0, analysis.SeedStats(np.nan, np.nan, 0, np.nan)) == "n/a"
 
 
 def test_seed_stats_by_hand():
@@ -56,8 +58,8 @@ def test_equal_depth_D_uses_fixed_levels():
     row = np.append(np.diff(n, prepend=0), 1)
     early = np.zeros_like(row)
     early[0] = 50
-    assert rp._equal_depth_D(np.array([early, row]), 12) == pytest.approx(1.3)
-    assert np.isnan(rp._equal_depth_D(np.array([early]), 12))
+    assert cases._equal_depth_D(np.array([early, row]), 12) == pytest.approx(1.3)
+    assert np.isnan(cases._equal_depth_D(np.array([early]), 12))
 
 
 def test_quick_reproduction_writes_report_json_and_figures(tmp_path):
