@@ -222,3 +222,18 @@ def test_huge_specimen_is_refused_before_allocating(tmp_path, capsys):
 def test_capacity_hint_is_cut_to_the_budget():
     g = Grains(Specimen(5, 5), capacity=2**30, budget=Budget(0.01))
     assert g.nbytes <= 0.01e9 and g.n_leaves == 50
+
+
+@pytest.mark.parametrize("crash_at", [3, 5])
+def test_palmer_sanderson_resume_gives_the_same_summary(tmp_path, crash_at):
+    # issue 11: the rule kept "this generation split nothing" outside the state
+    scene = Scene.from_dict({"seed": 1, "specimen": {"nx": 1, "ny": 1},
+                             "breakage": {"rule": "palmer-sanderson", "p": 0.3},
+                             "loading": {"max_increments": 40},
+                             "output": {"checkpoint_every": 1, "checkpoint_seconds": 0}})
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    run_scene(scene, ref)
+    with pytest.raises(_Crash):
+        run_scene(scene, cut, (_CrashAt(crash_at),))
+    resume_run(cut)
+    assert _outputs(cut) == _outputs(ref)

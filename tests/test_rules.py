@@ -121,9 +121,27 @@ def test_generation_rules_split_once_per_stress():
     for rule in (EpsteinRule(0.9), PalmerSandersonRule(0.9)):
         state = Grains(Specimen(5, 5))
         first = rule.select(state, 1.0, rng)
+        state.round = 1  # the loop's clock, in the state: a later round at the same stress
         assert first.size > 0 and rule.select(state, 1.0, rng).size == 0
         apply_splits(state, first, 1)
+        state.increment, state.round = 2, 0
         assert rule.select(state, 1.01, rng).size > 0
+
+
+def test_generation_rules_keep_no_memory_of_their_own():
+    # a fresh rule object on the same state selects what the used one does
+    from trisplit.engine.grains import Grains
+    from trisplit.engine.specimen import Specimen
+
+    state = Grains(Specimen(2, 2))
+    used = PalmerSandersonRule(0.3)
+    state.increment = 2  # increment 1 split nothing: the hierarchy has ended
+    assert used.select(state, 1.0, np.random.default_rng(0)).size == 0
+    assert PalmerSandersonRule(0.3).select(state, 1.0, np.random.default_rng(0)).size == 0
+    state.increment = 1
+    a = used.select(state, 1.0, np.random.default_rng(3))
+    b = PalmerSandersonRule(0.3).select(state, 1.0, np.random.default_rng(3))
+    assert a.size > 0 and np.array_equal(a, b)
 
 
 # -- signatures against theory -------------------------------------------

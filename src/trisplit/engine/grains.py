@@ -71,6 +71,11 @@ class Grains:
         self.S = specimen.S
         self.budget = budget if budget is not None else Budget()
         self.extra: dict[str, np.ndarray] = {}
+        # the loop's clock: the increment being run and the round within it
+        # (0 = first). Set by trisplit.engine.loading before every round, so a
+        # rule reads "first round of a stress" from the state, not from memory
+        # of its own; derived from the loop's position, so never saved.
+        self.increment, self.round = 1, 0
         n0 = specimen.n_grains
         self._check_fits(2 * n0, n0)
         cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))

@@ -31,7 +31,8 @@ from trisplit.engine.numerics import beyond
 from trisplit.engine.selection import select_fresh, select_quenched
 from trisplit.errors import DepthLimitError, SceneError
 
-__all__ = ["Loading", "Increment", "Observer", "crush", "stress_at", "TABLE_COORD", "SCHEMES"]
+__all__ = ["Loading", "Increment", "Observer", "crush", "run_increment", "make_scheme",
+           "stopped_before", "stress_at", "TABLE_COORD", "SCHEMES"]
 
 SCHEMES = ("paper", "quenched")
 
@@ -42,7 +43,12 @@ TABLE_COORD = 64
 
 @dataclass(frozen=True)
 class Loading:
-    """Loading programme; stresses are normalised by ``sigma0``."""
+    """Loading programme; stresses are normalised by ``sigma0``.
+
+    The fields the loop reads. A scene's ``LoadingKeys``
+    (:mod:`trisplit.model.scene`) has the same fields and is passed as it is;
+    this class is for engine-level use without a scene (tests, scripts).
+    """
 
     start_survival: float = 0.98
     dlnsigma: float = 0.01
@@ -149,7 +155,27 @@ class _Quenched:
 _SCHEMES = {"paper": _Fresh, "quenched": _Quenched}
 
 
-def _stopped_after(state: Grains, loading: Loading, increment: int) -> str | None:
+def make_scheme(state: Grains, rule, loading, rng):
+    """The selection scheme of ``loading.scheme`` for ``rule`` on ``state``.
+
+    ``"quenched"`` adds the ``ln_strength`` column to ``state`` (if it is not
+    there yet, as in a restored checkpoint) and draws it for every node.
+    """
+    if loading.scheme not in _SCHEMES:
+        raise SceneError(f"loading.scheme: expected one of {list(SCHEMES)}, got {loading.scheme!r}")
+    return _SCHEMES[loading.scheme](state, rule, rng)
+
+
+def stopped_before(state: Grains, loading, increment: int) -> str | None:
+    """The stop that holds before ``increment`` runs, if any.
+
+    ``max_grains`` and ``max_increments`` as checked after ``increment - 1``
+    (so a run resumed from its last increment ends there).
+    """
+    return _stopped_after(state, loading, increment - 1) if increment > 1 else None
+
+
+def _stopped_after(state: Grains, loading, increment: int) -> str | None:
     """The stop that holds once ``increment`` is done, if any."""
     if loading.max_grains is not None and state.n_leaves >= loading.max_grains:
         return "max_grains"
@@ -158,10 +184,56 @@ def _stopped_after(state: Grains, loading: Loading, increment: int) -> str | Non
     return None
 
 
+def run_increment(state: Grains, scheme, loading, increment: int,
+                  sigma_start: float) -> tuple[Increment | None, str | None]:
+    """Run stress increment ``increment`` on ``state``: rounds until the scheme is done.
+
+    Returns ``(row, reason)``: the increment's row and the stop that holds
+    after it (``None`` to go on), or ``(None, reason)`` when the increment
+    cannot run (``"sigma_max"`` passed, ``"no_grains"`` left). Observers are
+    the caller's business (:func:`crush`,
+    :class:`trisplit.model.simulation.Simulation`).
+    """
+    sigma = stress_at(increment, sigma_start, loading.dlnsigma)
+    if beyond(sigma, loading.sigma_max):
+        return None, "sigma_max"
+    if state.n_leaves == 0:
+        return None, "no_grains"
+    n_levels = state.level_counts.size
+    lattice_max = state.specimen.max_level
+    scheme.at_stress(sigma, n_levels)
+    before = state.level_splits.copy()
+    splits = rounds = 0
+    state.increment = increment
+    while True:
+        state.round = rounds
+        n0 = state.n_leaves
+        sel = scheme.select(state)
+        if sel.size:
+            deepest = int(state.level[state.leaves[sel]].max())
+            if deepest >= lattice_max:
+                raise DepthLimitError(
+                    f"a grain at level {deepest} was selected to split at increment "
+                    f"{increment}, but level {lattice_max} is the deepest the exact "
+                    f"lattice of this specimen holds; set [loading] max_level "
+                    f"(a comminution limit) to at most {lattice_max}"
+                )
+        first_new = state.n_nodes
+        apply_splits(state, sel, increment)
+        scheme.born(state, first_new)
+        rounds += 1
+        splits += sel.size
+        if scheme.done(sel.size, n0, loading.stop_fraction):
+            break
+    row = Increment(increment, sigma, state.n_leaves, splits, rounds,
+                    state.level_splits - before)
+    return row, _stopped_after(state, loading, increment)
+
+
 def crush(
     state: Grains,
     rule,
-    loading: Loading,
+    loading,
     rng,
     sigma_start: float,
     observers: tuple = (),
@@ -169,13 +241,17 @@ def crush(
 ) -> str:
     """Load ``state`` until a stop condition; return the reason it stopped.
 
+    A loop over :func:`run_increment`, telling ``observers`` after each
+    increment and at the end.
+
     Parameters
     ----------
     state : Grains
         Modified in place.
     rule : BreakageRule
         Gives ``Pf`` per (level, C) at a stress.
-    loading : Loading
+    loading : Loading or trisplit.model.scene.LoadingKeys
+        Anything with the fields of :class:`Loading`.
     rng : numpy.random.Generator
         The run's only source of randomness; only ``rng.random(n)`` is used
         (one draw per live grain per round, or per new grain when quenched).
@@ -192,46 +268,14 @@ def crush(
     str
         ``"sigma_max"``, ``"max_grains"``, ``"max_increments"`` or ``"no_grains"``.
     """
-    n_levels = state.level_counts.size
-    lattice_max = state.specimen.max_level
-    scheme = _SCHEMES[loading.scheme](state, rule, rng)
+    scheme = make_scheme(state, rule, loading, rng)
     increment = first_increment
-    reason = _stopped_after(state, loading, increment - 1) if increment > 1 else None
+    reason = stopped_before(state, loading, increment)
     while reason is None:
-        sigma = stress_at(increment, sigma_start, loading.dlnsigma)
-        if beyond(sigma, loading.sigma_max):
-            reason = "sigma_max"
-            break
-        if state.n_leaves == 0:
-            reason = "no_grains"
-            break
-        scheme.at_stress(sigma, n_levels)
-        before = state.level_splits.copy()
-        splits = rounds = 0
-        while True:
-            n0 = state.n_leaves
-            sel = scheme.select(state)
-            if sel.size:
-                deepest = int(state.level[state.leaves[sel]].max())
-                if deepest >= lattice_max:
-                    raise DepthLimitError(
-                        f"a grain at level {deepest} was selected to split at increment "
-                        f"{increment}, but level {lattice_max} is the deepest the exact "
-                        f"lattice of this specimen holds; set [loading] max_level "
-                        f"(a comminution limit) to at most {lattice_max}"
-                    )
-            first_new = state.n_nodes
-            apply_splits(state, sel, increment)
-            scheme.born(state, first_new)
-            rounds += 1
-            splits += sel.size
-            if scheme.done(sel.size, n0, loading.stop_fraction):
-                break
-        row = Increment(increment, sigma, state.n_leaves, splits, rounds,
-                        state.level_splits - before)
-        for obs in observers:
-            obs.on_increment(state, row)
-        reason = _stopped_after(state, loading, increment)
+        row, reason = run_increment(state, scheme, loading, increment, sigma_start)
+        if row is not None:
+            for obs in observers:
+                obs.on_increment(state, row)
         increment += 1
     for obs in observers:
         obs.on_end(state, reason)

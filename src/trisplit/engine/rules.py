@@ -163,18 +163,13 @@ class WeibullRule(PaperRule):
 class _Generations:
     """One generation per increment: only the first round at a stress selects.
 
-    The clock is keyed by the state, so one rule object can load several
-    specimens one after another.
+    The rule keeps no memory: the loop's clock lives in the state
+    (``state.increment``, ``state.round``), so a resumed run, a second
+    specimen or a copy of the rule all select the same.
     """
 
-    _clock: tuple = ()
-
-    def _first_round(self, state, sigma: float) -> bool:
-        key = (id(state), float(sigma))
-        if self._clock == key:
-            return False
-        self._clock = key
-        return True
+    def _first_round(self, state) -> bool:
+        return state.round == 0
 
     def _splittable(self, state) -> np.ndarray:
         lv = state.levels()
@@ -194,6 +189,7 @@ class EpsteinRule(_Generations):
     >>> rule, state = EpsteinRule(0.5), Grains(Specimen(5, 5))
     >>> rng = np.random.default_rng(0)
     >>> first = rule.select(state, 1.0, rng)
+    >>> state.round = 1  # the loop's clock: a later round at the same stress
     >>> 0 < first.size < 50, rule.select(state, 1.0, rng).size  # one generation per stress
     (True, 0)
     """
@@ -208,7 +204,7 @@ class EpsteinRule(_Generations):
 
     def select(self, state, sigma: float, rng) -> np.ndarray:
         """Positions (into ``state.leaves``) splitting this generation."""
-        if not self._first_round(state, sigma):
+        if not self._first_round(state):
             return np.empty(0, np.int64)
         u = rng.random(state.n_leaves)
         return np.flatnonzero((u < self.p) & self._splittable(state))
@@ -217,12 +213,17 @@ class EpsteinRule(_Generations):
 @dataclass(eq=False)
 class PalmerSandersonRule(_Generations):
     """Palmer and Sanderson (1991): each grain of the finest order splits
-    with probability ``p`` (eqs. 28-29)."""
+    with probability ``p`` (eqs. 28-29).
+
+    The hierarchy has ended when the finest order was already tried in an
+    earlier generation and none of it split: its grains were born before
+    the previous increment (``birth < state.increment - 1``). That is read
+    from the state, so resuming a run changes nothing.
+    """
 
     p: float = 0.75
     m: float = 5.0
     max_level: int | None = None
-    _tried: tuple = field(default=(), init=False, repr=False)
 
     def start_stress(self, survival: float = 0.98) -> float:
         """Eq. (21) for ``m``: the same stress axis as the paper's rule."""
@@ -230,18 +231,19 @@ class PalmerSandersonRule(_Generations):
 
     def select(self, state, sigma: float, rng) -> np.ndarray:
         """Positions of the finest-order grains splitting this generation."""
-        if not self._first_round(state, sigma):
+        if not self._first_round(state):
             return np.empty(0, np.int64)
         lv = state.levels()
         ok = self._splittable(state)
         if not ok.any():
             return np.empty(0, np.int64)
         finest = int(lv[ok].max())
-        if self._tried and self._tried[0] == id(state) and finest <= self._tried[1]:
+        here = (lv == finest) & ok
+        born = int(state.birth[state.leaves[: state.n_leaves][here]].max())
+        if born < state.increment - 1:
             return np.empty(0, np.int64)  # a generation split nothing: the hierarchy ended
-        self._tried = (id(state), finest)
         u = rng.random(state.n_leaves)
-        return np.flatnonzero((lv == finest) & ok & (u < self.p))
+        return np.flatnonzero(here & (u < self.p))
 
 
 @dataclass(frozen=True)
