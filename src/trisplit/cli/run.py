@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from trisplit.cli._common import ArgumentError, Progress
-from trisplit.errors import TrisplitError
+from trisplit.errors import RunDirError, TrisplitError
 
 __all__ = ["add_parser"]
 
@@ -24,9 +24,14 @@ def _cmd_run(args) -> int:
             raise ArgumentError(f"--resume: expected no other scene options (the run's own "
                                  f"scene.toml is used), got {', '.join(given)}")
         out = Path(args.resume)
-        scene = read_run_scene(out)
-        show = not args.quiet and sys.stderr.isatty()
-        result = resume_run(out, (Progress(n_increments(scene), show),))
+        try:
+            scene = read_run_scene(out)
+            show = not args.quiet and sys.stderr.isatty()
+            result = resume_run(out, (Progress(n_increments(scene), show),))
+        except RunDirError as exc:
+            # the library says "resume 'DIR': ..."; on the command line that is --resume
+            msg = str(exc)
+            raise RunDirError("--" + msg if msg.startswith("resume ") else msg) from None
         return _report(result, out, args.quiet)
     scene = load_scene(args.scene, args.set, args.seed)
     out = Path(args.out or "trisplit-out")

@@ -34,6 +34,8 @@ Examples
 from __future__ import annotations
 
 import json
+import os
+import signal
 import time
 import zipfile
 from dataclasses import dataclass
@@ -48,9 +50,13 @@ from trisplit.engine.specimen import Specimen
 from trisplit.errors import RunDirError
 from trisplit.io.files import read_npz, write_npz
 
-__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load"]
+__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER"]
 
 CHECKPOINT = "checkpoint.npz"
+# Test hook: a Checkpointer kills its own process (SIGKILL, no clean-up, like
+# a crash or the OOM killer) right after writing this many checkpoints.
+# The resume tests set it; unset or empty, nothing happens.
+ENV_KILL_AFTER = "TRISPLIT_TEST_KILL_AFTER_CHECKPOINT"
 _FORMAT = 1
 _ROWS = ("increment", "sigma", "grains", "splits", "rounds", "level_splits", "level_counts")
 
@@ -159,6 +165,7 @@ class Checkpointer:
         self.elapsed0 = float(elapsed)
         self.t0 = self.last = clock()
         self.written = 0
+        self.kill_after = int(os.environ.get(ENV_KILL_AFTER) or 0)
 
     def on_increment(self, state, row) -> None:
         now = self.clock()
@@ -169,6 +176,8 @@ class Checkpointer:
                  self.elapsed0 + now - self.t0, self.scene)
             self.last = self.clock()
             self.written += 1
+            if self.written == self.kill_after:
+                os.kill(os.getpid(), signal.SIGKILL)  # ENV_KILL_AFTER: a crash, for tests
 
     def on_end(self, state, reason: str) -> None:
         pass

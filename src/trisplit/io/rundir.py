@@ -1,4 +1,5 @@
-"""A run directory: the files of one run, written as it goes, resumable.
+"""A run directory: the files of one run. :class:`RunDir` is the only code
+that knows their names and layout.
 
 The run directory holds (DESIGN.md, product contract):
 
@@ -19,196 +20,365 @@ The run directory holds (DESIGN.md, product contract):
 * ``stopped.json`` instead of ``summary.json`` if the run stopped on an
   error (depth or memory limit): the partial files are kept.
 * ``figures/``: Fig. 1, the Fig. 5/6 panels and the Fig. 7 array (PNG and
-  SVG), if ``[output] figures``.
+  SVG), if ``[output] figures``; ``export/``: what ``trisplit export`` writes.
+
+:func:`write_run` writes a :class:`~trisplit.model.run.Run`;
+:func:`open_run` reads one back with the same ``summary``, ``series``,
+``levels`` and ``snapshots``. Running with checkpoints and resuming
+(:func:`run_scene`, :func:`resume_run`, :func:`read_run_scene`) live in
+:mod:`trisplit.io.runner` and are importable from here too (lazily, so
+readers of run directories do not load the loop).
+
+Examples
+--------
+>>> import tempfile
+>>> from trisplit.model.run import simulate
+>>> from trisplit.model.scene import Scene
+>>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.2}}))
+>>> again = open_run(run.write(tempfile.mkdtemp()))
+>>> again.summary == run.summary, [s.label for s in again.snapshots]
+(True, ['A'])
 """
 
 from __future__ import annotations
 
-import time
+import csv
+import json
+import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import tomli_w
 
 from trisplit.analysis import measures as analysis
-from trisplit.errors import CapacityError, DepthLimitError, RunDirError
-from trisplit.io import checkpoint
-from trisplit.io.checkpoint import CHECKPOINT, Checkpointer
-from trisplit.io.files import atomic_write, write_csv, write_json, write_npz
-from trisplit.model.run import Run, _Parts
+from trisplit.engine.grains import Grains
+from trisplit.engine.lattice import scale_exponent, vertices
+from trisplit.engine.records import Snapshot
+from trisplit.engine.specimen import Specimen
+from trisplit.errors import RunDirError
+from trisplit.io.checkpoint import CHECKPOINT
+from trisplit.io.files import atomic_write, read_npz, write_csv, write_json, write_npz
+from trisplit.model.run import Run
 from trisplit.model.scene import Scene, load_scene
 
-__all__ = ["run_scene", "resume_run", "read_run_scene", "write_run", "run_dir_file",
-           "SERIES_COLUMNS", "STOPPED"]
+__all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run", "read_run_scene",
+           "run_dir_file", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
 
 STOPPED = "stopped.json"
 
 SERIES_COLUMNS = ["increment", "sigma", "grains", "splits", "rounds",
                   "new_surface", "voids_ratio", "uniformity"]
+_INT_COLUMNS = ("increment", "grains", "splits", "rounds")
+# the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
+GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
 
 
-def _write_results(result: Run, out: Path) -> None:
-    s = result.series
-    write_csv(out / "series.csv", SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
-    snaps = result.recorder.snapshots
-    deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
-    header = ["snapshot", "increment", "sigma", "grains"] + [f"level_{k}" for k in range(deepest + 1)]
-    write_csv(out / "levels.csv", header, (
-        [sn.label, sn.increment, sn.sigma, int(sn.level_counts.sum()), *sn.level_counts[: deepest + 1]]
-        for sn in snaps
-    ))
-    d0 = result.scene.material.d0
-    rows = []
-    for sn in snaps:
-        c = sn.level_counts[: deepest + 1]
-        cols = (analysis.sizes(deepest + 1, d0), c, analysis.number_larger(c),
-                analysis.percent_larger(c), analysis.percent_finer_by_mass(c))
-        rows += [[sn.label, sn.sigma, k, *(col[k] for col in cols)] for k in range(deepest + 1)]
-    write_csv(out / "distributions.csv", ["snapshot", "sigma", "level", "d_mm", "count",
-                                          "number_larger", "percent_larger",
-                                          "percent_finer_by_mass"], rows)
-    fits = analysis.fractal_fits([sn.level_counts for sn in snaps]) if snaps else []
-    write_csv(out / "fits.csv", ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"],
-              ([sn.label, sn.sigma, f.D, f.A, *f.levels, f.r2] for sn, f in zip(snaps, fits)))
-    for sn in snaps:
-        if sn.geometry is not None:
-            write_npz(out / "snapshots" / f"{sn.label}.npz",
-                      {**sn.geometry, "increment": np.int64(sn.increment), "sigma": np.float64(sn.sigma)})
-    if result.scene.output.state:
-        sp = result.state.specimen
-        write_npz(out / "grains.npz", {
-            **result.state.columns(),
-            "specimen": np.array([sp.nx, sp.ny, result.state.S, int(sp.periodic)], dtype=np.int64),
-        })
-    if result.scene.output.figures:
-        from trisplit.plots.figures import (
-            write_run_figures,  # matplotlib only when asked for
-        )
+def snapshot_order(label: str) -> tuple[int, str]:
+    """Sort key of snapshot labels: ``A .. Z, AA, AB, ...``.
 
-        write_run_figures(out)
-    write_json(out / "timing.json", {"wall_time_s": round(result.wall_time, 3)})
-
-
-def _write_scene(scene: Scene, out: Path) -> None:
-    atomic_write(out / "scene.toml", tomli_w.dumps(scene.to_dict()).encode())
-
-
-def write_run(result: Run, out: str | Path) -> Path:
-    """Write a finished run's files into ``out`` (summary.json last)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_scene(result.scene, out)
-    _write_results(result, out)
-    write_json(out / "summary.json", result.summary)
-    return out
-
-
-def _execute(parts: _Parts, out: Path, observers: tuple) -> Run:
-    """Load ``parts`` with checkpoints into ``out``; write the run, or what there is."""
-    o = parts.scene.output
-    saver = Checkpointer(out / CHECKPOINT, parts.rng, parts.recorder, o.checkpoint_every,
-                         o.checkpoint_seconds, parts.elapsed, parts.scene.to_dict())
-    t0 = time.perf_counter()
-    try:
-        result = parts.crush((saver, *observers))
-    except (DepthLimitError, CapacityError) as exc:
-        _write_stopped(parts.result("error", t0), out, exc)
-        raise
-    write_run(result, out)
-    (out / CHECKPOINT).unlink(missing_ok=True)
-    (out / STOPPED).unlink(missing_ok=True)
-    return result
-
-
-def _write_stopped(result: Run, out: Path, exc: Exception) -> None:
-    """The files of a run that stopped on an error: everything but summary.json.
-
-    ``stopped.json`` says why; series and levels hold the increments that
-    finished, ``grains.npz`` the state where the run stopped (possibly part
-    way through an increment). A failure to write these (the machine may be
-    out of memory) leaves the last checkpoint as the record.
+    Examples
+    --------
+    >>> sorted(["AA", "B", "Z", "A"], key=snapshot_order)
+    ['A', 'B', 'Z', 'AA']
     """
-    info = {"complete": False, "error": type(exc).__name__, "message": str(exc),
-            "increments_done": len(result.recorder.increment), "grains": int(result.state.n_leaves),
-            "deepest_level": int(result.state.levels().max()) if result.state.n_leaves else 0}
-    try:
-        _write_results(result, out)
-    except (MemoryError, OSError):
-        info["files"] = "not written; see the last checkpoint"
-    write_json(out / STOPPED, info)
+    return len(label), label
 
 
-def _start(out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in ("summary.json", STOPPED, CHECKPOINT):
-        # an old summary must not vouch for new, unfinished files, nor an
-        # old checkpoint be resumed into a new run
-        (out / stale).unlink(missing_ok=True)
+class RunDir:
+    """The files of one run directory, by name; reading and writing them.
 
-
-def run_scene(scene: Scene, out: str | Path, observers: tuple = ()) -> Run:
-    """Simulate ``scene`` and write its run directory ``out``.
-
-    ``scene.toml`` is written first (so the run can be resumed), checkpoints
-    as the scene asks, ``summary.json`` last. If the run stops on a
-    :class:`~trisplit.errors.DepthLimitError` or
-    :class:`~trisplit.errors.CapacityError`, the files written so far are
-    kept, ``stopped.json`` says why, no ``summary.json`` is written, and the
-    error is raised again.
+    Examples
+    --------
+    >>> d = RunDir("trisplit-out")
+    >>> d.summary.name, d.snapshot("B").as_posix()
+    ('summary.json', 'trisplit-out/snapshots/B.npz')
     """
-    out = Path(out)
-    _start(out)
-    _write_scene(scene, out)
-    return _execute(_Parts.fresh(scene), out, observers)
+
+    SCENE, SUMMARY, SERIES, LEVELS = "scene.toml", "summary.json", "series.csv", "levels.csv"
+    DISTRIBUTIONS, FITS, GRAINS = "distributions.csv", "fits.csv", "grains.npz"
+    CHECKPOINT, STOPPED, TIMING = CHECKPOINT, STOPPED, "timing.json"
+    SNAPSHOTS, FIGURES, EXPORT = "snapshots", "figures", "export"
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    def __truediv__(self, name: str) -> Path:
+        return self.path / name
+
+    # -- names -------------------------------------------------------------
+    scene = property(lambda self: self.path / self.SCENE)
+    summary = property(lambda self: self.path / self.SUMMARY)
+    series = property(lambda self: self.path / self.SERIES)
+    levels = property(lambda self: self.path / self.LEVELS)
+    grains = property(lambda self: self.path / self.GRAINS)
+    checkpoint = property(lambda self: self.path / self.CHECKPOINT)
+    stopped = property(lambda self: self.path / self.STOPPED)
+    figures = property(lambda self: self.path / self.FIGURES)
+    export = property(lambda self: self.path / self.EXPORT)
+
+    def snapshot(self, label: str) -> Path:
+        return self.path / self.SNAPSHOTS / f"{label}.npz"
+
+    def snapshot_labels(self) -> list[str]:
+        """Labels of the snapshots with geometry on disk, ``A, B, ..., Z, AA, ...``."""
+        return sorted((p.stem for p in (self.path / self.SNAPSHOTS).glob("*.npz")),
+                      key=snapshot_order)
+
+    def require(self, name: str, what: str = "a run directory", hint: str = "") -> Path:
+        """``path / name``, or a :class:`RunDirError` saying which of the two is missing."""
+        if not self.path.is_dir():
+            raise RunDirError(f"{str(self.path)!r}: expected {what}, got "
+                              f"{'a file' if self.path.exists() else 'no such directory'}")
+        file = self.path / name
+        if not file.is_file():
+            raise RunDirError(f"{str(self.path)!r}: expected {what} with {name}, got none{hint}")
+        return file
+
+    # -- reading -----------------------------------------------------------
+    def read_scene(self) -> Scene:
+        """The scene as run (``scene.toml``)."""
+        return load_scene(self.require(self.SCENE))
+
+    def read_scene_dict(self) -> dict:
+        """``scene.toml`` as a plain dict (no check)."""
+        try:
+            return tomllib.loads(self.require(self.SCENE).read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise RunDirError(f"{str(self.scene)!r}: expected TOML, got {exc}") from None
+
+    def read_summary(self, hint: str = "") -> dict:
+        """``summary.json`` (a finished run)."""
+        path = self.require(self.SUMMARY, "a finished trisplit run directory", hint)
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise RunDirError(f"{str(path)!r}: expected JSON, got {type(exc).__name__}: "
+                              f"{exc}") from None
+
+    def _csv(self, name: str) -> tuple[list[str], list[list[str]]]:
+        path = self.require(name)
+        try:
+            with open(path, newline="") as fh:
+                rows = list(csv.reader(fh))
+        except OSError as exc:
+            raise RunDirError(f"{str(path)!r}: expected a readable CSV, got {exc}") from None
+        if not rows:
+            raise RunDirError(f"{str(path)!r}: expected a CSV with a header, got an empty file")
+        return rows[0], rows[1:]
+
+    def read_series(self) -> dict[str, np.ndarray]:
+        """The columns of ``series.csv`` (counts as int64, the rest float64)."""
+        head, rows = self._csv(self.SERIES)
+        try:
+            return {h: np.array([r[i] for r in rows], dtype=np.float64).astype(
+                np.int64 if h in _INT_COLUMNS else np.float64) for i, h in enumerate(head)}
+        except (ValueError, IndexError) as exc:
+            raise RunDirError(f"{str(self.series)!r}: unreadable records ({exc})") from None
+
+    def read_levels(self) -> list[Snapshot]:
+        """The snapshots of ``levels.csv`` (counts per level; no geometry)."""
+        head, rows = self._csv(self.LEVELS)
+        lev = [i for i, h in enumerate(head) if h.startswith("level_")]
+        try:
+            return [Snapshot(r[0], int(r[1]), float(r[2]),
+                             np.array([int(r[i]) for i in lev], dtype=np.int64)) for r in rows]
+        except (ValueError, IndexError) as exc:
+            raise RunDirError(f"{str(self.levels)!r}: unreadable records ({exc})") from None
+
+    def read_snapshot(self, label: str) -> tuple[int, float, dict[str, np.ndarray]]:
+        """``(increment, sigma, columns)`` of ``snapshots/<label>.npz``."""
+        path = self.snapshot(label)
+        try:
+            z = read_npz(path)
+            cols = {k: z[k] for k in GRAIN_COLUMNS}
+            return int(np.asarray(z["increment"]).reshape(-1)[0]), \
+                float(np.asarray(z["sigma"]).reshape(-1)[0]), cols
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+            raise RunDirError(f"snapshot {label!r} in {str(self.path)!r}: expected an npz "
+                              f"with {', '.join(GRAIN_COLUMNS)}; got {type(exc).__name__}: "
+                              f"{exc}") from None
+
+    def read_grains(self) -> dict[str, np.ndarray]:
+        """Every array of ``grains.npz`` (the split tree and ``specimen``)."""
+        try:
+            z = read_npz(self.grains)
+            z["specimen"], z["leaves"]  # noqa: B018 - present, or the file is not ours
+            return dict(z)
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+            raise RunDirError(f"{str(self.grains)!r}: expected the grain columns (leaves, rx, "
+                              f"ry, dirs, level, cnt, parent, birth, specimen), got "
+                              f"{type(exc).__name__}: {exc}") from None
+
+    def final_grains(self) -> dict[str, np.ndarray]:
+        """The live grains of ``grains.npz`` as snapshot columns (:data:`GRAIN_COLUMNS`)."""
+        z = self.read_grains()
+        try:
+            ids = z["leaves"]
+            return {"node": ids, "rx": z["rx"][ids], "ry": z["ry"][ids], "dirs": z["dirs"][ids],
+                    "level": z["level"][ids], "coordination": z["cnt"][ids].sum(axis=1),
+                    "parent": z["parent"][ids], "birth": z["birth"][ids]}
+        except (KeyError, IndexError) as exc:
+            raise RunDirError(f"{str(self.grains)!r}: expected the final grain columns, got "
+                              f"{type(exc).__name__}: {exc}") from None
+
+    def specimen(self, scene: dict | None = None) -> tuple[int, int, int, bool]:
+        """``(nx, ny, S, periodic)`` of the run: from ``grains.npz`` if there, else the scene."""
+        if self.grains.is_file():
+            nx, ny, S, periodic = (int(v) for v in self.read_grains()["specimen"])
+            return nx, ny, S, bool(periodic)
+        sp = (scene if scene is not None else self.read_scene_dict()).get("specimen", {})
+        nx, ny = int(sp.get("nx", 5)), int(sp.get("ny", 5))
+        return nx, ny, scale_exponent(nx, ny), sp.get("boundary", "walls") == "periodic"
+
+    @staticmethod
+    def lattice(cols: dict[str, np.ndarray], S: int) -> np.ndarray:
+        """``(n, 3, 2)`` int64 vertices ``R, P, Q`` of grain columns on the lattice of ``S``."""
+        return vertices(cols["rx"], cols["ry"], cols["dirs"],
+                        np.asarray(cols["level"], dtype=np.int64), S)
+
+    # -- writing -----------------------------------------------------------
+    def start(self) -> None:
+        """Make the directory; remove what must not vouch for a new run."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        for stale in (self.SUMMARY, self.STOPPED, self.CHECKPOINT):
+            # an old summary must not vouch for new, unfinished files, nor an
+            # old checkpoint be resumed into a new run
+            (self.path / stale).unlink(missing_ok=True)
+
+    def clean_partial(self) -> None:
+        """Remove temporary files a crash cut short (their final name was never given)."""
+        for tmp in [*self.path.glob(".*.tmp"), *self.path.glob(f"{self.SNAPSHOTS}/.*.tmp")]:
+            tmp.unlink()
+
+    def write_scene(self, scene: Scene) -> None:
+        self.path.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.scene, tomli_w.dumps(scene.to_dict()).encode())
+
+    def write_results(self, run: Run) -> None:
+        """Every file of ``run`` but ``scene.toml`` and ``summary.json``."""
+        s = run.series
+        write_csv(self.series, SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
+        snaps = run.snapshots
+        deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
+        header = (["snapshot", "increment", "sigma", "grains"]
+                  + [f"level_{k}" for k in range(deepest + 1)])
+        write_csv(self.levels, header, (
+            [sn.label, sn.increment, sn.sigma, int(sn.level_counts.sum()),
+             *sn.level_counts[: deepest + 1]] for sn in snaps))
+        d0 = run.scene.material.d0
+        rows = []
+        for sn in snaps:
+            c = sn.level_counts[: deepest + 1]
+            cols = (analysis.sizes(deepest + 1, d0), c, analysis.number_larger(c),
+                    analysis.percent_larger(c), analysis.percent_finer_by_mass(c))
+            rows += [[sn.label, sn.sigma, k, *(col[k] for col in cols)] for k in range(deepest + 1)]
+        write_csv(self.path / self.DISTRIBUTIONS, ["snapshot", "sigma", "level", "d_mm", "count",
+                                                   "number_larger", "percent_larger",
+                                                   "percent_finer_by_mass"], rows)
+        fits = analysis.fractal_fits([sn.level_counts for sn in snaps]) if snaps else []
+        write_csv(self.path / self.FITS,
+                  ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"],
+                  ([sn.label, sn.sigma, f.D, f.A, *f.levels, f.r2] for sn, f in zip(snaps, fits)))
+        for sn in snaps:
+            if sn.geometry is not None:
+                write_npz(self.snapshot(sn.label), {**sn.geometry, "increment": np.int64(sn.increment),
+                                                    "sigma": np.float64(sn.sigma)})
+        if run.scene.output.state and run.state is not None:
+            sp = run.state.specimen
+            write_npz(self.grains, {
+                **run.state.columns(),
+                "specimen": np.array([sp.nx, sp.ny, run.state.S, int(sp.periodic)], dtype=np.int64),
+            })
+        if run.scene.output.figures:
+            from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
+
+            write_run_figures(self.path)
+        write_json(self.path / self.TIMING, {"wall_time_s": round(run.wall_time, 3)})
+
+    def write_summary(self, summary: dict) -> None:
+        write_json(self.summary, summary)
+
+    def write_stopped(self, info: dict) -> None:
+        write_json(self.stopped, info)
+
+    def finish(self) -> None:
+        """A complete run: no checkpoint, no ``stopped.json``."""
+        self.checkpoint.unlink(missing_ok=True)
+        self.stopped.unlink(missing_ok=True)
 
 
 def run_dir_file(out: str | Path, name: str, what: str = "a run directory",
                  hint: str = "") -> Path:
     """``out / name``, or a :class:`RunDirError` saying which of the two is missing."""
-    out = Path(out)
-    if not out.is_dir():
-        raise RunDirError(f"{str(out)!r}: expected {what}, got "
-                          f"{'a file' if out.exists() else 'no such directory'}")
-    path = out / name
-    if not path.is_file():
-        raise RunDirError(f"{str(out)!r}: expected {what} with {name}, got none{hint}")
-    return path
+    return RunDir(out).require(name, what, hint)
 
 
-def read_run_scene(out: str | Path) -> Scene:
-    """The scene of a run directory (its ``scene.toml``)."""
-    try:
-        return load_scene(run_dir_file(out, "scene.toml"))
-    except RunDirError as exc:
-        raise RunDirError(f"--resume {exc}") from None
+def write_run(result: Run, out: str | Path) -> Path:
+    """Write a finished run's files into ``out`` (summary.json last)."""
+    d = RunDir(out)
+    d.write_scene(result.scene)
+    d.write_results(result)
+    d.write_summary(result.summary)
+    return d.path
 
 
-def resume_run(out: str | Path, observers: tuple = ()) -> Run:
-    """Continue the run in ``out`` from its last checkpoint and finish it.
+def _restore_state(d: RunDir, scene: Scene) -> Grains | None:
+    """The final state from ``grains.npz`` (counts per level rebuilt from the tree)."""
+    if not d.grains.is_file():
+        return None
+    z = d.read_grains()
+    sp = scene.specimen
+    specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
+    cols = {k: v for k, v in z.items() if k != "specimen"}
+    size = specimen.max_level + 2
+    level = z["level"].astype(np.int64)
+    live = np.bincount(level[z["leaves"]], minlength=size)
+    split = np.bincount(level[z["child"] >= 0], minlength=size)
+    return Grains.from_columns(specimen, cols, live, split)
 
-    Without a checkpoint (the run stopped before its first) the run starts
-    again from increment 1, which gives the same files as well.
+
+def open_run(path: str | Path) -> Run:
+    """The finished run in ``path`` as a :class:`~trisplit.model.run.Run`.
+
+    ``summary``, ``series`` (the columns of ``series.csv``), ``levels`` and
+    ``snapshots`` (with their geometry where ``snapshots/`` keeps it) equal
+    those of the run that wrote the directory; ``state`` is rebuilt from
+    ``grains.npz``, or ``None`` without it; ``recorder`` is ``None``.
 
     Raises
     ------
     RunDirError
-        ``out`` is not a run directory, is already complete, or its
-        checkpoint does not belong to its scene.
+        ``path`` is not a finished run directory.
     """
-    out = Path(out)
-    scene = read_run_scene(out)
-    if (out / "summary.json").exists():
-        raise RunDirError(f"--resume {str(out)!r}: expected an unfinished run, got a complete "
-                          f"one (summary.json exists)")
-    for tmp in [*out.glob(".*.tmp"), *out.glob("snapshots/.*.tmp")]:
-        tmp.unlink()  # a write the crash cut short; its final name was never given
-    parts = _Parts.fresh(scene)
-    cp_path = out / CHECKPOINT
-    if cp_path.exists():
-        cp = checkpoint.load(cp_path, parts.state.specimen, parts.recorder, parts.state.budget)
-        if cp.scene is not None and cp.scene != scene.to_dict():
-            raise RunDirError(f"--resume {str(out)!r}: expected checkpoint.npz of the scene in "
-                              f"scene.toml, got one of a different scene")
-        parts.state, parts.rng = cp.state, cp.rng
-        parts.first_increment, parts.elapsed = cp.next_increment, cp.elapsed
-    return _execute(parts, out, observers)
+    d = RunDir(path)
+    summary = d.read_summary()
+    scene = d.read_scene()
+    series = d.read_series()
+    on_disk = set(d.snapshot_labels())
+    snaps = []
+    for sn in d.read_levels():
+        if sn.label in on_disk:
+            sn.geometry = d.read_snapshot(sn.label)[2]
+        snaps.append(sn)
+    try:
+        wall = float(json.loads((d / d.TIMING).read_text())["wall_time_s"])
+    except (OSError, ValueError, KeyError):
+        wall = 0.0
+    return Run.from_records(scene, _restore_state(d, scene), summary, series, snaps, wall)
+
+
+_RUNNER = ("run_scene", "resume_run", "read_run_scene")
+
+
+def __getattr__(name: str):
+    # the orchestrator (checkpoints, resume) lives in trisplit.io.runner; imported
+    # on first use so that readers of run directories do not load the loop
+    if name in _RUNNER:
+        from trisplit.io import runner
+
+        return getattr(runner, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,27 +1,34 @@
 """One run in memory: scene -> specimen -> rule -> loading -> records.
 
-:func:`simulate` runs a scene and returns a :class:`Run`; nothing is
-written. Files are :mod:`trisplit.io.rundir`'s business.
+:func:`simulate` runs a scene (:class:`trisplit.model.simulation.Simulation`)
+and returns a :class:`Run`; nothing is written. Files are
+:mod:`trisplit.io.rundir`'s business: :meth:`Run.write` writes the run
+directory of ``trisplit run`` and :func:`trisplit.io.rundir.open_run` reads
+one back into a :class:`Run`.
+
+Examples
+--------
+>>> from trisplit.model.scene import Scene
+>>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.0}}))
+>>> run.summary["stop_reason"], run.series["sigma"].size == run.summary["increments"]
+('sigma_max', True)
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.engine.breakage import start_stress
 from trisplit.engine.grains import Grains
-from trisplit.engine.loading import Loading, crush, stress_at
-from trisplit.engine.memory import Budget
+from trisplit.engine.loading import stress_at
 from trisplit.engine.numerics import beyond, floor_count
 from trisplit.engine.records import Recorder
-from trisplit.engine.rules import make_rule
-from trisplit.engine.specimen import Specimen
 from trisplit.model.scene import Scene
 
 __all__ = ["Run", "RunResult", "simulate", "n_increments"]
@@ -35,29 +42,54 @@ class Run:
     columns of ``series.csv`` plus the per-level arrays), ``levels`` (the
     counts per level at each snapshot) and ``snapshots`` are computed once,
     on first use.
+
+    A run read from its directory (:func:`trisplit.io.rundir.open_run`) has
+    ``recorder=None``, its ``summary``, ``series`` and ``snapshots`` from the
+    files, and ``state=None`` unless the directory holds ``grains.npz``.
     """
 
     scene: Scene
-    state: Grains
-    recorder: Recorder
+    state: Grains | None
+    recorder: Recorder | None
     reason: str
     sigma_start: float
     wall_time: float
 
-    @property
+    @classmethod
+    def from_records(cls, scene: Scene, state: Grains | None, summary: dict, series: dict,
+                     snapshots: list, wall_time: float = 0.0) -> Run:
+        """A run rebuilt from its records (a run directory), not from a recorder."""
+        run = cls(scene, state, None, summary["stop_reason"], summary["sigma_start"], wall_time)
+        run.__dict__.update(summary=summary, series=series, snapshots=snapshots)
+        return run
+
+    @cached_property
     def snapshots(self) -> list:
         """The snapshots ``A, B, C, ...`` (:class:`~trisplit.engine.records.Snapshot`)."""
         return self.recorder.snapshots
 
+    def write(self, path: str | Path) -> Path:
+        """Write the run directory of ``trisplit run`` into ``path``; return it.
+
+        A convenience over :func:`trisplit.io.rundir.write_run` (imported
+        here, lazily: the model layer does not import the io layer).
+        """
+        from trisplit.io.rundir import write_run
+
+        return write_run(self, path)
+
     @cached_property
     def levels(self) -> dict[str, np.ndarray]:
         """Counts per level at each snapshot: ``snapshot`` labels, ``increment``,
-        ``sigma`` and ``counts`` (snapshots x levels, zero-padded)."""
+        ``sigma`` and ``counts`` (snapshots x levels, up to the deepest level
+        populated in any snapshot, as in ``levels.csv``)."""
         snaps = self.snapshots
-        width = max([sn.level_counts.size for sn in snaps] + [0])
+        width = max([int(np.flatnonzero(sn.level_counts)[-1]) + 1 for sn in snaps
+                     if sn.level_counts.any()] + [0])
         counts = np.zeros((len(snaps), width), np.int64)
         for i, sn in enumerate(snaps):
-            counts[i, : sn.level_counts.size] = sn.level_counts
+            c = np.asarray(sn.level_counts[:width])
+            counts[i, : c.size] = c
         return {"snapshot": np.array([sn.label for sn in snaps], dtype=str),
                 "increment": np.array([sn.increment for sn in snaps], np.int64),
                 "sigma": np.array([sn.sigma for sn in snaps], np.float64), "counts": counts}
@@ -123,50 +155,11 @@ def n_increments(scene: Scene) -> int:
     return min(n, lo.max_increments) if lo.max_increments else n
 
 
-def _budget(scene: Scene) -> Budget:
-    return Budget(scene.output.max_memory_gb)
-
-
-@dataclass
-class _Parts:
-    """A run set up and not yet loaded: what :func:`crush` is called with."""
-
-    scene: Scene
-    state: Grains
-    rule: object
-    loading: Loading
-    rng: np.random.Generator
-    recorder: Recorder
-    sigma_start: float
-    first_increment: int = 1
-    elapsed: float = 0.0
-
-    @classmethod
-    def fresh(cls, scene: Scene) -> _Parts:
-        sp, lo = scene.specimen, scene.loading
-        specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-        state = Grains(specimen, capacity=lo.max_grains, budget=_budget(scene))
-        rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
-        recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
-        loading = Loading(lo.start_survival, lo.dlnsigma, lo.stop_fraction, lo.sigma_max,
-                          lo.max_grains, lo.max_increments, lo.scheme)
-        return cls(scene, state, rule, loading, np.random.default_rng(scene.seed), recorder,
-                   rule.start_stress(lo.start_survival))
-
-    def crush(self, observers: tuple = ()) -> Run:
-        t0 = time.perf_counter()
-        reason = crush(self.state, self.rule, self.loading, self.rng, self.sigma_start,
-                       (self.recorder, *observers), self.first_increment)
-        return self.result(reason, t0)
-
-    def result(self, reason: str, t0: float) -> Run:
-        return Run(self.scene, self.state, self.recorder, reason, self.sigma_start,
-                         self.elapsed + time.perf_counter() - t0)
-
-
 def simulate(scene: Scene, observers: tuple = ()) -> Run:
-    """Run a scene in memory; no files."""
-    return _Parts.fresh(scene).crush(observers)
+    """Run a scene in memory; no files. ``Simulation(scene, observers).run()``."""
+    from trisplit.model.simulation import Simulation  # the model object uses Run
+
+    return Simulation(scene, observers).run()
 
 
 RunResult = Run  # the 0.1 name

@@ -1,0 +1,156 @@
+"""The model object: one scene, loaded one stress increment at a time.
+
+In the spirit of Mesa's ``Model``: :class:`Simulation` holds everything a
+run is (the scene, the grain state, the breakage rule, the random
+generator, the recorder and the observers) and :meth:`Simulation.step`
+advances it by one stress increment of the paper's loop (section 3,
+eqs. 21-23; :func:`trisplit.engine.loading.run_increment`).
+:meth:`Simulation.run` steps to a stop and returns the
+:class:`~trisplit.model.run.Run`. :func:`trisplit.model.run.simulate` and
+``trisplit run`` are thin layers over it.
+
+Everything that decides what the next increment does lives in
+:attr:`Simulation.state` and :attr:`Simulation.rng` (rules keep no memory
+of their own), so a simulation restored from a checkpoint
+(:meth:`Simulation.restore`) continues exactly as the uninterrupted one.
+
+Examples
+--------
+>>> from trisplit.model.scene import Scene
+>>> sim = Simulation(Scene.from_dict({"loading": {"sigma_max": 1.0}}))
+>>> row = sim.step()
+>>> row.increment, sim.increment, sim.stopped
+(1, 2, False)
+>>> run = sim.run()
+>>> sim.stopped, sim.reason, run.summary["stop_reason"]
+(True, 'sigma_max', 'sigma_max')
+>>> sim.step() is None
+True
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from trisplit.engine.grains import Grains
+from trisplit.engine.loading import Increment, make_scheme, run_increment, stopped_before
+from trisplit.engine.memory import Budget
+from trisplit.engine.records import Recorder
+from trisplit.engine.rules import make_rule
+from trisplit.engine.specimen import Specimen
+from trisplit.model.run import Run
+from trisplit.model.scene import Scene
+
+__all__ = ["Simulation"]
+
+
+class Simulation:
+    """A scene set up to be loaded: state, rule, rng, recorder, observers.
+
+    Parameters
+    ----------
+    scene : Scene
+    observers : sequence of Observer
+        Told after every increment (``on_increment(state, row)``) and once
+        at the stop (``on_end(state, reason)``), after the recorder.
+        :attr:`observers` is a list; observers may be added before a step.
+
+    Attributes
+    ----------
+    scene, state, rule, rng, recorder, sigma_start
+        The run's parts; ``sigma_start`` is the stress of increment 1
+        (eq. 21 for the scene's rule).
+    increment : int
+        The next increment :meth:`step` runs (1-based).
+    reason : str or None
+        Why the run stopped (``"sigma_max"``, ``"max_grains"``,
+        ``"max_increments"``, ``"no_grains"``); ``None`` while it goes on.
+    elapsed : float
+        Wall time spent in :meth:`step` so far (plus a restored run's).
+    """
+
+    def __init__(self, scene: Scene, observers=()):
+        sp, lo = scene.specimen, scene.loading
+        self.scene = scene
+        specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
+        self.state = Grains(specimen, capacity=lo.max_grains,
+                            budget=Budget(scene.output.max_memory_gb))
+        self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
+        self.rng = np.random.default_rng(scene.seed)
+        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
+        self.sigma_start = float(self.rule.start_stress(lo.start_survival))
+        self.observers = list(observers)
+        self.increment = 1
+        self.reason: str | None = None
+        self.elapsed = 0.0
+        self._scheme = None
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the run has reached a stop (:attr:`reason` says which)."""
+        return self.reason is not None
+
+    def restore(self, state: Grains, rng: np.random.Generator, next_increment: int,
+                elapsed: float = 0.0) -> None:
+        """Continue from a checkpoint (:func:`trisplit.io.checkpoint.load`).
+
+        The checkpoint's recorder rows are loaded into :attr:`recorder` by
+        ``checkpoint.load(..., recorder=sim.recorder)``.
+        """
+        if self._scheme is not None:
+            raise RuntimeError("restore: expected a simulation not yet stepped, got one "
+                               f"at increment {self.increment}")
+        self.state, self.rng = state, rng
+        self.increment, self.elapsed = int(next_increment), float(elapsed)
+
+    def step(self) -> Increment | None:
+        """Run one stress increment; its row, or ``None`` if the run has stopped.
+
+        Raises what the loop raises (:class:`~trisplit.errors.DepthLimitError`,
+        :class:`~trisplit.errors.CapacityError`); the simulation then keeps
+        the state where it stopped (:meth:`result` with ``reason="error"``).
+        """
+        if self.stopped:
+            return None
+        t0 = time.perf_counter()
+        try:
+            return self._step()
+        finally:
+            self.elapsed += time.perf_counter() - t0
+
+    def _step(self) -> Increment | None:
+        lo = self.scene.loading
+        if self._scheme is None:
+            # the quenched scheme draws the strengths of a fresh state here
+            self._scheme = make_scheme(self.state, self.rule, lo, self.rng)
+            reason = stopped_before(self.state, lo, self.increment)
+            if reason is not None:
+                self._end(reason)
+                return None
+        row, reason = run_increment(self.state, self._scheme, lo, self.increment,
+                                    self.sigma_start)
+        if row is not None:
+            for obs in (self.recorder, *self.observers):
+                obs.on_increment(self.state, row)
+        self.increment += 1
+        if reason is not None:
+            self._end(reason)
+        return row
+
+    def _end(self, reason: str) -> None:
+        self.reason = reason
+        for obs in (self.recorder, *self.observers):
+            obs.on_end(self.state, reason)
+
+    def run(self) -> Run:
+        """Step until a stop; the finished :class:`~trisplit.model.run.Run`."""
+        while not self.stopped:
+            self.step()
+        return self.result()
+
+    def result(self, reason: str | None = None) -> Run:
+        """The run as it stands (``reason`` overrides :attr:`reason`, e.g. ``"error"``)."""
+        return Run(self.scene, self.state, self.recorder, reason or self.reason or "running",
+                   self.sigma_start, self.elapsed)
