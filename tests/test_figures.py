@@ -112,9 +112,9 @@ def test_figures_without_geometry_skip_the_array(tmp_path):
 
 
 def test_bad_run_dir_is_a_run_dir_error(tmp_path, capsys):
-    with pytest.raises(RunDirError, match="expected a directory"):
+    with pytest.raises(RunDirError, match="expected a run directory"):
         fg.read_run(tmp_path / "nope")
-    with pytest.raises(RunDirError, match="expected scene.toml"):
+    with pytest.raises(RunDirError, match="with scene.toml, got none"):
         fg.read_run(tmp_path)
     assert main(["figures", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err

@@ -23,16 +23,14 @@ and writes ``fig1``, ``panels`` and ``array`` into ``<run>/figures/``.
 
 from __future__ import annotations
 
-import csv
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from trisplit.analysis import measures as analysis
-from trisplit.engine.lattice import scale_exponent, to_float, vertices
-from trisplit.errors import RunDirError
+from trisplit.engine.lattice import to_float, vertices
+from trisplit.io.rundir import RunDir
 
 __all__ = [
     "SnapshotCounts",
@@ -334,62 +332,39 @@ def save(fig, stem: str | Path, formats: tuple[str, ...] = ("png", "svg"), dpi: 
     return out
 
 
-def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    if not rows:
-        raise RunDirError(f"{path}: expected a CSV with a header, got an empty file")
-    return rows[0], rows[1:]
-
-
 def read_run(run_dir: str | Path, geometry: bool = True) -> RunRecords:
-    """Read what the figures need from a run directory.
+    """Read what the figures need from a run directory (:class:`~trisplit.io.rundir.RunDir`).
 
     Raises
     ------
     RunDirError
         If the directory or one of ``scene.toml``, ``series.csv``, ``levels.csv`` is missing.
     """
-    run = Path(run_dir)
-    if not run.is_dir():
-        raise RunDirError(f"run directory {str(run)!r}: expected a directory written by "
-                          f"'trisplit run', got {'a file' if run.exists() else 'nothing'}")
-    for name in ("scene.toml", "series.csv", "levels.csv"):
-        if not (run / name).is_file():
-            raise RunDirError(f"run directory {str(run)!r}: expected {name}, got no such file")
-    try:
-        scene = tomllib.loads((run / "scene.toml").read_text())
-        head, rows = _read_csv(run / "series.csv")
-        series = {h: np.array([float(r[i]) for r in rows]) for i, h in enumerate(head)}
-        head, rows = _read_csv(run / "levels.csv")
-        lev = [i for i, h in enumerate(head) if h.startswith("level_")]
-        snaps = [SnapshotCounts(r[0], float(r[2]), np.array([int(r[i]) for i in lev]))
-                 for r in rows]
-    except (ValueError, IndexError, tomllib.TOMLDecodeError) as exc:
-        raise RunDirError(f"run directory {str(run)!r}: unreadable records ({exc})") from None
+    d = RunDir(run_dir)
+    what = "a run directory (written by trisplit run)"
+    for name in (d.SCENE, d.SERIES, d.LEVELS):
+        d.require(name, what)
+    scene = d.read_scene_dict()
+    series = {k: v.astype(np.float64) for k, v in d.read_series().items()}
+    snaps = [SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in d.read_levels()]
     rec = RunRecords(scene, series, snaps)
     if geometry:
-        rec.verts, rec.levels = _read_geometry(run, scene)
+        rec.verts, rec.levels = _read_geometry(d, scene)
     return rec
 
 
-def _read_geometry(run: Path, scene: dict):
+def _read_geometry(d: RunDir, scene: dict):
+    """Vertices (mm) and levels of the final grains: ``grains.npz``, else the last snapshot."""
     d0 = float(scene.get("material", {}).get("d0", 0.5))
-    sp = scene.get("specimen", {})
-    if (run / "grains.npz").is_file():
-        with np.load(run / "grains.npz") as z:
-            ids = z["leaves"]
-            S = int(z["specimen"][2])
-            cols = [z[k][ids] for k in ("rx", "ry", "dirs", "level")]
+    if d.grains.is_file():
+        cols = d.final_grains()
     else:
-        snaps = sorted((run / "snapshots").glob("*.npz"), key=lambda p: (len(p.stem), p.stem))
-        if not snaps:
+        labels = d.snapshot_labels()
+        if not labels:
             return None, None
-        with np.load(snaps[-1]) as z:
-            cols = [z[k] for k in ("rx", "ry", "dirs", "level")]
-        S = scale_exponent(int(sp.get("nx", 5)), int(sp.get("ny", 5)))
-    rx, ry, dirs, level = cols
-    return to_float(vertices(rx, ry, dirs, level, S), S, d0), level
+        cols = d.read_snapshot(labels[-1])[2]
+    S = d.specimen(scene)[2]
+    return to_float(d.lattice(cols, S), S, d0), cols["level"]
 
 
 def _case_title(scene: dict) -> str:

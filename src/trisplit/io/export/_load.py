@@ -15,17 +15,14 @@ Examples
 
 from __future__ import annotations
 
-import csv
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from trisplit.engine.lattice import leg_length, to_float, vertices
+from trisplit.engine.lattice import leg_length, to_float
 from trisplit.errors import RunDirError, TrisplitError
-from trisplit.io.files import read_npz
-from trisplit.io.rundir import run_dir_file
+from trisplit.io.rundir import RunDir
 
 __all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
            "LENGTH_UNIT", "CELL_FIELDS"]
@@ -50,6 +47,10 @@ class RunInfo:
     path: Path
     summary: dict
     sigma_series: np.ndarray  # sigma of increment i at index i - 1
+
+    @property
+    def dir(self) -> RunDir:
+        return RunDir(self.path)
 
     @property
     def scene(self) -> dict:
@@ -137,29 +138,16 @@ class Frame:
 
 def read_run(run_dir: str | Path) -> RunInfo:
     """Read ``summary.json`` and the stress column of ``series.csv``."""
-    path = Path(run_dir)
-    summary_path = run_dir_file(path, "summary.json", "a finished trisplit run directory",
-                                f"; run `trisplit run --out {path}` first")
-    try:
-        summary = json.loads(summary_path.read_text())
-        with open(path / "series.csv", newline="") as fh:
-            rows = list(csv.DictReader(fh))
-        sigma = np.array([float(r["sigma"]) for r in rows], dtype=np.float64)
-    except (OSError, ValueError, KeyError) as exc:
-        raise RunDirError(f"{str(path)!r}: expected readable summary.json and series.csv, "
-                          f"got {type(exc).__name__}: {exc}") from None
-    return RunInfo(path, summary, sigma)
-
-
-def _scalar(x) -> float:
-    return np.asarray(x).reshape(-1)[0].item()
+    d = run_dir if isinstance(run_dir, RunDir) else RunDir(run_dir)
+    summary = d.read_summary("; run the scene into it first")
+    return RunInfo(d.path, summary, d.read_series()["sigma"].astype(np.float64))
 
 
 def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
            spec: tuple[int, int, int, bool]) -> Frame:
     nx, ny, S, periodic = spec
     level = np.asarray(cols["level"], dtype=np.int64)
-    lattice = vertices(cols["rx"], cols["ry"], cols["dirs"], level, S)
+    lattice = RunDir.lattice(cols, S)
     coordination = np.asarray(cols["coordination"], dtype=np.int64)
     mat = info.scene["material"]
     rule = info.rule()
@@ -186,47 +174,24 @@ def _spec(info: RunInfo) -> tuple[int, int, int, bool]:
     return int(sp["nx"]), int(sp["ny"]), S, sp["boundary"] == "periodic"
 
 
-def _snapshot_labels(info: RunInfo) -> list[str]:
-    snap = info.path / "snapshots"
-    names = sorted((p.stem for p in snap.glob("*.npz")), key=lambda s: (len(s), s))
-    return names
-
-
 def _load_snapshot(info: RunInfo, label: str) -> Frame:
-    try:
-        z = read_npz(info.path / "snapshots" / f"{label}.npz")
-        return _frame(info, label, int(_scalar(z["increment"])), float(_scalar(z["sigma"])), z,
-                      _spec(info))
-    except (OSError, ValueError, KeyError) as exc:
-        raise RunDirError(f"snapshot {label!r} in {str(info.path)!r}: expected an npz with "
-                          f"node, rx, ry, dirs, level, coordination, parent, birth; "
-                          f"got {type(exc).__name__}: {exc}") from None
+    increment, sigma, cols = info.dir.read_snapshot(label)
+    return _frame(info, label, increment, sigma, cols, _spec(info))
 
 
 def _load_last(info: RunInfo) -> Frame:
-    path = info.path / "grains.npz"
-    if not path.exists():
-        labels = _snapshot_labels(info)
+    d = info.dir
+    if not d.grains.exists():
+        labels = d.snapshot_labels()
         if not labels:
             raise RunDirError(f"{str(info.path)!r}: expected grains.npz or a snapshot with "
-                              f"geometry for --at last, got neither (scene [output] state "
-                              f"and geometry are false)")
+                              f"geometry for the final state, got neither (scene [output] "
+                              f"state and geometry are false)")
         return _load_snapshot(info, labels[-1])
-    try:
-        z = read_npz(path)
-        leaves = z["leaves"]
-        nx, ny, S, periodic = (int(v) for v in z["specimen"])
-        cols = {"node": leaves, "rx": z["rx"][leaves], "ry": z["ry"][leaves],
-                "dirs": z["dirs"][leaves], "level": z["level"][leaves],
-                "coordination": z["cnt"][leaves].sum(axis=1), "parent": z["parent"][leaves],
-                "birth": z["birth"][leaves]}
-    except (OSError, ValueError, KeyError, IndexError) as exc:
-        raise RunDirError(f"{str(path)!r}: expected the final grain columns (leaves, rx, ry, "
-                          f"dirs, level, cnt, parent, birth, specimen), got "
-                          f"{type(exc).__name__}: {exc}") from None
+    cols = d.final_grains()
     n_inc = int(info.summary.get("increments", info.sigma_series.size))
     sigma = float(info.summary.get("sigma", info.sigma_series[-1] if n_inc else 0.0))
-    return _frame(info, "last", n_inc, sigma, cols, (nx, ny, S, bool(periodic)))
+    return _frame(info, "last", n_inc, sigma, cols, d.specimen())
 
 
 def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
@@ -234,13 +199,13 @@ def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
     from ``grains.npz``), ``"all"`` (every snapshot with geometry, then the
     final state if it is later) or a comma-separated list of these."""
     info = read_run(run_dir)
-    labels = _snapshot_labels(info)
+    labels = info.dir.snapshot_labels()
     wanted = [w.strip() for w in str(at).split(",") if w.strip()]
     frames: list[Frame] = []
     for w in wanted:
         if w == "all":
             frames.extend(_load_snapshot(info, lab) for lab in labels)
-            if (info.path / "grains.npz").exists():
+            if info.dir.grains.exists():
                 last = _load_last(info)
                 if not frames or last.increment > frames[-1].increment:
                     frames.append(last)

@@ -103,19 +103,20 @@ def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
     The final state is also checked against ``summary.json``: grain count and
     counts per level.
     """
-    from trisplit.io.export._load import load_frames, read_run
+    from trisplit.io.export._load import load_frames
+    from trisplit.io.rundir import RunDir
 
     out: dict[str, Report] = {}
-    info = read_run(run_dir)
+    summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
         rep = _check_frame(f.verts_d0(), f.cells, f.nx, f.ny, f.periodic, f.d0, f.sigma, f.m,
                            f.a, f.max_level)
         if f.label == "last":
-            want = info.summary.get("level_counts")
+            want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
-            same = f.n == info.summary.get("grains") and (want is None or have == want)
+            same = f.n == summary.get("grains") and (want is None or have == want)
             rep.add("grains match summary.json", None if same else
-                    f"{f.n} grains, per level {have}; summary.json: {info.summary.get('grains')}, {want}")
+                    f"{f.n} grains, per level {have}; summary.json: {summary.get('grains')}, {want}")
         out[f"{f.label} (increment {f.increment}, {f.n} grains)"] = rep
     return out
 
