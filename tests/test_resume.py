@@ -6,7 +6,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +13,12 @@ import pytest
 
 from trisplit.cli.main import main
 from trisplit.engine.grains import Grains
+from trisplit.engine.loading import SCHEMES
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
 from trisplit.engine.records import Recorder
+from trisplit.engine.rules import RULES, SELECTING_RULES
 from trisplit.engine.specimen import Specimen
-from trisplit.errors import CapacityError
+from trisplit.errors import CapacityError, SceneError
 from trisplit.io import checkpoint
 from trisplit.io.files import atomic_write
 from trisplit.io.rundir import resume_run, run_scene
@@ -140,44 +141,54 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]
 
 
-KILL_SCENE = ["--set", "loading.sigma_max=4", "--set", "loading.dlnsigma=0.003",
-              "--set", "output.checkpoint_every=10", "--set", "output.checkpoint_seconds=0",
-              "--seed", "11", "--quiet"]
-
-
-def _cli(*args):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+def _cli(*args, **env):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), **env}
     return [sys.executable, "-m", "trisplit.cli.main", "run", *args], env
 
 
-@pytest.mark.slow
-def test_sigkill_then_resume_is_byte_identical(tmp_path):
-    ref = tmp_path / "ref"
-    cmd, env = _cli("--out", str(ref), *KILL_SCENE)
-    subprocess.run(cmd, env=env, check=True, timeout=300)
-    rnd = random.Random(20260)
-    for attempt in range(6):
-        cut = tmp_path / f"cut{attempt}"
-        cmd, env = _cli("--out", str(cut), *KILL_SCENE)
-        proc = subprocess.Popen(cmd, env=env)
-        # wait for the first checkpoint, then kill at a random point after it
-        t_end = time.monotonic() + 120
-        while not (cut / checkpoint.CHECKPOINT).exists() and proc.poll() is None:
-            assert time.monotonic() < t_end
-            time.sleep(0.01)
-        time.sleep(rnd.uniform(0.0, 2.0 / (attempt + 1)))
-        if proc.poll() is not None:  # finished before the kill: try a shorter delay
-            continue
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        assert not (cut / "summary.json").exists()
-        done = checkpoint.load(cut / checkpoint.CHECKPOINT, Specimen(5, 5)).next_increment - 1
-        assert done >= 10
-        cmd, env = _cli("--resume", str(cut), "--quiet")
-        subprocess.run(cmd, env=env, check=True, timeout=300)
-        assert _outputs(cut) == _outputs(ref)
-        return
-    pytest.fail("every run finished before it could be killed")
+def _tree(d: Path) -> dict[str, bytes]:
+    """Every file of a run directory but timing.json, by relative path."""
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*"))
+            if p.is_file() and p.name != "timing.json"}
+
+
+# the resume matrix: every rule x every scheme it runs under (issue 11)
+BUILT_IN = ("paper", "weibull", "epstein", "palmer-sanderson", "sammis")
+PAIRS = [(rule, scheme) for rule in BUILT_IN for scheme in SCHEMES
+         if scheme == "paper" or rule not in SELECTING_RULES]
+MATRIX_SCENE = ["--set", "loading.sigma_max=1.6", "--set", "loading.max_grains=3000",
+                "--set", "loading.max_increments=80", "--set", "output.checkpoint_every=1",
+                "--set", "output.checkpoint_seconds=0", "--set", "output.snapshot_every=10",
+                "--seed", "3", "--quiet"]
+
+
+def test_the_matrix_lists_every_valid_pair_and_the_scene_refuses_the_rest():
+    assert set(BUILT_IN) <= set(RULES) and set(SCHEMES) == {"paper", "quenched"}
+    assert PAIRS == [("paper", "paper"), ("paper", "quenched"), ("weibull", "paper"),
+                     ("weibull", "quenched"), ("epstein", "paper"),
+                     ("palmer-sanderson", "paper"), ("sammis", "paper")]
+    for rule in SELECTING_RULES:
+        with pytest.raises(SceneError, match="quenched"):
+            Scene.from_dict({"breakage": {"rule": rule}, "loading": {"scheme": "quenched",
+                                                                      "max_grains": 100}})
+
+
+@pytest.mark.parametrize(("rule", "scheme"), PAIRS)
+def test_sigkill_at_a_random_increment_then_resume_is_byte_identical(tmp_path, rule, scheme):
+    args = [*MATRIX_SCENE, "--set", f"breakage.rule={rule}", "--set", f"loading.scheme={scheme}"]
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", "--out", str(ref), *args]) == 0
+    n = json.loads((ref / "summary.json").read_text())["increments"]
+    assert n >= 3, "the scene must run a few increments to be killed in between"
+    kill_after = random.Random(f"{rule}/{scheme}").randint(1, n - 1)
+    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    proc = subprocess.run(cmd, env=env, timeout=300)
+    assert proc.returncode == -signal.SIGKILL
+    assert not (cut / "summary.json").exists()
+    cp = checkpoint.load(cut / checkpoint.CHECKPOINT, Specimen(5, 5))
+    assert cp.next_increment == kill_after + 1
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 0
+    assert _tree(cut) == _tree(ref)
 
 
 def test_memory_guard_stops_cleanly_and_keeps_files(tmp_path, capsys):

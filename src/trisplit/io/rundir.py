@@ -34,10 +34,10 @@ Examples
 >>> import tempfile
 >>> from trisplit.model.run import simulate
 >>> from trisplit.model.scene import Scene
->>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.2}}))
+>>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.5}}))
 >>> again = open_run(run.write(tempfile.mkdtemp()))
 >>> again.summary == run.summary, [s.label for s in again.snapshots]
-(True, ['A'])
+(True, ['A', 'B', 'C'])
 """
 
 from __future__ import annotations
@@ -341,12 +341,19 @@ def _restore_state(d: RunDir, scene: Scene) -> Grains | None:
     return Grains.from_columns(specimen, cols, live, split)
 
 
+# summary.json numbers that are NaN in memory and null in strict JSON
+_NUMBERS = ("fractal_dimension", "fractal_intercept", "fractal_r2", "compression_index",
+            "compression_exponent", "spacing_slope", "voids_ratio", "uniformity", "sigma")
+_NAN = float("nan")
+
+
 def open_run(path: str | Path) -> Run:
     """The finished run in ``path`` as a :class:`~trisplit.model.run.Run`.
 
     ``summary``, ``series`` (the columns of ``series.csv``), ``levels`` and
     ``snapshots`` (with their geometry where ``snapshots/`` keeps it) equal
-    those of the run that wrote the directory; ``state`` is rebuilt from
+    those of the run that wrote the directory (an undefined number, ``null``
+    in ``summary.json``, is NaN again as in memory); ``state`` is rebuilt from
     ``grains.npz``, or ``None`` without it; ``recorder`` is ``None``.
 
     Raises
@@ -355,7 +362,7 @@ def open_run(path: str | Path) -> Run:
         ``path`` is not a finished run directory.
     """
     d = RunDir(path)
-    summary = d.read_summary()
+    summary = {k: _NAN if v is None and k in _NUMBERS else v for k, v in d.read_summary().items()}
     scene = d.read_scene()
     series = d.read_series()
     on_disk = set(d.snapshot_labels())
