@@ -4,8 +4,8 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 import trimesh
-from export_helpers import make_run, read_vtu_vtk
 
+from export_helpers import make_run, read_vtu_vtk
 from trisplit.cli.main import main
 from trisplit.errors import ExportError, RunDirError, TrisplitError
 from trisplit.io.export import (

@@ -87,9 +87,11 @@ def test_cli_runs_a_rule_and_writes_its_table(tmp_path):
     ({"breakage": {"rule": "sammi"}}, ["breakage.rule", "sammis", "'sammi'"]),
     ({"breakage": {"rule": "epstein", "x": 1}}, ["breakage.x", "unknown"]),
     ({"breakage": {"rule": "epstein", "p": 1.5}}, ["breakage.p", "<= 1", "1.5"]),
-    ({"breakage": {"rule": "epstein", "p": 0}, "loading": {"max_grains": 10}}, ["breakage.p", "> 0", "got 0"]),
+    ({"breakage": {"rule": "epstein", "p": 0}, "loading": {"max_grains": 10}},
+     ["breakage.p", "> 0", "got 0"]),
     ({"breakage": {"rule": "epstein"}}, ["loading.max_grains", "got neither"]),
-    ({"breakage": {"rule": "sammis"}, "loading": {"scheme": "quenched"}}, ["loading.scheme", "'paper'", "'quenched'"]),
+    ({"breakage": {"rule": "sammis"}, "loading": {"scheme": "quenched"}},
+     ["loading.scheme", "'paper'", "'quenched'"]),
 ])
 def test_bad_breakage_tables_name_key_expected_and_given(data, words):
     with pytest.raises(SceneError) as err:

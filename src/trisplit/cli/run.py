@@ -43,7 +43,8 @@ def _cmd_run(args) -> int:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, got {exc.strerror}") from None
+        raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, "
+                            f"got {exc.strerror}") from None
     show = not args.quiet and sys.stderr.isatty()
     result = run_scene(scene, out, (Progress(n_increments(scene), show),))
     return _report(result, out, args.quiet)

@@ -70,8 +70,9 @@ def failure_probability(levels, coordination, sigma: float, m: float, a: float) 
 
 
 def start_stress(m: float, survival: float = 0.98) -> float:
-    """Eq. (21): stress at which a full-size grain with ``C = 3`` survives
-    with probability ``survival``: ``(ln(1/survival))**(1/m)``.
+    """Eq. (21): the stress at which a full-size grain with ``C = 3`` survives ``survival``.
+
+    That is ``(ln(1/survival))**(1/m)``.
 
     Examples
     --------
@@ -86,15 +87,20 @@ def start_stress(m: float, survival: float = 0.98) -> float:
 class BreakageRule(Protocol):
     """What the loading loop asks of a breakage rule."""
 
-    def start_stress(self, survival: float) -> float: ...
+    def start_stress(self, survival: float) -> float:
+        """Stress of increment 1 (eq. 21)."""
 
-    def probability(self, levels, coordination, sigma: float) -> np.ndarray: ...
+    def probability(self, levels, coordination, sigma: float) -> np.ndarray:
+        """``Pf`` per grain at ``sigma``."""
 
-    def table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray: ...
+    def table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
+        """``Pf`` per (level, C) at ``sigma``."""
 
-    def log_load(self, levels, coordination, sigma: float) -> np.ndarray: ...
+    def log_load(self, levels, coordination, sigma: float) -> np.ndarray:
+        """``ln x`` per grain (the quenched scheme)."""
 
-    def log_table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray: ...
+    def log_table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
+        """``ln x`` per (level, C) at ``sigma``."""
 
 
 def _grid(fn, sigma: float, n_levels: int, n_coord: int, fill: float) -> np.ndarray:
@@ -131,6 +137,7 @@ class PaperRule:
         return lnx
 
     def probability(self, levels, coordination, sigma: float) -> np.ndarray:
+        """Eq. (13): ``Pf = 1 - exp(-x)`` per grain."""
         with np.errstate(over="ignore"):
             return -np.expm1(-np.exp(self.log_load(levels, coordination, sigma)))
 

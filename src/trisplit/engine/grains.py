@@ -109,6 +109,7 @@ class Grains:
 
     @property
     def node_capacity(self) -> int:
+        """Nodes the columns hold before they must grow."""
         return self.rx.shape[0]
 
     def reserve(self, n_splits: int) -> None:
@@ -174,6 +175,7 @@ class Grains:
         return self.leaves[: self.n_leaves]
 
     def levels(self) -> np.ndarray:
+        """Level ``k`` of each live grain, in draw order."""
         return self.level[self.leaf_ids()]
 
     def coordination(self) -> np.ndarray:

@@ -76,9 +76,13 @@ class Increment:
 
 
 class Observer(Protocol):
-    def on_increment(self, state: Grains, row: Increment) -> None: ...
+    """What the loop tells: each finished increment, and the stop."""
 
-    def on_end(self, state: Grains, reason: str) -> None: ...
+    def on_increment(self, state: Grains, row: Increment) -> None:
+        """After increment ``row.increment``; ``state`` must not be changed."""
+
+    def on_end(self, state: Grains, reason: str) -> None:
+        """Once, when the run stops for ``reason``."""
 
 
 def stress_at(increment: int, sigma_start: float, dlnsigma: float) -> float:
@@ -87,8 +91,10 @@ def stress_at(increment: int, sigma_start: float, dlnsigma: float) -> float:
 
 
 def _merge_tail(state, sel, tail, exact, sigma, score):
-    """Add the tail grains (C beyond the table) that the rule's exact formula selects:
-    ``score <= exact(level, C, sigma)``, with ``score`` per tail grain."""
+    """Add the tail grains (C beyond the table) that the rule's exact formula selects.
+
+    Those with ``score <= exact(level, C, sigma)``, ``score`` per tail grain.
+    """
     if not tail.size:
         return sel
     ids = state.leaves[tail]

@@ -31,6 +31,8 @@ def snapshot_label(i: int) -> str:
 
 @dataclass
 class Snapshot:
+    """Counts per level (and optionally geometry) at one increment, labelled ``A, B, ...``."""
+
     label: str
     increment: int
     sigma: float
@@ -67,6 +69,7 @@ class Recorder:
         self.reason: str | None = None
 
     def on_increment(self, state, row) -> None:
+        """Keep the row; a snapshot every ``snapshot_every`` increments."""
         self.increment.append(row.increment)
         self.sigma.append(row.sigma)
         self.grains.append(row.grains)
@@ -82,17 +85,19 @@ class Recorder:
             ))
 
     def on_end(self, state, reason: str) -> None:
+        """Keep the stop reason."""
         self.reason = reason
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The increment rows as arrays; per-level arrays are ``(n_inc, n_levels)``."""
         n_levels = self.level_counts[0].size if self.level_counts else 0
+        n = len(self.increment)
         return {
             "increment": np.asarray(self.increment, dtype=np.int64),
             "sigma": np.asarray(self.sigma, dtype=np.float64),
             "grains": np.asarray(self.grains, dtype=np.int64),
             "splits": np.asarray(self.splits, dtype=np.int64),
             "rounds": np.asarray(self.rounds, dtype=np.int64),
-            "level_splits": np.asarray(self.level_splits, dtype=np.int64).reshape(len(self.level_splits), n_levels),
-            "level_counts": np.asarray(self.level_counts, dtype=np.int64).reshape(len(self.level_counts), n_levels),
+            "level_splits": np.asarray(self.level_splits, dtype=np.int64).reshape(n, n_levels),
+            "level_counts": np.asarray(self.level_counts, dtype=np.int64).reshape(n, n_levels),
         }

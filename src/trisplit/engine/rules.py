@@ -63,8 +63,8 @@ Stress-free rules grow without bound, so their scenes must set
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -104,8 +104,7 @@ def palmer_sanderson_dimension(p, n: float = 2.0, w: float = 2.0):
 
 
 def epstein_levels(g: int, p: float, weight: str = "mass") -> np.ndarray:
-    """Expected fraction of grains (or mass) at levels ``0..g`` after ``g``
-    Epstein generations.
+    """Expected fraction of grains (or mass) at levels ``0..g`` after ``g`` Epstein generations.
 
     A grain splits with probability ``p`` per generation into two of half the
     area, so a level-``k`` lineage after ``g`` generations carries the mass
@@ -212,8 +211,9 @@ class EpsteinRule(_Generations):
 
 @dataclass(eq=False)
 class PalmerSandersonRule(_Generations):
-    """Palmer and Sanderson (1991): each grain of the finest order splits
-    with probability ``p`` (eqs. 28-29).
+    """Palmer and Sanderson (1991): each finest-order grain splits with probability ``p``.
+
+    Eqs. (28)-(29).
 
     The hierarchy has ended when the finest order was already tried in an
     earlier generation and none of it split: its grains were born before
@@ -248,8 +248,10 @@ class PalmerSandersonRule(_Generations):
 
 @dataclass(frozen=True)
 class SammisRule:
-    """Sammis et al. (1987): a grain splits when it touches a grain of its
-    own size, once the stress reaches its order (module docstring)."""
+    """Sammis et al. (1987): a grain splits when it touches a grain of its own size.
+
+    Once the stress reaches its order (module docstring).
+    """
 
     p: float = 0.5
     m: float = 5.0

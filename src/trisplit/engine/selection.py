@@ -51,8 +51,10 @@ def _run(state, score, table, per_node):
 
 
 def select_fresh(state, u: np.ndarray, pf_table: np.ndarray):
-    """Positions with ``u[i] <= Pf[level, C]`` (one ``u`` per live grain, in
-    ``state.leaves`` order), and the tail positions."""
+    """Positions with ``u[i] <= Pf[level, C]``, and the tail positions.
+
+    One ``u`` per live grain, in ``state.leaves`` order.
+    """
     return _run(state, u, pf_table, False)
 
 

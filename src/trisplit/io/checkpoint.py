@@ -168,6 +168,7 @@ class Checkpointer:
         self.kill_after = int(os.environ.get(ENV_KILL_AFTER) or 0)
 
     def on_increment(self, state, row) -> None:
+        """Save a checkpoint if ``every`` increments or ``seconds`` have passed."""
         now = self.clock()
         by_count = self.every > 0 and row.increment % self.every == 0
         by_time = self.seconds > 0 and now - self.last >= self.seconds
@@ -180,4 +181,4 @@ class Checkpointer:
                 os.kill(os.getpid(), signal.SIGKILL)  # ENV_KILL_AFTER: a crash, for tests
 
     def on_end(self, state, reason: str) -> None:
-        pass
+        """Nothing: a finished run removes its checkpoint."""

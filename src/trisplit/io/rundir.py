@@ -1,5 +1,4 @@
-"""A run directory: the files of one run. :class:`RunDir` is the only code
-that knows their names and layout.
+"""A run directory: the files of one run; :class:`RunDir` alone knows their layout.
 
 The run directory holds (DESIGN.md, product contract):
 
@@ -62,8 +61,8 @@ from trisplit.io.files import atomic_write, read_npz, write_csv, write_json, wri
 from trisplit.model.run import Run
 from trisplit.model.scene import Scene, load_scene
 
-__all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run", "read_run_scene",
-           "run_dir_file", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
+__all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run",  # noqa: F822 - lazy
+           "read_run_scene", "run_dir_file", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
 
 STOPPED = "stopped.json"
 
@@ -121,6 +120,7 @@ class RunDir:
     export = property(lambda self: self.path / self.EXPORT)
 
     def snapshot(self, label: str) -> Path:
+        """``snapshots/<label>.npz``."""
         return self.path / self.SNAPSHOTS / f"{label}.npz"
 
     def snapshot_labels(self) -> list[str]:
@@ -255,6 +255,7 @@ class RunDir:
             tmp.unlink()
 
     def write_scene(self, scene: Scene) -> None:
+        """``scene.toml``: the scene as run (written first, so the run can be resumed)."""
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write(self.scene, tomli_w.dumps(scene.to_dict()).encode())
 
@@ -300,9 +301,11 @@ class RunDir:
         write_json(self.path / self.TIMING, {"wall_time_s": round(run.wall_time, 3)})
 
     def write_summary(self, summary: dict) -> None:
+        """``summary.json``, written last: its presence says the run is complete."""
         write_json(self.summary, summary)
 
     def write_stopped(self, info: dict) -> None:
+        """``stopped.json``: why a run stopped on an error."""
         write_json(self.stopped, info)
 
     def finish(self) -> None:

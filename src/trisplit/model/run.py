@@ -80,9 +80,12 @@ class Run:
 
     @cached_property
     def levels(self) -> dict[str, np.ndarray]:
-        """Counts per level at each snapshot: ``snapshot`` labels, ``increment``,
-        ``sigma`` and ``counts`` (snapshots x levels, up to the deepest level
-        populated in any snapshot, as in ``levels.csv``)."""
+        """Counts per level at each snapshot.
+
+        ``snapshot`` labels, ``increment``, ``sigma`` and ``counts``
+        (snapshots x levels, up to the deepest level populated in any
+        snapshot, as in ``levels.csv``).
+        """
         snaps = self.snapshots
         width = max([int(np.flatnonzero(sn.level_counts)[-1]) + 1 for sn in snaps
                      if sn.level_counts.any()] + [0])

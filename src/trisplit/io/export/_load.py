@@ -195,9 +195,12 @@ def _load_last(info: RunInfo) -> Frame:
 
 
 def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
-    """Frames of a run: ``at`` is a snapshot label, ``"last"`` (the final state,
-    from ``grains.npz``), ``"all"`` (every snapshot with geometry, then the
-    final state if it is later) or a comma-separated list of these."""
+    """Frames of a run at ``at``.
+
+    ``at`` is a snapshot label, ``"last"`` (the final state, from
+    ``grains.npz``), ``"all"`` (every snapshot with geometry, then the final
+    state if it is later) or a comma-separated list of these.
+    """
     info = read_run(run_dir)
     labels = info.dir.snapshot_labels()
     wanted = [w.strip() for w in str(at).split(",") if w.strip()]

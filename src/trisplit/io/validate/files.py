@@ -55,8 +55,11 @@ def snap_to_lattice(verts_d0: np.ndarray, max_level: int, span: int) -> tuple[np
 
 def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: float, a: float,
                     max_level: int | None) -> None:
-    """Cell data against what it must equal: size from level, Pf from eq. (13)
-    at the frame's stress, unique ids, parents, birth stress in ``[0, sigma]``."""
+    """Cell data against what it must equal.
+
+    Size from level, Pf from eq. (13) at the frame's stress, unique ids,
+    parents, birth stress in ``[0, sigma]``.
+    """
     from trisplit.engine.breakage import PaperRule
 
     level = np.asarray(cells["level"], dtype=np.int64)
@@ -187,4 +190,5 @@ def validate_path(path, at: str = "all") -> dict[str, Report]:
         if not files:
             raise RunDirError(f"{str(p)!r}: expected DataSet entries, got none")
         return {f: validate_vtu(p.parent / f) for f in files}
-    raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, got a {p.suffix or 'plain'} file")
+    raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, "
+                      f"got a {p.suffix or 'plain'} file")
