@@ -120,3 +120,27 @@ def test_max_grains_stops_the_run():
     reason = crush(state, PaperRule(), Loading(sigma_max=100, max_grains=3000),
                    np.random.default_rng(1), start_stress(5.0))
     assert reason == "max_grains" and state.n_leaves >= 3000
+
+
+@pytest.mark.parametrize("scheme", ["paper", "quenched"])
+def test_crush_takes_the_scenes_loading_keys_as_they_are(scheme):
+    from trisplit.engine.loading import make_scheme, run_increment
+    from trisplit.model.scene import Scene
+
+    keys = Scene.from_dict({"loading": {"sigma_max": 1.2, "scheme": scheme}}).loading
+    a, b = Grains(Specimen(5, 5)), Grains(Specimen(5, 5))
+    assert crush(a, PaperRule(), keys, np.random.default_rng(4), start_stress(5.0)) == "sigma_max"
+    crush(b, PaperRule(), Loading(sigma_max=1.2, scheme=scheme), np.random.default_rng(4),
+          start_stress(5.0))
+    assert a.n_leaves == b.n_leaves > 50 and np.array_equal(a.level_counts, b.level_counts)
+    # crush is a loop over run_increment: the same increments, one at a time
+    c, rng = Grains(Specimen(5, 5)), np.random.default_rng(4)
+    scheme_ = make_scheme(c, PaperRule(), keys, rng)
+    rows, inc, reason = [], 1, None
+    while reason is None:
+        row, reason = run_increment(c, scheme_, keys, inc, start_stress(5.0))
+        rows.append(row)
+        inc += 1
+    assert rows[-1] is None and reason == "sigma_max"
+    assert [r.increment for r in rows[:-1]] == list(range(1, len(rows)))
+    assert np.array_equal(c.level_counts, a.level_counts)
