@@ -72,6 +72,16 @@ def test_open_run_gives_back_the_run_in_memory(tmp_path, geometry):
         assert again.state is None and again.recorder is None
 
 
+def test_an_opened_run_writes_the_same_bytes_again(tmp_path):
+    first = simulate(_scene(geometry=True)).write(tmp_path / "a")
+    open_run(first).write(tmp_path / "b")
+    files = sorted(p.relative_to(first) for p in first.rglob("*")
+                   if p.is_file() and p.name != "timing.json")
+    assert len(files) >= 8 and "grains.npz" in {f.name for f in files}
+    for f in files:
+        assert (first / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+
+
 def test_open_run_gives_nan_back_for_null(tmp_path):
     run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.2}}))  # too short for a slope
     assert np.isnan(run.summary["compression_exponent"])
