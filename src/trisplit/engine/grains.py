@@ -71,6 +71,11 @@ class Grains:
         self.S = specimen.S
         self.budget = budget if budget is not None else Budget()
         self.extra: dict[str, np.ndarray] = {}
+        # the loop's clock: the increment being run and the round within it
+        # (0 = first). Set by trisplit.engine.loading before every round, so a
+        # rule reads "first round of a stress" from the state, not from memory
+        # of its own; derived from the loop's position, so never saved.
+        self.increment, self.round = 1, 0
         n0 = specimen.n_grains
         self._check_fits(2 * n0, n0)
         cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))
@@ -104,6 +109,7 @@ class Grains:
 
     @property
     def node_capacity(self) -> int:
+        """Nodes the columns hold before they must grow."""
         return self.rx.shape[0]
 
     def reserve(self, n_splits: int) -> None:
@@ -169,6 +175,7 @@ class Grains:
         return self.leaves[: self.n_leaves]
 
     def levels(self) -> np.ndarray:
+        """Level ``k`` of each live grain, in draw order."""
         return self.level[self.leaf_ids()]
 
     def coordination(self) -> np.ndarray:

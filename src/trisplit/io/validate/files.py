@@ -55,8 +55,11 @@ def snap_to_lattice(verts_d0: np.ndarray, max_level: int, span: int) -> tuple[np
 
 def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: float, a: float,
                     max_level: int | None) -> None:
-    """Cell data against what it must equal: size from level, Pf from eq. (13)
-    at the frame's stress, unique ids, parents, birth stress in ``[0, sigma]``."""
+    """Cell data against what it must equal.
+
+    Size from level, Pf from eq. (13) at the frame's stress, unique ids,
+    parents, birth stress in ``[0, sigma]``.
+    """
     from trisplit.engine.breakage import PaperRule
 
     level = np.asarray(cells["level"], dtype=np.int64)
@@ -103,19 +106,20 @@ def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
     The final state is also checked against ``summary.json``: grain count and
     counts per level.
     """
-    from trisplit.io.export._load import load_frames, read_run
+    from trisplit.io.export._load import load_frames
+    from trisplit.io.rundir import RunDir
 
     out: dict[str, Report] = {}
-    info = read_run(run_dir)
+    summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
         rep = _check_frame(f.verts_d0(), f.cells, f.nx, f.ny, f.periodic, f.d0, f.sigma, f.m,
                            f.a, f.max_level)
         if f.label == "last":
-            want = info.summary.get("level_counts")
+            want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
-            same = f.n == info.summary.get("grains") and (want is None or have == want)
+            same = f.n == summary.get("grains") and (want is None or have == want)
             rep.add("grains match summary.json", None if same else
-                    f"{f.n} grains, per level {have}; summary.json: {info.summary.get('grains')}, {want}")
+                    f"{f.n} grains, per level {have}; summary.json: {summary.get('grains')}, {want}")
         out[f"{f.label} (increment {f.increment}, {f.n} grains)"] = rep
     return out
 
@@ -186,4 +190,5 @@ def validate_path(path, at: str = "all") -> dict[str, Report]:
         if not files:
             raise RunDirError(f"{str(p)!r}: expected DataSet entries, got none")
         return {f: validate_vtu(p.parent / f) for f in files}
-    raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, got a {p.suffix or 'plain'} file")
+    raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, "
+                      f"got a {p.suffix or 'plain'} file")
