@@ -378,7 +378,9 @@ def open_run(path: str | Path) -> Run:
         wall = float(json.loads((d / d.TIMING).read_text())["wall_time_s"])
     except (OSError, ValueError, KeyError):
         wall = 0.0
-    return Run.from_records(scene, _restore_state(d, scene), summary, series, snaps, wall)
+    run = Run.from_records(scene, _restore_state(d, scene), summary, series, snaps, wall)
+    run.path = d.path
+    return run
 
 
 _RUNNER = ("run_scene", "resume_run", "read_run_scene")

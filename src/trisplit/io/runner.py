@@ -37,6 +37,7 @@ def _execute(sim: Simulation, d: RunDir) -> Run:
     d.write_results(result)
     d.write_summary(result.summary)
     d.finish()
+    result.path = d.path
     return result
 
 

@@ -54,6 +54,8 @@ class Run:
     reason: str
     sigma_start: float
     wall_time: float
+    path: Path | None = None
+    """The run directory this run was read from or last written to (``None``: memory only)."""
 
     @classmethod
     def from_records(cls, scene: Scene, state: Grains | None, summary: dict, series: dict,
@@ -76,7 +78,8 @@ class Run:
         """
         from trisplit.io.rundir import write_run
 
-        return write_run(self, path)
+        self.path = write_run(self, path)
+        return self.path
 
     @cached_property
     def levels(self) -> dict[str, np.ndarray]:
