@@ -124,3 +124,38 @@ def test_bad_run_dir_is_a_run_dir_error(tmp_path, capsys):
 def test_figures_key_must_be_a_bool(tmp_path, capsys):
     assert main(["run", "--out", str(tmp_path), "--set", "output.figures=1"]) == 2
     assert "output.figures: expected true or false, got 1" in capsys.readouterr().err
+
+
+def test_figures_re_exports_the_drawing_functions():
+    from trisplit.plots import common, paper
+
+    assert fg.panels is paper.panels and fg.figure1 is paper.figure1 and fg.save is common.save
+    assert fg.fractured_array is paper.fractured_array
+    assert fg.compression_lines is paper.compression_lines
+    assert fg.dimension_against_a is paper.dimension_against_a
+
+
+def test_save_is_atomic_when_rendering_fails(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    old = tmp_path / "fig1.png"
+    old.write_bytes(b"the old figure")
+    fig = fg.figure1()
+
+    def broken(self, fname, **kw):
+        fname.write(b"half a PNG")  # the renderer gets as far as writing some bytes
+        raise RuntimeError("renderer failed")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    with pytest.raises(RuntimeError, match="renderer failed"):
+        fg.save(fig, tmp_path / "fig1", formats=("png",))
+    assert old.read_bytes() == b"the old figure"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1.png"]  # no temporary left
+
+
+def test_save_replaces_the_file_and_leaves_no_temporary(tmp_path):
+    (tmp_path / "fig1.svg").write_bytes(b"old")
+    paths = fg.save(fg.figure1(), tmp_path / "fig1")
+    assert [p.name for p in paths] == ["fig1.png", "fig1.svg"]
+    assert _is_png(paths[0]) and _is_svg(paths[1])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1.png", "fig1.svg"]

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trisplit.plots.common import save_as
 from trisplit.studies.sweep import read_table
 from trisplit.studies.sweep_file import SweepError
 
@@ -99,7 +100,7 @@ def _d_vs_a(rows, path, plt, has_m):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_as(fig, path)
     plt.close(fig)
 
 
@@ -119,7 +120,7 @@ def _lambda_vs_m(rows, path, plt, has_a):
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_as(fig, path)
     plt.close(fig)
 
 
@@ -143,21 +144,22 @@ def _d_map(rows, path, plt):
     ax.set_ylabel("m")
     fig.colorbar(im, ax=ax, label="mean D")
     fig.tight_layout()
-    fig.savefig(path)
+    save_as(fig, path)
     plt.close(fig)
 
 
 def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str, str]:
-    """Draw the standard pictures of ``directory/results.csv`` into ``out``
-    (default: ``directory``).
+    """Draw the standard pictures of ``directory/results.csv`` into ``out``.
 
-    Returns ``{file name: "written" or the reason it was skipped}``.
+    ``directory`` is a sweep directory (or its ``results.csv``); ``out``
+    defaults to the directory holding the table. Every file is written
+    atomically. Returns ``{file name: "written" or the reason it was skipped}``.
     """
     directory = Path(directory)
     table = directory / "results.csv" if directory.is_dir() else directory
     rows = read_table(table)
     if not rows:
-        raise SweepError(f"--plot {str(directory)!r}: expected a sweep directory with a "
+        raise SweepError(f"directory={str(directory)!r}: expected a sweep directory with a "
                          f"results.csv holding rows, got none")
     out = Path(out) if out is not None else table.parent
     out.mkdir(parents=True, exist_ok=True)
