@@ -179,7 +179,7 @@ def test_bad_requests(run, tmp_path):
         export(run, "obj")
     with pytest.raises(ExportError, match="extension"):
         export(run, out=tmp_path / "x.foo")
-    with pytest.raises(ExportError, match="--color"):
+    with pytest.raises(ExportError, match="^color='mass': expected one of"):
         export(run, "png", color="mass")
     with pytest.raises(RunDirError, match="one of A, B, C, last, all"):
         export(run, "png", at="Z")
@@ -194,6 +194,38 @@ def test_no_geometry_run_exports_only_last(tmp_path):
     paths = export(run, "vtu")  # "all" = just the final state
     assert [p.name for p in paths] == ["crushing_last.vtu", "crushing.pvd"]
     assert paths[0].parent == run / "export"
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"at": ","}, "at"), ({"at": 3}, "at"), ({"roi": "1,1"}, "roi"), ({"roi": (0, 1, 1, 0)}, "roi"),
+    ({"roi": (0, 0, float("nan"), 1)}, "roi"), ({"width": 5}, "width"), ({"color": "mass"}, "color"),
+])
+def test_library_errors_name_the_argument_not_a_flag(run, tmp_path, kwargs, name):
+    with pytest.raises(ExportError) as info:
+        export(run, "png", out=tmp_path / "x.png", **kwargs)
+    text = str(info.value)
+    assert text.startswith((f"{name}=", f"{name}:")) and "--" not in text
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_format_errors_name_the_argument_not_a_flag(run):
+    for kwargs, start in (({"out": "x.foo"}, "out='x.foo': expected an extension"),
+                          ({}, "fmt: expected a format name")):
+        with pytest.raises(ExportError) as info:
+            export(run, **kwargs)
+        assert str(info.value).startswith(start) and "--" not in str(info.value)
+
+
+def test_cli_errors_name_the_flag(run, capsys):
+    assert main(["export", str(run), "--format", "png", "--at", ","]) == 2
+    assert capsys.readouterr().err == ("trisplit: error: --at ',': expected 'last', 'all', a snapshot "
+                                       "label or a comma-separated list of them, got no frame name\n")
+    assert main(["export", str(run), "--format", "png", "--width", "5"]) == 2
+    assert "error: --width: expected an integer in 320..20000, got 5\n" in capsys.readouterr().err
+    assert main(["export", str(run), "--out", "x.foo"]) == 2
+    assert "error: --out 'x.foo': expected an extension of one of" in capsys.readouterr().err
+    assert main(["export", str(run)]) == 2
+    assert "error: --format: expected a format or an --out path" in capsys.readouterr().err
 
 
 def test_a_new_format_is_one_registration(run, tmp_path):

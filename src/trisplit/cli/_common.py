@@ -1,24 +1,95 @@
-"""What every subcommand shares: the parser that raises instead of exiting, the
-argument error, and the progress bar over stress increments."""
+"""What every subcommand shares.
+
+The parser that raises instead of exiting, the help formatter that shows
+defaults, the translation of library argument names into flags, and the
+progress bar over stress increments.
+"""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from trisplit.errors import TrisplitError
 
-__all__ = ["ArgumentError", "Parser", "Progress"]
+__all__ = ["ArgumentError", "DefaultsFormatter", "Parser", "Progress", "as_flags"]
 
 
 class ArgumentError(TrisplitError):
     """A command-line argument the library never sees (a bad flag or combination)."""
 
 
+class DefaultsFormatter(argparse.HelpFormatter):
+    """Help that ends every option with its default, unless the text already says it.
+
+    Defaults that are ``None``, ``False`` or an empty list are not printed
+    (the help text says in words what happens then).
+    """
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        default = action.default
+        if ("default" in text or default is None or default is False or default == []
+                or default is argparse.SUPPRESS):
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
 class Parser(argparse.ArgumentParser):
-    """An argparse parser whose errors are one clean line, not usage + exit."""
+    """An argparse parser whose errors are one clean line, not usage + exit.
+
+    Its help shows the defaults (:class:`DefaultsFormatter`).
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", DefaultsFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         raise ArgumentError(message)
+
+
+def _with_flag(text: str, flags: dict[str, str]) -> str | None:
+    """``text`` with a leading ``arg=`` or ``arg:`` written as its flag, or None."""
+    for arg, flag in flags.items():
+        if text.startswith(f"{arg}="):
+            return f"{flag} {text[len(arg) + 1:]}"
+        if text.startswith(f"{arg}:"):
+            return f"{flag}{text[len(arg):]}"
+    return None
+
+
+@contextmanager
+def as_flags(**flags: str) -> Iterator[None]:
+    """Re-raise library errors that name a function argument with the CLI flag instead.
+
+    Library messages begin with the argument they are about, as ``arg=value:``
+    or ``arg:``; inside this block such an error is raised again, of the same
+    type, beginning with ``--flag value:`` or ``--flag:``. Other errors pass
+    through unchanged.
+
+    Examples
+    --------
+    >>> from trisplit.errors import ExportError
+    >>> try:
+    ...     with as_flags(at="--at"):
+    ...         raise ExportError("at='Z': expected a snapshot label, got none by that name")
+    ... except ExportError as exc:
+    ...     print(exc)
+    --at 'Z': expected a snapshot label, got none by that name
+    """
+    try:
+        yield
+    except TrisplitError as exc:
+        text = _with_flag(str(exc), flags)
+        if text is None:
+            raise
+        try:
+            new = type(exc)(text)
+        except TypeError:  # an error type with its own constructor
+            new = TrisplitError(text)
+        raise new from None
 
 
 class Progress:

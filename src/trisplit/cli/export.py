@@ -1,19 +1,30 @@
 """``trisplit export RUN_DIR --format vtu|glb|ply|stl|svg|dxf|png|image-svg [--at SNAPSHOT|last|all]
-[--roi x0,y0,x1,y1] [--color size|coordination|birth] [--out PATH]``: prints the files written."""
+[--roi x0,y0,x1,y1] [--color size|coordination|birth] [--out PATH]``: prints the files written.
+"""
 
 from __future__ import annotations
 
 import time
 
-__all__ = ["add_parser"]
+from trisplit.cli._common import ArgumentError, as_flags
+
+__all__ = ["add_parser", "FLAGS"]
+
+# export()'s argument names -> this command's flags (library errors name the former)
+FLAGS = {"fmt": "--format", "at": "--at", "roi": "--roi", "color": "--color", "out": "--out",
+         "flat": "--flat", "width": "--width"}
 
 
 def _cmd_export(args) -> int:
-    from trisplit.io.export import export
+    from trisplit.io.export import export, formats
 
+    if args.format is None and args.out is None:
+        raise ArgumentError("--format: expected a format or an --out path with a known "
+                            f"extension, got neither; formats: {sorted(formats())}")
     t0 = time.perf_counter()
-    paths = export(args.run_dir, args.format, args.at, args.roi, args.color, args.out,
-                   flat=args.flat, width=args.width)
+    with as_flags(**FLAGS):
+        paths = export(args.run_dir, args.format, args.at, args.roi, args.color, args.out,
+                       flat=args.flat, width=args.width)
     if not args.quiet:
         for p in paths:
             print(p)
@@ -31,12 +42,13 @@ def add_parser(sub) -> None:
     p.add_argument("--format", default=None, choices=list(formats()),
                    help="output format (default: from --out's extension)")
     p.add_argument("--at", default=None, metavar="SNAPSHOT|last|all",
-                   help="snapshot label, last (final state) or all; default: all for vtu, else last")
+                   help="snapshot label, last (final state), all, or a comma-separated list "
+                        "(default: all for vtu, else last)")
     p.add_argument("--roi", default=None, metavar="x0,y0,x1,y1",
-                   help="only grains meeting this rectangle (mm)")
+                   help="only grains meeting this rectangle, mm (default: the whole specimen)")
     p.add_argument("--color", default="size", choices=list(COLORS), help="colour images and meshes by")
-    p.add_argument("--out", default=None, help="output path (default RUN_DIR/export/crushing.<ext>)")
+    p.add_argument("--out", default=None, help="output path (default: RUN_DIR/export/crushing.<ext>)")
     p.add_argument("--flat", action="store_true", help="meshes: flat triangles, not prisms")
-    p.add_argument("--width", type=int, default=1600, help="image width in pixels (default 1600)")
+    p.add_argument("--width", type=int, default=1600, help="image width in pixels")
     p.add_argument("--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_export)

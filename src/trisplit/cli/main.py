@@ -1,8 +1,11 @@
-"""The ``trisplit`` command: one module per subcommand (:mod:`trisplit.cli.run`,
-``figures``, ``reproduce``, ``export``, ``validate``, ``sweep``, ``compare``).
+"""The ``trisplit`` command: one module per subcommand.
+
+The subcommands are :mod:`trisplit.cli.run`, ``figures``, ``reproduce``,
+``export``, ``validate``, ``sweep`` and ``compare``.
 
 Errors a user can cause print one line on stderr and exit with status 2;
-the library never prints or exits.
+the library never prints or exits. ``trisplit --version`` prints the
+version; a bare ``trisplit`` prints the usage and the subcommands (status 2).
 """
 
 from __future__ import annotations
@@ -14,23 +17,44 @@ from trisplit.cli import compare, export, figures, reproduce, run, sweep, valida
 from trisplit.cli._common import Parser
 from trisplit.errors import TrisplitError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "version"]
 
 SUBCOMMANDS = (run, compare, sweep, export, validate, figures, reproduce)
+
+
+def version() -> str:
+    """The installed trisplit version (the package's ``__version__`` if not installed)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("trisplit")
+    except PackageNotFoundError:
+        import trisplit
+
+        return getattr(trisplit, "__version__", "unknown")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``trisplit`` parser with every subcommand."""
     parser = Parser(prog="trisplit", description="Fractal crushing of granular materials "
-                    "(the GRANALOGY model, 1996).")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+                    "(the GRANALOGY model, 1996).",
+                    epilog="Run 'trisplit COMMAND --help' for the options of one command.")
+    parser.add_argument("--version", action="version", version=f"trisplit {version()}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser,
+                                title="commands", metavar="COMMAND")
     for module in SUBCOMMANDS:
         module.add_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``trisplit`` command with ``argv`` (default ``sys.argv[1:]``); the exit status."""
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:  # a bare `trisplit`: what it can do, not one line about a missing argument
+        print(parser.format_help(), end="", file=sys.stderr)
+        return 2
     try:
         args = parser.parse_args(argv)
         return args.func(args)

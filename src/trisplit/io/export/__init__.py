@@ -6,7 +6,7 @@ grains meeting a region of interest, and hands the frames to the format's
 writer. Formats register themselves (:func:`register_format`); adding one
 is one small module imported at the bottom of this file.
 
-Formats (default ``--at`` in brackets):
+Formats (default ``at`` in brackets):
 
 * ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection, meshio [all]
 * ``glb``, ``ply``, ``stl``: one mesh of prisms coloured by grain, trimesh [last]
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from trisplit.io.export._args import check_at, check_roi
 from trisplit.io.export._load import (
     CELL_FIELDS,
     LENGTH_UNIT,
@@ -65,7 +66,7 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     Parameters
     ----------
     run_dir : path
-        A finished run directory (``trisplit run --out``).
+        A finished run directory (as written by ``trisplit run``).
     fmt : str, optional
         A registered format name; default: from ``out``'s extension.
     at : str, optional
@@ -79,9 +80,22 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
         Output file; default ``RUN_DIR/export/crushing.<ext>``. With several
         frames and a single-frame format, one file per frame is written as
         ``<stem>_<label><ext>``.
+    flat : bool
+        Meshes: one flat triangle per grain instead of a prism.
+    width : int
+        Image width in pixels (320..20000).
+
+    Raises
+    ------
+    ExportError
+        If an argument is unusable; the message begins with its name
+        (``at=',': ...``, ``roi=...``, ``color=...``).
+    RunDirError
+        If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
     spec = get_format(fmt, out)
-    box = parse_roi(roi) if isinstance(roi, str) else roi
+    check_at(at)
+    box = check_roi(roi)
     options = ExportOptions(color=color, flat=flat, width=width, roi=box)
     frames = [select_roi(f, box) for f in load_frames(run_dir, at or spec.at)]
     target = Path(out) if out is not None else default_out(run_dir, spec)

@@ -38,10 +38,10 @@ class ExportOptions:
 
     def __post_init__(self):
         if self.color not in COLORS:
-            raise ExportError(f"--color {self.color!r}: expected one of {list(COLORS)}, "
+            raise ExportError(f"color={self.color!r}: expected one of {list(COLORS)}, "
                               f"got {self.color!r}")
         if not isinstance(self.width, int) or not 320 <= self.width <= 20000:
-            raise ExportError(f"--width: expected an integer in 320..20000, got {self.width!r}")
+            raise ExportError(f"width: expected an integer in 320..20000, got {self.width!r}")
 
 
 @dataclass(frozen=True)
@@ -60,9 +60,13 @@ _FORMATS: dict[str, Format] = {}
 
 def register_format(name: str, extensions: list[str], writer: Callable, at: str = "last",
                     multi: bool = False, description: str = "", stem: str = "crushing") -> None:
-    """Add a format: ``name`` for ``--format``, ``extensions`` (first is the
-    default; ``multi`` formats default to the last), ``at`` the default frames,
-    ``stem`` the default file name under ``RUN_DIR/export/``."""
+    """Add a format to the registry.
+
+    ``name`` is what ``export(fmt=...)`` and ``trisplit export --format`` take;
+    ``extensions`` the file extensions (the first is the default; ``multi``
+    formats default to the last), ``at`` the default frames, ``stem`` the
+    default file name under ``RUN_DIR/export/``.
+    """
     _FORMATS[name] = Format(name, tuple(extensions), writer, at, multi, description, stem)
 
 
@@ -75,13 +79,13 @@ def get_format(name: str | None, out: str | Path | None = None) -> Format:
     """The format named ``name``, or the one whose extension ``out`` has."""
     if name is None:
         if out is None:
-            raise ExportError("--format: expected a format or an --out path with a known "
-                              f"extension, got neither; formats: {sorted(_FORMATS)}")
+            raise ExportError("fmt: expected a format name, or an out path with a known "
+                              f"extension; got neither; formats: {sorted(_FORMATS)}")
         ext = "".join(Path(out).suffixes[-1:]).lower()
         for fmt in _FORMATS.values():
             if ext in fmt.extensions:
                 return fmt
-        raise ExportError(f"--out {str(out)!r}: expected an extension of one of "
+        raise ExportError(f"out={str(out)!r}: expected an extension of one of "
                           f"{sorted(e for f in _FORMATS.values() for e in f.extensions)}, got {ext!r}")
     if name not in _FORMATS:
         raise ExportError(f"unknown format {name!r}: pick one of {sorted(_FORMATS)}")
