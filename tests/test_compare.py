@@ -8,6 +8,7 @@ import pytest
 from trisplit.analysis.measures import sizes
 from trisplit.cli.main import main
 from trisplit.engine.rules import RULES, palmer_sanderson_dimension
+from trisplit.errors import TrisplitError
 from trisplit.studies.compare import (
     FIGURE,
     TABLE,
@@ -82,6 +83,22 @@ def test_write_comparison(runs, tmp_path):
     assert all(f"| {name} |" in "\n".join(lines) for name in RULES)
     data = json.loads(paths["json"].read_text())
     assert [d["rule"] for d in data] == list(RULES)
+    assert [p.name for p in (tmp_path / "figures").iterdir()] == ["compare_rules.png"]  # no temporary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_rules.json", "compare_rules.md", "figures"]
+
+
+@pytest.mark.parametrize("kwargs, start", [
+    ({"grains": 50}, "grains: expected an integer >= 100, got 50"),
+    ({"grains": 2.5e3}, "grains: expected an integer >= 100"),
+    ({"seeds": ()}, "seeds: expected one or more integer seeds, got ()"),
+    ({"rules": ["paper", "nope"]}, "rules: expected names from"),
+    ({"rules": []}, "rules: expected names from"),
+    ({"params": {"nope": {"p": 0.3}}}, "params: expected rule names from"),
+])
+def test_library_errors_name_the_argument_not_a_flag(kwargs, start):
+    with pytest.raises(TrisplitError) as info:
+        compare_rules(**kwargs)
+    assert str(info.value).startswith(start) and "--" not in str(info.value)
 
 
 def test_cli_compare(tmp_path, capsys):
@@ -97,3 +114,9 @@ def test_cli_compare(tmp_path, capsys):
     assert json.loads((out / "compare_rules.json").read_text())[0]["params"] == {"p": 0.3}
     assert main(["compare", "--p", "epstein=2", "--out", str(out)]) == 2
     assert "breakage.p" in capsys.readouterr().err
+    for argv, err in ((["--grains", "50"], "--grains: expected an integer >= 100, got 50"),
+                      (["--seeds", "0"], "--seeds: expected an integer >= 1, got 0"),
+                      (["--p", "nope=0.3"], "--p: expected rule names from"),
+                      (["--p", "epstein=x"], "--p epstein=x: expected RULE=NUMBER, got 'x'")):
+        assert main(["compare", *argv, "--out", str(out)]) == 2
+        assert capsys.readouterr().err.startswith(f"trisplit: error: {err}")

@@ -31,9 +31,11 @@ import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.engine.rules import RULE_SOURCES, RULES, palmer_sanderson_dimension
+from trisplit.errors import TrisplitError
 from trisplit.io.files import atomic_write
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
+from trisplit.plots.common import save_as
 
 __all__ = ["RuleRuns", "compare_rules", "gilvarry_fit", "gilvarry_fraction",
            "tail_dimension", "table", "write_comparison", "FIGURE", "TABLE"]
@@ -179,6 +181,14 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
     ``params`` maps a rule name to ``[breakage]`` keys for it (e.g.
     ``{"epstein": {"p": 0.3}}``).
 
+    Raises
+    ------
+    TrisplitError
+        If ``grains`` is below 100, ``seeds`` is empty, or ``rules`` or
+        ``params`` name an unknown rule (the message begins with the argument).
+    SceneError
+        If a rule's scene is invalid (e.g. ``breakage.p`` out of range).
+
     Examples
     --------
     >>> runs = compare_rules(grains=300, seeds=(1,), rules=["epstein"])
@@ -187,6 +197,7 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
     """
     scene = scene or Scene()
     params = params or {}
+    _check_arguments(grains, seeds, rules, params)
     bases = [scene.replace(breakage={"rule": rule, "p": None, **params.get(rule, {})},
                            loading={"max_grains": grains, "sigma_max": 1e6},
                            output={"geometry": False, "state": False})
@@ -203,6 +214,19 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
         kept = {k: v for k, v in vars(base.breakage).items() if k != "rule" and v is not None}
         out.append(RuleRuns(rule, kept, list(seeds), counts, sigma))
     return out
+
+
+def _check_arguments(grains, seeds, rules, params: dict) -> None:
+    if isinstance(grains, bool) or not isinstance(grains, (int, np.integer)) or grains < 100:
+        raise TrisplitError(f"grains: expected an integer >= 100, got {grains!r}")
+    if len(seeds) < 1 or not all(isinstance(s, (int, np.integer)) for s in seeds):
+        raise TrisplitError(f"seeds: expected one or more integer seeds, got {seeds!r}")
+    unknown = [r for r in rules or [] if r not in RULES]
+    if unknown or (rules is not None and not rules):
+        raise TrisplitError(f"rules: expected names from {list(RULES)}, got {unknown or rules!r}")
+    unknown = [r for r in params if r not in RULES]
+    if unknown:
+        raise TrisplitError(f"params: expected rule names from {list(RULES)}, got {unknown}")
 
 
 def _pm(values: np.ndarray, fmt: str = "{:.3f}") -> str:
@@ -229,12 +253,10 @@ def table(runs: list[RuleRuns]) -> str:
 
 
 def _figure(runs: list[RuleRuns], path: Path) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_n, ax_m) = plt.subplots(1, 2, figsize=(13, 4.6), constrained_layout=True)
+    fig = Figure(figsize=(13, 4.6), layout="constrained")
+    ax_n, ax_m = fig.subplots(1, 2)
     for i, r in enumerate(runs):
         color = f"C{i}"
         c = r.mean_counts()
@@ -258,11 +280,7 @@ def _figure(runs: list[RuleRuns], path: Path) -> None:
     ax_m.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     for ax in (ax_n, ax_m):
         ax.grid(True, which="both", alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    tmp.replace(path)
+    save_as(fig, path, dpi=90)
 
 
 def write_comparison(runs: list[RuleRuns], out: str | Path) -> dict[str, Path]:
