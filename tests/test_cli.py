@@ -161,3 +161,68 @@ def test_bad_flags_are_one_line_and_exit_2(tmp_path, capsys, argv, message):
 def test_help_returns_instead_of_exiting(capsys):
     assert main(["run", "--help"]) == 0
     assert "--resume DIR" in capsys.readouterr().out
+
+
+def test_version_prints_the_package_version(capsys):
+    from importlib.metadata import version
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"trisplit {version('trisplit')}\n"
+
+
+def test_version_falls_back_to_the_package_attribute(monkeypatch):
+    import importlib.metadata
+
+    import trisplit
+    from trisplit.cli import main as cli_main
+
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", missing)
+    monkeypatch.setattr(trisplit, "__version__", "9.9.9", raising=False)
+    assert cli_main.version() == "9.9.9"
+
+
+def test_bare_trisplit_prints_the_usage_and_every_subcommand(capsys):
+    from trisplit.cli.main import SUBCOMMANDS
+
+    assert main([]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("usage: trisplit")
+    for module in SUBCOMMANDS:
+        assert f"\n    {module.__name__.rsplit('.', 1)[-1]} " in err.replace("\n              ", " ")
+
+
+def _subparsers():
+    import argparse
+
+    from trisplit.cli.main import build_parser
+
+    action = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+@pytest.mark.parametrize("name", ["run", "compare", "sweep", "export", "validate", "figures", "reproduce"])
+def test_help_of_every_subcommand_shows_the_defaults(name, capsys):
+    parser = _subparsers()[name]
+    assert main([name, "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for action in parser._actions:
+        if action.help and action.default not in (None, False, [], "==SUPPRESS=="):
+            shown = f"{action.default}"
+            assert f"default: {shown})" in text or f"default {shown})" in text, (name, action.dest)
+    if name in ("compare", "export", "figures", "validate", "sweep"):
+        for action in parser._actions:  # every option of these says what its default is
+            if action.nargs == 0 or not action.option_strings and action.nargs is None:
+                continue  # -h, on/off flags and required positionals have no default
+            assert action.help, (name, action.dest)
+            if action.default in (None, []):  # not printed by the formatter: said in words
+                assert "default" in action.help, (name, action.dest)
+    assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_compare_set_has_a_help_text(capsys):
+    assert main(["compare", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--set SECTION.KEY=VALUE override a key of the base scene" in text

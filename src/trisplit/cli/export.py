@@ -1,5 +1,10 @@
-"""``trisplit export RUN_DIR --format vtu|glb|ply|stl|svg|dxf|png|image-svg [--at SNAPSHOT|last|all]
-[--roi x0,y0,x1,y1] [--color size|coordination|birth] [--out PATH]``: prints the files written.
+"""``trisplit export``: meshes or pictures of a run; prints the files written.
+
+.. code-block:: text
+
+    trisplit export RUN_DIR --format vtu|glb|ply|stl|svg|dxf|png|image-svg
+        [--at SNAPSHOT|last|all] [--roi x0,y0,x1,y1] [--color size|coordination|birth]
+        [--out PATH]
 """
 
 from __future__ import annotations

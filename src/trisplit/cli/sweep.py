@@ -15,15 +15,19 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from trisplit.errors import TrisplitError
+from trisplit.cli._common import ArgumentError, as_flags
 
-__all__ = ["add_parser"]
+__all__ = ["add_parser", "FLAGS"]
+
+# run_sweep()'s and plot_sweep()'s argument names -> this command's flags
+FLAGS = {"address": "--scheduler", "n_workers": "--workers", "out": "--out", "directory": "--plot"}
 
 
 def add_parser(sub) -> None:
     """Add ``sweep`` to an argparse subparsers object."""
     p = sub.add_parser("sweep", help="run a parameter sweep on Dask, or plot one")
-    p.add_argument("sweep", nargs="?", default=None, help="sweep TOML file")
+    p.add_argument("sweep", nargs="?", default=None,
+                   help="sweep TOML file (default: none, with --plot only plot)")
     p.add_argument("--out", default=None,
                    help="sweep directory (default ./trisplit-sweep-<sweep file name>)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -32,7 +36,7 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--plot", default=None, metavar="DIR",
-                   help="draw the standard pictures of the sweep in DIR")
+                   help="draw the standard pictures of the sweep in DIR (default: no pictures)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     p.set_defaults(func=_cmd_sweep)
 
@@ -40,9 +44,9 @@ def add_parser(sub) -> None:
 def _cmd_sweep(args) -> int:
     """Run and/or plot; user errors raise :class:`~trisplit.errors.TrisplitError`."""
     if args.sweep is None and args.plot is None:
-        raise TrisplitError("sweep: expected a sweep file or --plot DIR, got neither")
+        raise ArgumentError("sweep: expected a sweep file or --plot DIR, got neither")
     if args.workers is not None and args.workers < 1:
-        raise TrisplitError(f"--workers: expected an integer >= 1, got {args.workers}")
+        raise ArgumentError(f"--workers: expected an integer >= 1, got {args.workers}")
     if args.sweep is not None:
         from trisplit.studies.sweep import load_sweep, run_sweep
 
@@ -50,8 +54,9 @@ def _cmd_sweep(args) -> int:
         out = Path(args.out) if args.out else Path(f"trisplit-sweep-{sweep.name}")
         # the bar only on a terminal; dask's own logging is left as dask configures it
         show = not args.quiet and sys.stderr.isatty()
-        result = run_sweep(sweep, out, address=args.scheduler, n_workers=args.workers,
-                           progress=show)
+        with as_flags(**FLAGS):
+            result = run_sweep(sweep, out, address=args.scheduler, n_workers=args.workers,
+                               progress=show)
         if not args.quiet:
             print(f"{result.ran} runs on {result.workers} workers in {result.wall_time:.1f} s "
                   f"({result.skipped} already in the table, {result.total} in the sweep) "
@@ -59,7 +64,9 @@ def _cmd_sweep(args) -> int:
     if args.plot is not None:
         from trisplit.plots.sweep import plot_sweep
 
-        for name, what in plot_sweep(args.plot).items():
+        with as_flags(**FLAGS):
+            done = plot_sweep(args.plot)
+        for name, what in done.items():
             if not args.quiet:
                 print(f"{name}: {what}")
     return 0

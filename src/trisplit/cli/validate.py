@@ -1,7 +1,11 @@
-"""``trisplit validate RUN_DIR|FILE.vtu|FILE.pvd``: one line per check; exit 0 when all
-hold, 1 when any fails (2 for a bad path)."""
+"""``trisplit validate RUN_DIR|FILE.vtu|FILE.pvd``: one line per check.
+
+Exit 0 when all hold, 1 when any fails (2 for a bad path).
+"""
 
 from __future__ import annotations
+
+from trisplit.cli._common import as_flags
 
 __all__ = ["add_parser"]
 
@@ -9,7 +13,8 @@ __all__ = ["add_parser"]
 def _cmd_validate(args) -> int:
     from trisplit.io.validate.files import validate_path
 
-    reports = validate_path(args.path, args.at)
+    with as_flags(at="--at"):
+        reports = validate_path(args.path, args.at)
     failed = [name for name, rep in reports.items() if not rep.ok]
     first = next(iter(reports.values()))
     print("checks: " + "; ".join(first.checks))
@@ -30,5 +35,5 @@ def add_parser(sub) -> None:
     p = sub.add_parser("validate", help="check a run directory or an exported .vtu/.pvd")
     p.add_argument("path", help="run directory, .vtu or .pvd")
     p.add_argument("--at", default="all", metavar="SNAPSHOT|last|all",
-                   help="run directories: which frames (default all)")
+                   help="run directories: which frames (default: all)")
     p.set_defaults(func=_cmd_validate)
