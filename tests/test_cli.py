@@ -226,3 +226,30 @@ def test_compare_set_has_a_help_text(capsys):
     assert main(["compare", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "--set SECTION.KEY=VALUE override a key of the base scene" in text
+
+
+def test_sweep_plot_error_names_the_argument_and_the_cli_the_flag(tmp_path, capsys):
+    from trisplit.errors import TrisplitError
+    from trisplit.plots.sweep import plot_sweep
+
+    with pytest.raises(TrisplitError) as info:
+        plot_sweep(tmp_path)
+    assert str(info.value).startswith(f"directory={str(tmp_path)!r}: expected a sweep directory")
+    assert "--" not in str(info.value)
+    assert main(["sweep", "--plot", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith(f"trisplit: error: --plot {str(tmp_path)!r}: expected")
+
+
+def test_as_flags_keeps_the_error_type_and_passes_other_errors():
+    from trisplit.cli._common import as_flags
+    from trisplit.errors import RunDirError, SceneError
+
+    with pytest.raises(RunDirError, match="^--at 'Z': no such"):
+        with as_flags(at="--at"):
+            raise RunDirError("at='Z': no such snapshot")
+    with pytest.raises(SceneError, match="^material.m: expected"):
+        with as_flags(at="--at", m="--m"):
+            raise SceneError("material.m: expected a number > 0, got 0")
+    with pytest.raises(SceneError, match="^--width: expected"):
+        with as_flags(width="--width"):
+            raise SceneError("width: expected an integer")
