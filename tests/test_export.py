@@ -261,8 +261,9 @@ def test_same_run_gives_the_same_bytes(run, tmp_path):
 
 
 EXPORT_MODULES = ["trisplit.io.export", "trisplit.io.export._load", "trisplit.io.export._registry",
-                  "trisplit.io.export._colors", "trisplit.io.export.vtu", "trisplit.io.export.meshes",
-                  "trisplit.io.export.image", "trisplit.cli.export", "trisplit.cli.validate", "trisplit.io.validate.geometry"]
+                  "trisplit.io.export._args", "trisplit.io.export._colors", "trisplit.io.export.vtu",
+                  "trisplit.io.export.meshes", "trisplit.io.export.image", "trisplit.cli.export",
+                  "trisplit.cli.validate", "trisplit.cli._common", "trisplit.io.validate.geometry"]
 
 
 @pytest.mark.parametrize("name", EXPORT_MODULES)

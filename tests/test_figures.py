@@ -159,3 +159,13 @@ def test_save_replaces_the_file_and_leaves_no_temporary(tmp_path):
     assert [p.name for p in paths] == ["fig1.png", "fig1.svg"]
     assert _is_png(paths[0]) and _is_svg(paths[1])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1.png", "fig1.svg"]
+
+
+@pytest.mark.parametrize("name", ["trisplit.plots.common", "trisplit.plots.paper", "trisplit.plots.figures"])
+def test_docstring_examples(name):
+    import doctest
+    import importlib
+
+    module = importlib.import_module(name)
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and (result.attempted > 0 or name.endswith("figures"))

@@ -110,14 +110,18 @@ def gilvarry_fit(counts: np.ndarray) -> tuple[float, float]:
 
 
 def _planar(D: float) -> float:
-    """``D`` if it can be a 2D fractal dimension (``0 < D <= 2``, section 4
-    after eq. 29), else NaN: a fit through a hump, not a power law."""
+    """``D`` if it can be a 2D fractal dimension, else NaN.
+
+    A 2D fractal has ``0 < D <= 2`` (section 4 after eq. 29); a value
+    outside is a fit through a hump, not a power law.
+    """
     return D if 0.0 < D <= 2.0 else float("nan")
 
 
 def tail_dimension(counts: np.ndarray, window: int = 8) -> float:
-    """``D`` of eq. (25) over the ``window`` levels just coarser than the
-    most populous one (NaN if fewer than three exist).
+    """``D`` of eq. (25) over the ``window`` levels just coarser than the most populous one.
+
+    NaN if fewer than three such levels exist.
 
     Examples
     --------
@@ -143,6 +147,7 @@ class RuleRuns:
 
     @property
     def grains(self) -> np.ndarray:
+        """Grains at the end of each run."""
         return np.array([int(c.sum()) for c in self.counts])
 
     def _each(self, fn) -> np.ndarray:
@@ -150,10 +155,12 @@ class RuleRuns:
 
     @property
     def D(self) -> np.ndarray:
+        """Eq. (25) fit per run (NaN outside ``0 < D <= 2``)."""
         return self._each(lambda c: _planar(analysis.fractal_dimension(c).D))
 
     @property
     def D_tail(self) -> np.ndarray:
+        """:func:`tail_dimension` per run."""
         return self._each(tail_dimension)
 
     @property
@@ -163,20 +170,27 @@ class RuleRuns:
 
     @property
     def full_size_left(self) -> np.ndarray:
+        """Level-0 (full-size) grains left at the end of each run."""
         return np.array([int(c[0]) for c in self.counts])
 
     def mean_counts(self) -> np.ndarray:
+        """Grains per level, averaged over the runs (shorter runs padded with 0)."""
         n = max(c.size for c in self.counts)
         return np.mean([np.pad(c, (0, n - c.size)) for c in self.counts], axis=0)
 
     def theory(self) -> str:
-        return _THEORY.get(self.rule, "").format(ps=float(palmer_sanderson_dimension(self.params.get("p", 1.0))))
+        """What the literature gives for this rule's D (the table's column)."""
+        ps = float(palmer_sanderson_dimension(self.params.get("p", 1.0)))
+        return _THEORY.get(self.rule, "").format(ps=ps)
 
 
 def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 3),
                   rules=None, params: dict | None = None) -> list[RuleRuns]:
-    """Run each rule of ``rules`` (default: all of :data:`trisplit.engine.rules.RULES`)
-    from ``scene`` (default: the paper's Fig. 5 scene) to ``grains`` grains.
+    """Run each rule from one scene to a matched grain count.
+
+    ``rules`` defaults to all of :data:`trisplit.engine.rules.RULES`,
+    ``scene`` to the paper's Fig. 5 scene; each run stops at the first
+    increment reaching ``grains`` grains, once per seed of ``seeds``.
 
     ``params`` maps a rule name to ``[breakage]`` keys for it (e.g.
     ``{"epstein": {"p": 0.3}}``).
@@ -284,8 +298,11 @@ def _figure(runs: list[RuleRuns], path: Path) -> None:
 
 
 def write_comparison(runs: list[RuleRuns], out: str | Path) -> dict[str, Path]:
-    """Write ``out/figures/compare_rules.png``, ``out/compare_rules.md`` and
-    ``out/compare_rules.json`` (per-seed numbers); return their paths."""
+    """Write the figure, the table and the per-seed numbers; return their paths.
+
+    The files are ``out/figures/compare_rules.png``, ``out/compare_rules.md``
+    and ``out/compare_rules.json``, each written atomically.
+    """
     out = Path(out)
     paths = {"figure": out / FIGURE, "table": out / TABLE, "json": out / "compare_rules.json"}
     _figure(runs, paths["figure"])

@@ -10,9 +10,9 @@ A format module ends with one call, as meshio's do::
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from trisplit.errors import ExportError
 

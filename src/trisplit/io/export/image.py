@@ -37,8 +37,11 @@ _DPI = 100
 
 
 def _splat(verts, rgba, size, x0, y0, px, nxp, nyp) -> np.ndarray:
-    """Area-weighted mean colour of sub-pixel grains per pixel (opaque where any
-    fall; larger grains drawn on top cover the rest of a shared pixel)."""
+    """Area-weighted mean colour of sub-pixel grains per pixel.
+
+    Opaque where any fall; larger grains drawn on top cover the rest of a
+    shared pixel.
+    """
     c = verts.mean(axis=1)
     ix = np.floor((c[:, 0] - x0) / px).astype(np.int64)
     iy = np.floor((c[:, 1] - y0) / px).astype(np.int64)
@@ -56,9 +59,11 @@ def _splat(verts, rgba, size, x0, y0, px, nxp, nyp) -> np.ndarray:
 
 
 def _fill_gaps(img: np.ndarray, inside: np.ndarray, passes: int = 3) -> np.ndarray:
-    """Give empty pixels inside the specimen the mean colour of their filled
-    4-neighbours: grains of one or two pixels may leave a pixel with no
-    centroid. Pixels under larger grains are covered by their polygons."""
+    """Give empty pixels inside the specimen the mean colour of their filled 4-neighbours.
+
+    Grains of one or two pixels may leave a pixel with no centroid. Pixels
+    under larger grains are covered by their polygons.
+    """
     for _ in range(passes):
         has = img[..., 3] > 0
         todo = ~has & inside
@@ -131,10 +136,12 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
 
 
 def write_png(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
+    """Write the picture of ``frame`` as a PNG at ``out``, atomically."""
     return [atomic_write(out, render(frame, options, "png"))]
 
 
 def write_svg(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
+    """Write the picture of ``frame`` as an SVG at ``out``, atomically."""
     return [atomic_write(out, render(frame, options, "svg"))]
 
 

@@ -85,6 +85,7 @@ def grain_outlines(frame: Frame) -> trimesh.path.Path2D:
 
 
 def write_mesh(file_type: str):
+    """A writer of :func:`grain_mesh` in trimesh's ``file_type`` (``"glb"``, ``"ply"``, ``"stl"``)."""
     def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
         mesh = grain_mesh(frame, options.color, options.flat)
         return [atomic_write(out, mesh.export(file_type=file_type))]
@@ -94,6 +95,7 @@ def write_mesh(file_type: str):
 
 
 def write_outline(file_type: str):
+    """A writer of :func:`grain_outlines` in trimesh's ``file_type`` (``"svg"``, ``"dxf"``)."""
     def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
         data = grain_outlines(frame).export(file_type=file_type)
         return [atomic_write(out, data.encode() if isinstance(data, str) else data)]

@@ -12,7 +12,6 @@ added as a ``<FieldData>`` block, which VTK and meshio both read back.
 
 from __future__ import annotations
 
-import os
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -68,17 +67,17 @@ def _field_xml(values: dict, comment: str = "") -> bytes:
 
 
 def write_mesh_vtu(mesh: meshio.Mesh, fields: dict, out: str | Path, comment: str = "") -> Path:
-    """Write ``mesh`` as a zlib-compressed binary ``.vtu`` with ``fields`` as
-    VTU field data (one value each); atomic."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".vtu")
-    os.close(fd)
-    try:
-        meshio.write(tmp, mesh, file_format="vtu", binary=True, compression="zlib")
-        data = Path(tmp).read_bytes()
-    finally:
-        Path(tmp).unlink(missing_ok=True)
+    """Write ``mesh`` as a zlib-compressed binary ``.vtu``, atomically.
+
+    ``fields`` become VTU field data (one value each). meshio writes only to
+    a path, so it writes into a private temporary directory (never next to
+    ``out``, where a crash would leave it); the bytes then go to ``out``
+    through :func:`~trisplit.io.files.atomic_write`.
+    """
+    with tempfile.TemporaryDirectory(prefix="trisplit-vtu-") as tmp:
+        scratch = Path(tmp) / "frame.vtu"
+        meshio.write(scratch, mesh, file_format="vtu", binary=True, compression="zlib")
+        data = scratch.read_bytes()
     tag = b"<UnstructuredGrid>"
     at = data.find(tag)
     if at < 0:  # meshio changed its layout; refuse rather than write a file without times
@@ -105,8 +104,11 @@ def write_pvd(entries: list[tuple[float, str]], out: str | Path) -> Path:
 
 
 def write_frames(frames: list[Frame], out: str | Path, options: ExportOptions | None = None) -> list[Path]:
-    """Write ``frames``: a single ``.vtu`` if ``out`` ends in ``.vtu`` and there
-    is one frame, else ``<stem>_<label>.vtu`` per frame plus ``<stem>.pvd``."""
+    """Write ``frames`` as VTU files.
+
+    A single ``.vtu`` if ``out`` ends in ``.vtu`` and there is one frame,
+    else ``<stem>_<label>.vtu`` per frame plus ``<stem>.pvd``.
+    """
     out = Path(out)
     if out.suffix.lower() == ".vtu" and len(frames) == 1:
         return [write_vtu(frames[0], out)]
