@@ -145,6 +145,6 @@ def write_svg(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
     return [atomic_write(out, render(frame, options, "svg"))]
 
 
-register_format("png", [".png"], write_png, description="image coloured by --color, colour bar")
+register_format("png", [".png"], write_png, description="image coloured by the color option, colour bar")
 register_format("image-svg", [".svg"], write_svg, description="the same image as SVG",
                 stem="crushing-image")

@@ -5,7 +5,7 @@ separate (``process=False``; trimesh's processing would merge vertices and
 fuse neighbours). By default each grain is a prism standing on ``z = 0``
 with height half its size ``d`` (a relief where the big survivors stand
 out); ``flat=True`` gives one triangle per grain at ``z = 0``. Faces carry
-the grain's colour (``--color``); glTF stores it per vertex, which on a soup
+the grain's colour (the ``color`` option); glTF stores it per vertex, which on a soup
 is the same thing; STL has no colour. Outlines are one closed polyline per
 grain through :mod:`trimesh.path`. Lengths are in mm.
 """
