@@ -1,6 +1,6 @@
 import pytest
-from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
 
+from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
 from trisplit.engine.contacts import contact_pairs, locate_point
 from trisplit.engine.grains import Grains
 from trisplit.engine.specimen import Specimen

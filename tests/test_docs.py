@@ -10,7 +10,9 @@ import pytest
 
 import trisplit
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(trisplit.__path__, "trisplit."))
+# python -m trisplit runs the CLI on import, so __main__ is left out
+MODULES = sorted(m.name for m in pkgutil.walk_packages(trisplit.__path__, "trisplit.")
+                 if not m.name.endswith("__main__"))
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-from export_helpers import make_run
 from hypothesis import given
 from hypothesis import strategies as st
 
+from export_helpers import make_run
 from trisplit.cli.main import main
 from trisplit.errors import RunDirError
 from trisplit.io.export import export, load_frames

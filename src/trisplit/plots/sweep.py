@@ -16,7 +16,6 @@ level; equal to ``D`` while full-size grains survive). Rows with an
 
 from __future__ import annotations
 
-import io
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -24,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis.stats import seed_stats
-from trisplit.io.files import atomic_write
+from trisplit.plots.common import save_as
 from trisplit.studies.sweep import read_table
 from trisplit.studies.sweep_file import SweepError
 
@@ -62,14 +61,6 @@ def group_stats(rows: list[dict], keys: tuple[str, ...], value: str) -> dict:
     return out
 
 
-def _save(fig, path: Path, plt) -> None:
-    """Write ``fig`` as PNG atomically (no half-written picture on a crash)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-
-
 def _dcol(rows) -> str:
     return "D_pop" if "D_pop" in rows[0] else "D"
 
@@ -95,7 +86,8 @@ def _d_vs_a(rows, path, plt, has_m):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path, plt)
+    save_as(fig, path)
+    plt.close(fig)
 
 
 def _lambda_vs_m(rows, path, plt, has_a):
@@ -114,7 +106,8 @@ def _lambda_vs_m(rows, path, plt, has_a):
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path, plt)
+    save_as(fig, path)
+    plt.close(fig)
 
 
 def _d_map(rows, path, plt):
@@ -137,7 +130,8 @@ def _d_map(rows, path, plt):
     ax.set_ylabel("m")
     fig.colorbar(im, ax=ax, label="mean D")
     fig.tight_layout()
-    _save(fig, path, plt)
+    save_as(fig, path)
+    plt.close(fig)
 
 
 def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str, str]:
@@ -159,7 +153,7 @@ def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str
     table = directory / "results.csv" if directory.is_dir() else directory
     rows = read_table(table)
     if not rows:
-        raise SweepError(f"directory {str(directory)!r}: expected a sweep directory with a "
+        raise SweepError(f"directory={str(directory)!r}: expected a sweep directory with a "
                          f"results.csv holding rows, got none")
     out = Path(out) if out is not None else table.parent
     out.mkdir(parents=True, exist_ok=True)

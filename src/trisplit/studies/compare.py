@@ -32,9 +32,11 @@ import numpy as np
 from trisplit.analysis import measures as analysis
 from trisplit.analysis.theory import fractal_dimension_from_p
 from trisplit.engine.rules import RULE_SOURCES, RULES
+from trisplit.errors import TrisplitError
 from trisplit.io.files import atomic_write
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
+from trisplit.plots.common import save_as
 
 __all__ = ["RuleRuns", "compare_rules", "gilvarry_fit", "gilvarry_fraction",
            "tail_dimension", "table", "write_comparison", "FIGURE", "TABLE"]
@@ -109,14 +111,18 @@ def gilvarry_fit(counts: np.ndarray) -> tuple[float, float]:
 
 
 def _planar(D: float) -> float:
-    """``D`` if it can be a 2D fractal dimension (``0 < D <= 2``, section 4
-    after eq. 29), else NaN: a fit through a hump, not a power law."""
+    """``D`` if it can be a 2D fractal dimension, else NaN.
+
+    A 2D fractal has ``0 < D <= 2`` (section 4 after eq. 29); a value
+    outside is a fit through a hump, not a power law.
+    """
     return D if 0.0 < D <= 2.0 else float("nan")
 
 
 def tail_dimension(counts: np.ndarray, window: int = 8) -> float:
-    """``D`` of eq. (25) over the ``window`` levels just coarser than the
-    most populous one (NaN if fewer than three exist).
+    """``D`` of eq. (25) over the ``window`` levels just coarser than the most populous one.
+
+    NaN if fewer than three such levels exist.
 
     Examples
     --------
@@ -142,6 +148,7 @@ class RuleRuns:
 
     @property
     def grains(self) -> np.ndarray:
+        """Grains at the end of each run."""
         return np.array([int(c.sum()) for c in self.counts])
 
     def _each(self, fn) -> np.ndarray:
@@ -149,10 +156,12 @@ class RuleRuns:
 
     @property
     def D(self) -> np.ndarray:
+        """Eq. (25) fit per run (NaN outside ``0 < D <= 2``)."""
         return self._each(lambda c: _planar(analysis.fractal_dimension(c).D))
 
     @property
     def D_tail(self) -> np.ndarray:
+        """:func:`tail_dimension` per run."""
         return self._each(tail_dimension)
 
     @property
@@ -162,23 +171,38 @@ class RuleRuns:
 
     @property
     def full_size_left(self) -> np.ndarray:
+        """Level-0 (full-size) grains left at the end of each run."""
         return np.array([int(c[0]) for c in self.counts])
 
     def mean_counts(self) -> np.ndarray:
+        """Grains per level, averaged over the runs (shorter runs padded with 0)."""
         n = max(c.size for c in self.counts)
         return np.mean([np.pad(c, (0, n - c.size)) for c in self.counts], axis=0)
 
     def theory(self) -> str:
-        return _THEORY.get(self.rule, "").format(ps=fractal_dimension_from_p(self.params.get("p", 1.0)))
+        """What the literature gives for this rule's D (the table's column)."""
+        ps = float(fractal_dimension_from_p(self.params.get("p", 1.0)))
+        return _THEORY.get(self.rule, "").format(ps=ps)
 
 
 def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 3),
                   rules=None, params: dict | None = None) -> list[RuleRuns]:
-    """Run each rule of ``rules`` (default: all of :data:`trisplit.engine.rules.RULES`)
-    from ``scene`` (default: the paper's Fig. 5 scene) to ``grains`` grains.
+    """Run each rule from one scene to a matched grain count.
+
+    ``rules`` defaults to all of :data:`trisplit.engine.rules.RULES`,
+    ``scene`` to the paper's Fig. 5 scene; each run stops at the first
+    increment reaching ``grains`` grains, once per seed of ``seeds``.
 
     ``params`` maps a rule name to ``[breakage]`` keys for it (e.g.
     ``{"epstein": {"p": 0.3}}``).
+
+    Raises
+    ------
+    TrisplitError
+        If ``grains`` is below 100, ``seeds`` is empty, or ``rules`` or
+        ``params`` name an unknown rule (the message begins with the argument).
+    SceneError
+        If a rule's scene is invalid (e.g. ``breakage.p`` out of range).
 
     Examples
     --------
@@ -188,6 +212,7 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
     """
     scene = scene or Scene()
     params = params or {}
+    _check_arguments(grains, seeds, rules, params)
     bases = [scene.replace(breakage={"rule": rule, "p": None, **params.get(rule, {})},
                            loading={"max_grains": grains, "sigma_max": 1e6},
                            output={"geometry": False, "state": False})
@@ -204,6 +229,19 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
         kept = {k: v for k, v in vars(base.breakage).items() if k != "rule" and v is not None}
         out.append(RuleRuns(rule, kept, list(seeds), counts, sigma))
     return out
+
+
+def _check_arguments(grains, seeds, rules, params: dict) -> None:
+    if isinstance(grains, bool) or not isinstance(grains, (int, np.integer)) or grains < 100:
+        raise TrisplitError(f"grains: expected an integer >= 100, got {grains!r}")
+    if len(seeds) < 1 or not all(isinstance(s, (int, np.integer)) for s in seeds):
+        raise TrisplitError(f"seeds: expected one or more integer seeds, got {seeds!r}")
+    unknown = [r for r in rules or [] if r not in RULES]
+    if unknown or (rules is not None and not rules):
+        raise TrisplitError(f"rules: expected names from {list(RULES)}, got {unknown or rules!r}")
+    unknown = [r for r in params if r not in RULES]
+    if unknown:
+        raise TrisplitError(f"params: expected rule names from {list(RULES)}, got {unknown}")
 
 
 def _pm(values: np.ndarray, fmt: str = "{:.3f}") -> str:
@@ -230,12 +268,10 @@ def table(runs: list[RuleRuns]) -> str:
 
 
 def _figure(runs: list[RuleRuns], path: Path) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_n, ax_m) = plt.subplots(1, 2, figsize=(13, 4.6), constrained_layout=True)
+    fig = Figure(figsize=(13, 4.6), layout="constrained")
+    ax_n, ax_m = fig.subplots(1, 2)
     for i, r in enumerate(runs):
         color = f"C{i}"
         c = r.mean_counts()
@@ -259,16 +295,15 @@ def _figure(runs: list[RuleRuns], path: Path) -> None:
     ax_m.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     for ax in (ax_n, ax_m):
         ax.grid(True, which="both", alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    tmp.replace(path)
+    save_as(fig, path, dpi=90)
 
 
 def write_comparison(runs: list[RuleRuns], out: str | Path) -> dict[str, Path]:
-    """Write ``out/figures/compare_rules.png``, ``out/compare_rules.md`` and
-    ``out/compare_rules.json`` (per-seed numbers); return their paths."""
+    """Write the figure, the table and the per-seed numbers; return their paths.
+
+    The files are ``out/figures/compare_rules.png``, ``out/compare_rules.md``
+    and ``out/compare_rules.json``, each written atomically.
+    """
     out = Path(out)
     paths = {"figure": out / FIGURE, "table": out / TABLE, "json": out / "compare_rules.json"}
     _figure(runs, paths["figure"])

@@ -5,7 +5,7 @@ separate (``process=False``; trimesh's processing would merge vertices and
 fuse neighbours). By default each grain is a prism standing on ``z = 0``
 with height half its size ``d`` (a relief where the big survivors stand
 out); ``flat=True`` gives one triangle per grain at ``z = 0``. Faces carry
-the grain's colour (``--color``); glTF stores it per vertex, which on a soup
+the grain's colour (the ``color`` option); glTF stores it per vertex, which on a soup
 is the same thing; STL has no colour. Outlines are one closed polyline per
 grain through :mod:`trimesh.path`. Lengths are in mm.
 """
@@ -85,6 +85,7 @@ def grain_outlines(frame: Frame) -> trimesh.path.Path2D:
 
 
 def write_mesh(file_type: str):
+    """A writer of :func:`grain_mesh` in trimesh's ``file_type`` (``"glb"``, ``"ply"``, ``"stl"``)."""
     def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
         mesh = grain_mesh(frame, options.color, options.flat)
         return [atomic_write(out, mesh.export(file_type=file_type))]
@@ -94,6 +95,7 @@ def write_mesh(file_type: str):
 
 
 def write_outline(file_type: str):
+    """A writer of :func:`grain_outlines` in trimesh's ``file_type`` (``"svg"``, ``"dxf"``)."""
     def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
         data = grain_outlines(frame).export(file_type=file_type)
         return [atomic_write(out, data.encode() if isinstance(data, str) else data)]
