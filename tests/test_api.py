@@ -45,14 +45,14 @@ def test_docs_user_rule_block_runs():
         namespace: dict = {}
         exec(compile(block, "docs/rules.md", "exec"), namespace)  # noqa: S102
         run = namespace["run"]
-        assert run.scene.breakage.rule == "linear-c"
+        assert run.scene.breakage.rule == "exp-c"
         assert run.summary["grains"] > 50 and 1.0 < run.summary["fractal_dimension"] < 2.0
         # the user rule is different from the paper's at the same seed
         paper = ts.simulate(ts.load_scene(set={"loading.sigma_max": 2.0}))
         assert paper.summary["grains"] != run.summary["grains"]
     finally:
-        rules.RULES.pop("linear-c", None)
-        rules.RULE_SOURCES.pop("linear-c", None)
+        rules.RULES.pop("exp-c", None)
+        rules.RULE_SOURCES.pop("exp-c", None)
 
 
 def test_export_and_validate_need_a_directory():
