@@ -46,7 +46,8 @@ def test_tiny_x_is_not_rounded_to_zero():
 
 def test_log_load_terms_eq13():
     # ln x = 2 ln(d/d0) + m ln sigma - a ln(C - 2), d/d0 = 2**(-k/2)
-    assert log_load(4, 6, 2.0, 5.0, 3.0) == pytest.approx(-4 * math.log(2) + 5 * math.log(2) - 3 * math.log(4))
+    expected = -4 * math.log(2) + 5 * math.log(2) - 3 * math.log(4)
+    assert log_load(4, 6, 2.0, 5.0, 3.0) == pytest.approx(expected)
 
 
 def test_table_matches_probability_and_comminution_limit():

@@ -66,7 +66,7 @@ def test_vtu_pvd_read_back_with_vtk(run, frames, tmp_path):
     assert pvd in paths
     sets = list(ET.parse(pvd).getroot().iter("DataSet"))
     assert [d.attrib["file"] for d in sets] == [f"c_{k}.vtu" for k in frames]
-    for d, (label, frame) in zip(sets, frames.items()):
+    for d, frame in zip(sets, frames.values()):
         got = read_vtu_vtk(tmp_path / d.attrib["file"])
         assert got["n_cells"] == frame.n
         assert list(got["cells"]) == list(CELL_FIELDS)
@@ -290,7 +290,8 @@ def test_every_rule_exports_and_validates_without_special_cases(tmp_path, rule):
     assert reports and all(r.ok for r in reports.values()), {k: r.failures for k, r in reports.items()}
     import meshio.vtu
 
-    pf = np.concatenate(meshio.vtu.read(str(pvd.parent / "crushing_last.vtu")).cell_data["failure_probability"])
+    mesh = meshio.vtu.read(str(pvd.parent / "crushing_last.vtu"))
+    pf = np.concatenate(mesh.cell_data["failure_probability"])
     if rule in ("paper", "weibull"):
         assert np.all((pf >= 0) & (pf <= 1)) and pf.max() > 0
     else:  # these rules choose grains themselves: no per-grain Pf, said as NaN

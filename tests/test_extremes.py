@@ -39,7 +39,7 @@ def _assert_matches(p, refs):
     the result is a subnormal or 0, off by at most that plus the smallest one.
     """
     assert np.all((p >= 0) & (p <= 1)) and np.all(np.isfinite(p))
-    for pk, (x, ref, terms) in zip(p.ravel(), refs):
+    for pk, (_x, ref, terms) in zip(p.ravel(), refs):
         rel = 8 * 2.0**-53 * (1 + terms)
         if ref >= mpmath.mpf(2) ** -1022:
             assert pk == pytest.approx(float(ref), rel=rel, abs=0)
@@ -184,7 +184,8 @@ def test_deep_chain_stays_exact_and_stops_clearly_at_the_lattice_limit(nx, deepe
 def test_200_levels_cannot_be_held_and_say_so():
     with pytest.raises(DepthLimitError, match="level 200 exceeds the exact lattice limit 119"):
         half_step(np.array([200]), Specimen(1, 1).S)
-    with pytest.raises(SceneError, match="loading.max_level: expected an integer >= 1 and <= 127 \\(or absent\\), got 200"):
+    expected = "loading.max_level: expected an integer >= 1 and <= 127 \\(or absent\\), got 200"
+    with pytest.raises(SceneError, match=expected):
         Scene.from_dict({"loading": {"max_level": 200}})
     with pytest.raises(SceneError, match=r"loading.max_level: expected an integer <= 113 \(the exact "
                                          r"lattice depth of a 5 x 5 specimen\), got 120"):

@@ -20,21 +20,39 @@ True
 
 from __future__ import annotations
 
+from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 
-from trisplit.api import export, validate
-from trisplit.engine.rules import RULES, register_rule
-from trisplit.errors import CapacityError, DepthLimitError, RunDirError, SceneError, TrisplitError
-from trisplit.io.rundir import RunDir, open_run
-from trisplit.model.run import Run, simulate
-from trisplit.model.scene import Scene, load_scene
-from trisplit.model.simulation import Simulation
+# name -> the module that defines it. Loaded on first use (PEP 562), so that
+# ``import trisplit.io.export`` does not load the engine's numba kernels and
+# ``import trisplit`` stays fast; ``dir(trisplit)`` and ``__all__`` list them all.
+_WHERE = {
+    "load_scene": "trisplit.model.scene", "Scene": "trisplit.model.scene",
+    "simulate": "trisplit.model.run", "Run": "trisplit.model.run",
+    "Simulation": "trisplit.model.simulation",
+    "open_run": "trisplit.io.rundir", "RunDir": "trisplit.io.rundir",
+    "export": "trisplit.api", "validate": "trisplit.api",
+    "register_rule": "trisplit.engine.rules", "RULES": "trisplit.engine.rules",
+    "TrisplitError": "trisplit.errors", "SceneError": "trisplit.errors",
+    "RunDirError": "trisplit.errors", "DepthLimitError": "trisplit.errors",
+    "CapacityError": "trisplit.errors",
+}
 
 try:
     __version__ = _metadata.version("trisplit")
 except _metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
     __version__ = "0.2.0"
 
-__all__ = ["__version__", "load_scene", "Scene", "simulate", "Simulation", "Run", "open_run",
-           "RunDir", "export", "validate", "register_rule", "RULES", "TrisplitError",
-           "SceneError", "RunDirError", "DepthLimitError", "CapacityError"]
+__all__ = ["__version__", *_WHERE]
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(_import_module(_WHERE[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'trisplit' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_WHERE})

@@ -1,4 +1,6 @@
-"""The model core: the exact lattice, the specimen, the grain state, contacts,
-breakage rules and the loading loop. No files, no plots, no argparse."""
+"""The model core: lattice, specimen, grain state, contacts, rules and the loading loop.
+
+No files, no plots, no argparse.
+"""
 
 __all__: list[str] = []

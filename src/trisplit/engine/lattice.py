@@ -55,8 +55,9 @@ COORD_BITS = 60
 
 
 def scale_exponent(nx: int, ny: int) -> int:
-    """Largest ``S`` such that a ``nx`` x ``ny`` specimen of squares of side
-    ``2**S`` lattice units keeps every coordinate below ``2**COORD_BITS``.
+    """Largest ``S`` that keeps every coordinate of the specimen below ``2**COORD_BITS``.
+
+    A ``nx`` x ``ny`` specimen has squares of side ``2**S`` lattice units.
 
     Examples
     --------

@@ -67,6 +67,7 @@ def write_json(path, obj) -> Path:
 
 
 def write_csv(path, header: list[str], rows) -> Path:
+    """A CSV with ``header``; floats as ``repr`` (round-trip exact), atomically."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
@@ -89,5 +90,6 @@ def write_npz(path, arrays: dict[str, np.ndarray], compress: bool = True) -> Pat
 
 
 def read_npz(path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz``, read without pickles."""
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}

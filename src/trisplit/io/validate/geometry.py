@@ -48,17 +48,21 @@ class Report:
     checks: dict[str, str | None] = field(default_factory=dict)
 
     def add(self, name: str, failure: str | None) -> None:
+        """Record check ``name``: ``None`` if it held, else why not."""
         self.checks[name] = failure
 
     @property
     def ok(self) -> bool:
+        """Whether every check held."""
         return all(v is None for v in self.checks.values())
 
     @property
     def failures(self) -> dict[str, str]:
+        """The checks that failed, with their reasons."""
         return {k: v for k, v in self.checks.items() if v is not None}
 
     def lines(self) -> list[str]:
+        """One printable line per check."""
         return [f"{'ok  ' if v is None else 'FAIL'}  {k}{'' if v is None else ': ' + v}"
                 for k, v in self.checks.items()]
 
@@ -180,8 +184,9 @@ def check_grains(
         if coordination is not None:
             c = np.asarray(coordination)
             bad = np.flatnonzero(c != ref_c)
+            first = bad[0] if bad.size else 0
             report.add("C equals the shared-edge recompute", None if bad.size == 0 else
-                       f"{bad.size} grain(s) differ, first #{bad[0]}: {int(c[bad[0]])} vs {int(ref_c[bad[0]])}")
+                       f"{bad.size} grain(s) differ, first #{first}: {int(c[first])} vs {int(ref_c[first])}")
             low = np.flatnonzero(c < 3)
             report.add("C >= 3", None if low.size == 0 else f"{low.size} grain(s) with C < 3")
         if contacts is not None:
