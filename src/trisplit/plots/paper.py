@@ -10,7 +10,7 @@ splitting"). Sizes are in mm (``d0`` of the scene), stresses normalised by
 Panels of Figs. 5 and 6:
 
 (a) % by number larger than ``d`` against ``d``;
-(b) the same on a log2 % axis;
+(b) the same on a logarithmic percent axis (ticks 0.01 %, 0.1 %, 1 %, 10 %, 100 %);
 (c) ``N(L > d)`` (absolute) with the eq. (25) envelope fitted to the last snapshot;
 (d) % finer by mass (plan area);
 (e) voids ratio ``e`` against stress (eqs. 20, 24);
@@ -58,9 +58,19 @@ def figure1(nx: int = 5, ny: int = 5, pattern: str = "alike", boundary: str = "w
     return fig
 
 
-def _curve_label(ax, x, y, text, color) -> None:
-    ax.annotate(text, (x, y), xytext=(3, 0), textcoords="offset points", fontsize=7,
-                color=color, va="center", fontweight="bold")
+def _curve_label(ax, x, y, text, color, offset=(3, 0), ha="left", va="center") -> None:
+    ax.annotate(text, (x, y), xytext=offset, textcoords="offset points", fontsize=7,
+                color=color, ha=ha, va=va, fontweight="bold")
+
+
+def _percent_axis(ax) -> None:
+    """A logarithmic y axis read in percent: 0.01 %, 0.1 %, 1 %, 10 %, 100 %."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_yscale("log", base=10)
+    ax.yaxis.set_major_locator(LogLocator(base=10))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g} %"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
@@ -111,14 +121,16 @@ def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
         _curve_label(ax_a, d[j], pct[j], sn.label, color)
         pos = nlarger > 0
         ax_b.plot(d[pos], pct[pos], **kw)
-        _curve_label(ax_b, d[-1], pct[-1], sn.label, color)
+        # at d0 (the right end) the curves are furthest apart on a log axis
+        _curve_label(ax_b, d[0], pct[0], sn.label, color, offset=(4, 0))
         ax_c.plot(d[pos], nlarger[pos], **kw)
         _curve_label(ax_c, d[-1], nlarger[-1], sn.label, color)
         # the grading joins 0 one level below the finest grain (analysis docstring)
         dd = analysis.sizes(finest + 2, d0)
         ax_d.plot(dd, np.append(finer, 0.0), **kw)
-        j = int(np.argmin(np.abs(np.append(finer, 0.0) - 50.0)))
-        _curve_label(ax_d, dd[j], np.append(finer, 0.0)[j], sn.label, color)
+        # at the foot of each curve (where it joins 0), below the axis line: the feet lie
+        # a level or more apart, while near d0 the curves crowd together
+        _curve_label(ax_d, dd[-1], 0.0, sn.label, color, offset=(0, -4), ha="center", va="top")
     if snapshots:
         fit = analysis.fractal_dimension(snapshots[-1].counts)
         if np.isfinite(fit.D):
@@ -131,16 +143,18 @@ def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
     for ax in (ax_a, ax_b, ax_c, ax_d):
         log2_axis(ax, "x")
         ax.set_xlabel(size_label + ", log2 scale")
-    log2_axis(ax_b, "y")
+    _percent_axis(ax_b)
     log2_axis(ax_c, "y")
     ax_a.set_ylabel("% by number larger than d")
-    ax_b.set_ylabel("% by number larger than d, log2 scale")
+    ax_b.set_ylabel("% by number larger than d, log scale")
     ax_c.set_ylabel("N(L > d), number of grains, log2 scale")
     ax_d.set_ylabel("% finer than d by mass (plan area)")
+    ax_d.set_ylim(-9.0, 104.0)  # room for the labels under the feet of the curves
     ax_d.legend(*ax_a.get_legend_handles_labels(), fontsize=7, loc="upper left")
     sig = np.asarray(series["sigma"])
-    for ax, key, ylabel in ((ax_e, "voids_ratio", "voids ratio e"),
-                            (ax_f, "uniformity", "uniformity coefficient U = d60/d10")):
+    # labels on the side of each curve away from it: above a falling curve, below a rising one
+    for ax, key, ylabel, side in ((ax_e, "voids_ratio", "voids ratio e", 1),
+                                  (ax_f, "uniformity", "uniformity coefficient U = d60/d10", -1)):
         y = np.asarray(series[key])
         ax.plot(sig, y, color="k", lw=1.2)
         for i, sn in enumerate(snapshots):
@@ -148,7 +162,8 @@ def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
             if j is not None:
                 color = cmap(0.9 * i / max(n - 1, 1))
                 ax.plot(sig[j], y[j], "o", color=color, ms=4)
-                _curve_label(ax, sig[j], y[j], sn.label, color)
+                _curve_label(ax, sig[j], y[j], sn.label, color, offset=(3, 4 * side),
+                             va="bottom" if side > 0 else "top")
         log2_axis(ax, "x")
         ax.set_xlabel("normalised stress σ/σ0, log2 scale")
         ax.set_ylabel(ylabel)
