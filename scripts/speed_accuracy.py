@@ -15,12 +15,14 @@ Markdown table and a plot of error against wall time (one curve per knob).
 
     python scripts/speed_accuracy.py                 # full study, ~10 min on 2 cores
     python scripts/speed_accuracy.py --seeds 3 --quick
+    python scripts/speed_accuracy.py --replot        # only the figure, from OUT/speed_accuracy.md
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import re
 import sys
 import time
 from pathlib import Path
@@ -146,39 +148,84 @@ def write_outputs(raw, table, seed_rows, out: Path, seeds: int) -> None:
     for r in seed_rows:
         lines.append(f"| {r['seeds']} | {r['wall']:.2f} | {r['sem_D']:.4f} | {r['sem_e']:.4f} |")
     (out / "speed_accuracy.md").write_text("\n".join(lines) + "\n")
+    plot(table, out / "figures" / "speed_accuracy.png")
 
+
+_PM = r"([+-]?[0-9.]+) ± ([0-9.]+)"
+
+
+def read_table(path: Path) -> list[dict]:
+    """The rows of a ``speed_accuracy.md`` this script wrote (what :func:`plot` needs)."""
+    rows = []
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 9 or not cells[1].startswith("`"):
+            continue
+        d_D, d_e = re.fullmatch(_PM, cells[7]), re.fullmatch(_PM, cells[8])
+        rows.append({"knob": cells[0], "setting": cells[1].split("`")[1],
+                     "reference": cells[1].endswith("*"), "wall": (float(cells[2]), float("nan")),
+                     "d_D": (float(d_D[1]), float(d_D[2])), "d_e": (float(d_e[1]), float(d_e[2]))})
+    if not rows:
+        raise SystemExit(f"{path}: expected the table written by this script, found no rows")
+    return rows
+
+
+def _short(setting: str) -> str:
+    """``loading.dlnsigma=0.01`` -> ``0.01``; ``...;specimen.boundary=walls`` -> ``walls``."""
+    return setting.split(";")[-1].split("=")[-1]
+
+
+def plot(table: list[dict], path: Path) -> None:
+    """Error against wall time: one column per knob, signed Δ D (top) and max |Δ e| (bottom).
+
+    Δ D keeps its sign (its ± standard error may straddle 0; the band is the
+    ± 0.01 the docs aim for); max |Δ e| is a positive distance, so its axis
+    starts at 0. Each point is labelled with the knob's value.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for knob in dict.fromkeys(r["knob"] for r in table):
+    knobs = list(dict.fromkeys(r["knob"] for r in table))
+    fig, axes = plt.subplots(2, len(knobs), figsize=(2.7 * len(knobs), 5.6), sharey="row",
+                             layout="constrained")
+    for j, knob in enumerate(knobs):
         rows = [r for r in table if r["knob"] == knob and not r["reference"]]
-        t = [r["wall"][0] for r in rows]
-        axes[0].errorbar(t, [abs(r["d_D"][0]) for r in rows], yerr=[r["d_D"][1] for r in rows],
-                         marker="o", capsize=2, label=knob)
-        axes[1].errorbar(t, [r["d_e"][0] for r in rows], yerr=[r["d_e"][1] for r in rows],
-                         marker="o", capsize=2, label=knob)
-        for r, x in zip(rows, t):
-            short = r["setting"].split(";")[-1].split("=")[-1]
-            axes[0].annotate(short, (x, abs(r["d_D"][0])), fontsize=6, xytext=(3, 3),
-                             textcoords="offset points")
-            axes[1].annotate(short, (x, r["d_e"][0]), fontsize=6, xytext=(3, 3),
-                             textcoords="offset points")
-    from matplotlib.ticker import NullFormatter
-
-    for ax, name in zip(axes, ["|Δ D| against reference", "max |Δ e| against reference"]):
-        ax.set_xscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.set_xlabel("wall time per run (s)")
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+        ref = next(r for r in table if r["knob"] == knob and r["reference"])
+        t = np.array([r["wall"][0] for r in rows])
+        color = f"C{j}"
+        for row, (ax, key) in enumerate(zip(axes[:, j], ("d_D", "d_e"))):
+            y = np.array([r[key][0] for r in rows])
+            ax.errorbar(t, y, yerr=[r[key][1] for r in rows], marker="o", ms=4, capsize=2,
+                        color=color, lw=1.2)
+            for k, (r, x, v) in enumerate(zip(rows, t, y)):
+                # labels alternate above / below (Δ D) or sit above (|Δ e|, near its 0 axis);
+                # of two points at about the same time, the higher is labelled above
+                near = [yy for i, (tt, yy) in enumerate(zip(t, y))
+                        if i != k and abs(np.log(tt / x)) < 0.1]
+                up = v >= max(near) if near else (k % 2 == 0 or row == 1)
+                ax.annotate(_short(r["setting"]), (x, v), xytext=(4, 5 if up else -5),
+                            textcoords="offset points", fontsize=7,
+                            va="bottom" if up else "top")
+            ax.set_xscale("log")
+            ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.margins(x=0.35)
+            ax.grid(alpha=0.3)
+        axes[0, j].set_title(f"{knob}\n(reference {_short(ref['setting'])})", fontsize=9)
+        axes[0, j].axhline(0.0, color="k", lw=0.6)
+        axes[0, j].axhspan(-0.01, 0.01, color="0.85", zorder=0)
+        axes[1, j].set_xlabel("wall time per run (s)", fontsize=8)
+    axes[0, 0].set_ylabel("Δ D against reference\n(mean ± s.e.; band ± 0.01)")
+    axes[1, 0].set_ylabel("max |Δ e| against reference\n(mean ± s.e.)")
+    axes[1, 0].set_ylim(bottom=0.0)
     fig.suptitle("What each knob costs and changes (paper's scene, m = 5, a = 5)")
-    fig.tight_layout()
-    (out / "figures").mkdir(exist_ok=True)
-    fig.savefig(out / "figures" / "speed_accuracy.png", dpi=110)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv=None) -> int:
@@ -186,7 +233,14 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=6)
     p.add_argument("--out", default="assets")
     p.add_argument("--quick", action="store_true", help="smaller specimens only")
+    p.add_argument("--replot", action="store_true",
+                   help="only redraw OUT/figures/speed_accuracy.png from OUT/speed_accuracy.md")
     args = p.parse_args(argv)
+    if args.replot:
+        out = Path(args.out)
+        plot(read_table(out / "speed_accuracy.md"), out / "figures" / "speed_accuracy.png")
+        print(out / "figures" / "speed_accuracy.png")
+        return 0
     knobs = {**KNOBS, **(QUICK if args.quick else {})}
     measure(["loading.sigma_max=0.6"], 1)  # load the compiled kernels before timing anything
     t0 = time.perf_counter()

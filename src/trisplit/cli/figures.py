@@ -8,12 +8,15 @@ __all__ = ["add_parser"]
 
 
 def _cmd_figures(args) -> int:
-    from trisplit.plots.figures import write_run_figures
+    from trisplit.plots.figures import FIGURES, skipped_figures, write_run_figures
 
     with as_flags(out="--out"):
         written = write_run_figures(args.run_dir, args.out)
     if not args.quiet:
-        print(f"{len(written)} figure files -> {written[0].parent}")
+        stems = list(dict.fromkeys(p.stem for p in written))
+        print(f"{len(written)} figure files ({', '.join(stems)}) -> {written[0].parent}")
+        for stem, why in skipped_figures(args.run_dir).items():
+            print(f"skipped {stem} ({FIGURES[stem]}): {why}")
     return 0
 
 

@@ -42,7 +42,13 @@ __all__ = [
     "save",
     "read_run",
     "write_run_figures",
+    "skipped_figures",
+    "FIGURES",
 ]
+
+# the figures of a run, by file stem, and what each shows
+FIGURES = {"fig1": "Fig. 1, the initial array", "panels": "Figs. 5/6 (a)-(f)",
+           "array": "Fig. 7, the fractured array"}
 
 
 @dataclass(frozen=True)
@@ -118,12 +124,31 @@ def _case_title(scene: dict) -> str:
     return f"m = {mat.get('m', 5):g}, a = {mat.get('a', 5):g}"
 
 
+def skipped_figures(run_dir: str | Path) -> dict[str, str]:
+    """The figures :func:`write_run_figures` leaves out for a run, with the reason.
+
+    Only ``array`` can be left out: it needs the grains' geometry, kept in
+    ``grains.npz`` (``[output] state``) or in snapshots (``[output] geometry``).
+
+    Examples
+    --------
+    >>> skipped_figures("trisplit-out")  # doctest: +SKIP
+    {'array': 'the run kept no grain geometry (output.geometry = false and ...'}
+    """
+    d = RunDir(run_dir)
+    if d.grains.is_file() or d.snapshot_labels():
+        return {}
+    return {"array": "the run kept no grain geometry (output.geometry = false and "
+                     "output.state = false); run again with --set output.geometry=true"}
+
+
 def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
                       formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
     """Write ``fig1``, ``panels`` (Fig. 5/6 style) and ``array`` (Fig. 7 style) for a run.
 
     ``out`` defaults to ``<run_dir>/figures``. ``array`` is skipped when the
-    run kept no geometry. Returns the files written.
+    run kept no geometry (:func:`skipped_figures` says so). Returns the files
+    written.
     """
     rec = read_run(run_dir)
     out = Path(out) if out is not None else Path(run_dir) / "figures"

@@ -244,17 +244,27 @@ def _check_arguments(grains, seeds, rules, params: dict) -> None:
         raise TrisplitError(f"params: expected rule names from {list(RULES)}, got {unknown}")
 
 
+NO_FIT = "no fit"  # what the table says where no run gives 0 < D <= 2
+
+
 def _pm(values: np.ndarray, fmt: str = "{:.3f}") -> str:
     v = values[np.isfinite(values)]
     if v.size == 0:
-        return "none"
+        return NO_FIT
     return fmt.format(v.mean()) + (" ± " + fmt.format(v.std(ddof=1)) if v.size > 1 else "")
 
 
 def table(runs: list[RuleRuns]) -> str:
-    """The comparison as a Markdown table."""
-    head = ("| rule | source | p | grains | sigma/sigma0 reached | D (eq. 25, levels 0-) "
-            "| D tail (8 finest fitted levels) | D in theory / literature | Gilvarry x/d0 (eq. 2) "
+    """The comparison as a Markdown table, one row per rule.
+
+    Values are mean ± sd over seeds; "no fit" where no run of the rule
+    gives ``0 < D <= 2`` (no power law a 2D fractal can have), followed by
+    a note saying so.
+    """
+    head = ("| rule | source | p | grains | sigma/sigma0 reached "
+            "| D (eq. 25, levels 0 to one coarser than the most populous) "
+            "| D tail (the 8 levels just coarser than the most populous) "
+            "| D in theory / literature | Gilvarry x/d0 (eq. 2) "
             "| Gilvarry RMS misfit | full-size grains left |")
     rows = [head, "|" + " --- |" * (head.count("|") - 1)]
     for r in runs:
@@ -264,6 +274,9 @@ def table(runs: list[RuleRuns]) -> str:
             f"| {_pm(r.grains.astype(float), '{:.0f}')} | {_pm(np.array(r.sigma), '{:.2f}')} "
             f"| {_pm(r.D)} | {_pm(r.D_tail)} | {r.theory()} | {_pm(g[:, 0], '{:.4f}')} "
             f"| {_pm(g[:, 1], '{:.3f}')} | {_pm(r.full_size_left.astype(float), '{:.1f}')} |")
+    if any(not np.isfinite(r.D).any() for r in runs):
+        rows += ["", f"{NO_FIT}: the eq. (25) fit gives no 0 < D <= 2 in any run of the rule "
+                     "(no power-law range a 2D fractal can have)."]
     return "\n".join(rows) + "\n"
 
 
@@ -278,16 +291,22 @@ def _figure(runs: list[RuleRuns], path: Path) -> None:
         d = analysis.sizes(c.size)
         pct = analysis.percent_larger(c)
         ok = pct > 0
-        ax_n.loglog(d[ok], pct[ok], "o-", ms=3, color=color, base=2,
-                    label=f"{r.rule}: D = {_pm(r.D, '{:.2f}')}, tail {_pm(r.D_tail, '{:.2f}')}")
+        ax_n.plot(d[ok], pct[ok], "o-", ms=3, color=color,
+                  label=f"{r.rule}: D = {_pm(r.D, '{:.2f}')}, tail {_pm(r.D_tail, '{:.2f}')}")
         finer = analysis.percent_finer_by_mass(c)
         x = float(np.nanmean(r.gilvarry[:, 0]))
         ax_m.semilogx(d, finer, "o-", ms=3, color=color, base=2, label=f"{r.rule}")
         dd = np.exp2(np.linspace(np.log2(d[-1]) - 1, 0, 200))
         ax_m.semilogx(dd, 100 * gilvarry_fraction(dd, x), "--", lw=1, color=color, base=2,
                       label=f"  eq. (2), x = {x:.3g} d0")
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    ax_n.set_xscale("log", base=2)
+    ax_n.set_yscale("log", base=10)
+    ax_n.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g} %"))
+    ax_n.yaxis.set_minor_formatter(NullFormatter())
     n = int(min(r.grains.min() for r in runs))
-    ax_n.set(xlabel="d / d0", ylabel="% by number of grains of size >= d",
+    ax_n.set(xlabel="d / d0", ylabel="% by number of grains of size >= d (log scale)",
              title=f"(a) number distributions, each run stopped at >= {n} grains")
     ax_m.set(xlabel="d / d0", ylabel="% finer by mass", ylim=(0, 100),
              title="(b) mass distributions; dashed: Gilvarry eq. (2) fits")
