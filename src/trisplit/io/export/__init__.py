@@ -12,6 +12,7 @@ Formats (default ``at`` in brackets):
 * ``glb``, ``ply``, ``stl``: one mesh of prisms coloured by grain, trimesh [last]
 * ``svg``, ``dxf``: grain outlines, ``trimesh.path`` [last]
 * ``png``, ``image-svg``: a coloured picture with a colour bar, matplotlib [last]
+* ``gif``, ``mp4``: the picture through the snapshots, matplotlib.animation [all]
 
 Lengths are written in mm (the scene's unit of ``d0``), stresses as
 ``sigma/sigma0``.
@@ -112,3 +113,4 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
 # Importing a format module registers it.
 from trisplit.io.export import vtu, meshes, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import animation  # noqa: E402,F401  gif, mp4
