@@ -1,13 +1,15 @@
 """GIF and MP4 films of a run: one frame per snapshot, one colour scale, clear ffmpeg error."""
 
+import shutil
+import subprocess
+
 import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
 from export_helpers import make_run
 from trisplit.cli.main import main
-from trisplit.io.export import export, formats, load_frames
-from trisplit.io.export import animation
+from trisplit.io.export import animation, export, formats, load_frames
 from trisplit.io.export._colors import color_scale
 
 
@@ -77,5 +79,10 @@ def test_mp4_without_ffmpeg_is_one_clear_line_and_writes_nothing(run, monkeypatc
 
 @pytest.mark.skipif(not animation.ffmpeg_available(), reason="ffmpeg is not installed")
 def test_mp4_with_ffmpeg(run, tmp_path):
-    (path,) = export(run, "mp4", out=tmp_path / "c.mp4", width=400)
+    (path,) = export(run, "mp4", out=tmp_path / "c.mp4", width=401)  # odd width: made even
     assert path.stat().st_size > 1000 and path.read_bytes()[4:8] == b"ftyp"
+    if shutil.which("ffprobe"):
+        probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0",
+                                "-show_entries", "stream=nb_read_frames,width", "-of", "csv=p=0",
+                                str(path)], capture_output=True, text=True, check=True)
+        assert probe.stdout.strip() == "400,4"  # width, one frame per snapshot + the last
