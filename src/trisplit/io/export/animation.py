@@ -80,7 +80,7 @@ def _film(frames: list[Frame], out: Path, options: ExportOptions, writer_name: s
     x0, y0, x1, y1 = options.roi or (0.0, 0.0, f0.nx * f0.d0, f0.ny * f0.d0)
     # even pixel sizes: H.264 in yuv420p needs them
     w_px = 2 * (min(options.width, _MAX_WIDTH) // 2)
-    h_px = 2 * round(max(200.0, w_px * 0.86 * (y1 - y0) / (x1 - x0) + 90) / 2)
+    h_px = 2 * round(max(200.0, w_px * 0.78 * (y1 - y0) / (x1 - x0) + 60) / 2)
     fig = Figure(figsize=(w_px / _DPI, h_px / _DPI), dpi=_DPI, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
