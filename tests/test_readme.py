@@ -111,7 +111,7 @@ def _resume(d):  # a killed run is simulated by removing what only a finished ru
     assert (d / "r" / "summary.json").is_file()
 
 
-def _run_help(d, capsys=None):
+def _run_help(d):
     out = subprocess.run([sys.executable, "-m", "trisplit", "run", "--help"], capture_output=True,
                          text=True, check=True).stdout
     assert "docs/scene.md" in out and "material.m" in out
@@ -128,8 +128,9 @@ def _figures(d):
     assert names == ["array.png", "array.svg", "fig1.png", "fig1.svg", "panels.png", "panels.svg"]
 
 
-def _reproduce(d):  # --quick --seeds 2 instead of 15 cases x 10 seeds
-    trisplit("reproduce", "--quick", "--seeds", "2", "--quiet")
+def _reproduce(d):  # --quick --seeds 2 instead of 15 cases x 10 seeds (once for both forms)
+    if not (d / "trisplit-reproduction").exists():
+        trisplit("reproduce", "--quick", "--seeds", "2", "--quiet")
     assert (d / "trisplit-reproduction" / "reproduction.md").is_file()
     assert (d / "trisplit-reproduction" / "figures" / "fig5.png").is_file()
 
@@ -307,7 +308,7 @@ def test_what_a_run_writes(work):
     out = work / "trisplit-out"
     section = README.split("## What a run writes")[1].split("\n## ")[0]
     rows = re.findall(r"^\| ([^|]+) \| ([^|]+) \|$", section, re.M)[2:]
-    for names, what in rows:
+    for names, _what in rows:
         for name in re.findall(r"`([^`]+)`", names):
             if name == "figures/":  # only with [output] figures = true (checked in _figures)
                 continue
