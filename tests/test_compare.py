@@ -16,6 +16,7 @@ from trisplit.studies.compare import (
     compare_rules,
     gilvarry_fit,
     gilvarry_fraction,
+    table,
     tail_dimension,
     write_comparison,
 )
@@ -79,13 +80,25 @@ def test_write_comparison(runs, tmp_path):
     paths = write_comparison(runs, tmp_path)
     assert paths["figure"] == tmp_path / FIGURE and paths["table"] == tmp_path / TABLE
     assert 10_000 < paths["figure"].stat().st_size < 300_000
-    lines = paths["table"].read_text().splitlines()
+    lines = [ln for ln in paths["table"].read_text().splitlines() if ln.startswith("|")]
     assert len(lines) == 2 + len(RULES)
     assert all(f"| {name} |" in "\n".join(lines) for name in RULES)
     data = json.loads(paths["json"].read_text())
     assert [d["rule"] for d in data] == list(RULES)
     assert [p.name for p in (tmp_path / "figures").iterdir()] == ["compare_rules.png"]  # no temporary
     assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_rules.json", "compare_rules.md", "figures"]
+
+
+def test_table_says_what_its_columns_and_blanks_mean(runs):
+    text = table(runs)
+    head = text.splitlines()[0]
+    assert "levels 0-)" not in head and "levels 0 to one coarser than the most populous" in head
+    assert "the 8 levels just coarser than the most populous" in head
+    assert "| none |" not in text  # a missing fit is "no fit", explained under the table
+    no_fit = [r.rule for r in runs if not np.isfinite(r.D).any()]
+    assert ("no fit: the eq. (25) fit gives no 0 < D <= 2" in text) == bool(no_fit)
+    for rule in no_fit:
+        assert next(ln for ln in text.splitlines() if ln.startswith(f"| {rule} |")).count("no fit") >= 1
 
 
 @pytest.mark.parametrize("kwargs, start", [

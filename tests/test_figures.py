@@ -109,6 +109,37 @@ def test_figures_without_geometry_skip_the_array(tmp_path):
                  "--set", "output.state=false"]) == 0
     written = fg.write_run_figures(d, tmp_path / "f", formats=("png",))
     assert sorted(p.name for p in written) == ["fig1.png", "panels.png"]
+    assert list(fg.skipped_figures(d)) == ["array"]
+    assert "output.geometry" in fg.skipped_figures(d)["array"]
+
+
+def test_figures_command_says_what_it_skipped_and_why(run_dir, tmp_path, capsys):
+    assert fg.skipped_figures(run_dir) == {}
+    assert main(["figures", str(run_dir), "--out", str(tmp_path / "a")]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"6 figure files (fig1, panels, array) -> {tmp_path / 'a'}"]
+    d = tmp_path / "run"
+    assert main(["run", "--out", str(d), "--quiet", *SMALL, "--set", "output.geometry=false",
+                 "--set", "output.state=false"]) == 0
+    assert main(["figures", str(d), "--out", str(tmp_path / "b")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"4 figure files (fig1, panels) -> {tmp_path / 'b'}"
+    assert lines[1].startswith("skipped array (Fig. 7, the fractured array): the run kept no "
+                               "grain geometry") and "--set output.geometry=true" in lines[1]
+
+
+def test_panel_b_reads_in_percent_and_labels_stand_apart(small_run):
+    snaps = [fg.SnapshotCounts(s.label, s.sigma, s.level_counts) for s in small_run.recorder.snapshots]
+    fig = fg.panels(snaps, small_run.series, 0.5)
+    fig.canvas.draw()
+    ax_b, ax_d = fig.axes[1], fig.axes[3]
+    assert ax_b.get_yscale() == "log" and ax_b.yaxis.get_transform().base == 10
+    ticks = [t.get_text() for t in ax_b.get_yticklabels() if t.get_text()]
+    assert ticks and all(t.endswith(" %") for t in ticks) and "10 %" in ticks
+    for ax in (ax_b, ax_d):  # the A, B, C labels' boxes do not overlap
+        boxes = [t.get_window_extent() for t in ax.texts]
+        assert [t.get_text() for t in ax.texts] == ["A", "B", "C"]
+        assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
 
 
 def test_bad_run_dir_is_a_run_dir_error(tmp_path, capsys):
