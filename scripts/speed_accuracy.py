@@ -11,7 +11,8 @@ and, against the knob's highest-effort setting, the change in
 * the voids-ratio curve: max |e - e_ref| over ln sigma in [ln 0.5, ln 4],
 
 each as mean +- standard error over seeds. It writes a CSV of every run, a
-Markdown table and a plot of error against wall time (one curve per knob).
+Markdown table and a plot of error against wall time (one column per knob;
+``--replot`` redraws it from the saved table alone).
 
     python scripts/speed_accuracy.py                 # full study, ~10 min on 2 cores
     python scripts/speed_accuracy.py --seeds 3 --quick
