@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import re
 import sys
 import time
@@ -31,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis import measures as analysis
+from trisplit.io.files import atomic_write
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
 
@@ -123,10 +125,11 @@ def fmt(ms, digits=3) -> str:
 
 def write_outputs(raw, table, seed_rows, out: Path, seeds: int) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "speed_accuracy.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(raw[0]))
-        w.writeheader()
-        w.writerows(raw)
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=list(raw[0]))
+    w.writeheader()
+    w.writerows(raw)
+    atomic_write(out / "speed_accuracy.csv", buf.getvalue().encode())
     lines = [
         "# Speed against accuracy",
         "",
@@ -148,7 +151,7 @@ def write_outputs(raw, table, seed_rows, out: Path, seeds: int) -> None:
               "| seeds | wall s | sem D | sem e(sigma=4) |", "| ---: | ---: | ---: | ---: |"]
     for r in seed_rows:
         lines.append(f"| {r['seeds']} | {r['wall']:.2f} | {r['sem_D']:.4f} | {r['sem_e']:.4f} |")
-    (out / "speed_accuracy.md").write_text("\n".join(lines) + "\n")
+    atomic_write(out / "speed_accuracy.md", ("\n".join(lines) + "\n").encode())
     plot(table, out / "figures" / "speed_accuracy.png")
 
 
@@ -224,8 +227,9 @@ def plot(table: list[dict], path: Path) -> None:
     axes[1, 0].set_ylabel("max |Δ e| against reference\n(mean ± s.e.)")
     axes[1, 0].set_ylim(bottom=0.0)
     fig.suptitle("What each knob costs and changes (paper's scene, m = 5, a = 5)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    from trisplit.plots.common import save_as
+
+    save_as(fig, path, dpi=110, metadata={"Software": None})
     plt.close(fig)
 
 
