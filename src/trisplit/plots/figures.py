@@ -3,14 +3,15 @@
 Every function builds a :class:`matplotlib.figure.Figure` directly (no
 ``pyplot`` state, so it works headless and in threads) and returns it;
 :func:`save` writes PNG and SVG. Logarithmic axes are base 2 as in the
-paper (section 4: "to match the concepts of binary splitting"). Sizes are
+paper (section 4: "to match the concepts of binary splitting"), but for
+the percent axis of panel (b), base 10 and read in percent. Sizes are
 in mm (``d0`` of the scene), stresses normalised by ``sigma0``. Snapshot
 curves are labelled ``A, B, C, ...`` in stress order.
 
 Panels of Figs. 5 and 6:
 
 (a) % by number larger than ``d`` against ``d``;
-(b) the same on a log2 % axis;
+(b) the same on a logarithmic percent axis (ticks 0.01 %, 0.1 %, 1 %, 10 %, 100 %);
 (c) ``N(L > d)`` (absolute) with the eq. (25) envelope fitted to the last snapshot;
 (d) % finer by mass (plan area);
 (e) voids ratio ``e`` against stress (eqs. 20, 24);

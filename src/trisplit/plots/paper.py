@@ -4,7 +4,8 @@ Every function builds a :class:`matplotlib.figure.Figure` directly (no
 ``pyplot`` state, so it works headless and in threads) and returns it;
 :func:`trisplit.plots.common.save` writes PNG and SVG. Logarithmic axes are
 base 2 as in the paper (section 4: "to match the concepts of binary
-splitting"). Sizes are in mm (``d0`` of the scene), stresses normalised by
+splitting"), but for the percent axis of panel (b), base 10 and read in
+percent. Sizes are in mm (``d0`` of the scene), stresses normalised by
 ``sigma0``. Snapshot curves are labelled ``A, B, C, ...`` in stress order.
 
 Panels of Figs. 5 and 6:
