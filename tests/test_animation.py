@@ -86,3 +86,14 @@ def test_mp4_with_ffmpeg(run, tmp_path):
                                 "-show_entries", "stream=nb_read_frames,width", "-of", "csv=p=0",
                                 str(path)], capture_output=True, text=True, check=True)
         assert probe.stdout.strip() == "400,4"  # width, one frame per snapshot + the last
+
+
+def test_coordination_film_of_a_region(run, tmp_path):
+    (path,) = export(run, "gif", color="coordination", roi=(0, 0, 1, 1), width=400,
+                     out=tmp_path / "c.gif")
+    frames = load_frames(run, "all")
+    _, norm, _, _ = animation.film_scale(frames, "coordination")
+    c = np.concatenate([f.cells["coordination"] for f in frames])
+    assert norm.boundaries[0] == c.min() - 0.5 and norm.boundaries[-1] == c.max() + 0.5
+    with Image.open(path) as im:
+        assert im.n_frames == len(frames) and im.size[0] == 400

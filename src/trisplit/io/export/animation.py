@@ -74,6 +74,7 @@ def _film(frames: list[Frame], out: Path, options: ExportOptions, writer_name: s
     from matplotlib.cm import ScalarMappable
     from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     values, norm, cmap, label = film_scale(frames, options.color)
     f0 = frames[-1]
@@ -89,8 +90,11 @@ def _film(frames: list[Frame], out: Path, options: ExportOptions, writer_name: s
     ax.set_aspect("equal")
     ax.set_xlabel(f"x [{LENGTH_UNIT}]")
     ax.set_ylabel(f"y [{LENGTH_UNIT}]")
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=label, shrink=0.9)
-    title = ax.set_title("", fontsize=10)
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=label, shrink=0.9)
+    if options.color == "coordination":  # integer C, as the PNG export labels it
+        bar.locator = MaxNLocator(nbins=12, integer=True)
+        bar.update_ticks()
+    title = fig.suptitle("", fontsize=min(10.0, w_px / 60))
     writer = (animation.PillowWriter(fps=FPS) if writer_name == "pillow"
               else animation.FFMpegWriter(fps=FPS, codec="libx264",
                                           extra_args=["-pix_fmt", "yuv420p"]))
