@@ -136,7 +136,7 @@ def test_panel_b_reads_in_percent_and_labels_stand_apart(small_run):
     assert ax_b.get_yscale() == "log" and ax_b.yaxis.get_transform().base == 10
     ticks = [t.get_text() for t in ax_b.get_yticklabels() if t.get_text()]
     assert ticks and all(t.endswith(" %") for t in ticks) and "10 %" in ticks
-    for ax in (ax_b, ax_d):  # the A, B, C labels' boxes do not overlap
+    for ax in (fig.axes[2], ax_b, ax_d):  # the A, B, C labels' boxes do not overlap
         boxes = [t.get_window_extent() for t in ax.texts]
         assert [t.get_text() for t in ax.texts] == ["A", "B", "C"]
         assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])

@@ -125,7 +125,8 @@ def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
         # at d0 (the right end) the curves are furthest apart on a log axis
         _curve_label(ax_b, d[0], pct[0], sn.label, color, offset=(4, 0))
         ax_c.plot(d[pos], nlarger[pos], **kw)
-        _curve_label(ax_c, d[-1], nlarger[-1], sn.label, color)
+        # left of each plateau's finest point, where no other curve runs
+        _curve_label(ax_c, d[-1], nlarger[-1], sn.label, color, offset=(-4, 0), ha="right")
         # the grading joins 0 one level below the finest grain (analysis docstring)
         dd = analysis.sizes(finest + 2, d0)
         ax_d.plot(dd, np.append(finer, 0.0), **kw)
