@@ -3,14 +3,15 @@
 Every function builds a :class:`matplotlib.figure.Figure` directly (no
 ``pyplot`` state, so it works headless and in threads) and returns it;
 :func:`save` writes PNG and SVG. Logarithmic axes are base 2 as in the
-paper (section 4: "to match the concepts of binary splitting"). Sizes are
+paper (section 4: "to match the concepts of binary splitting"), but for
+the percent axis of panel (b), base 10 and read in percent. Sizes are
 in mm (``d0`` of the scene), stresses normalised by ``sigma0``. Snapshot
 curves are labelled ``A, B, C, ...`` in stress order.
 
 Panels of Figs. 5 and 6:
 
 (a) % by number larger than ``d`` against ``d``;
-(b) the same on a log2 % axis;
+(b) the same on a logarithmic percent axis (ticks 0.01 %, 0.1 %, 1 %, 10 %, 100 %);
 (c) ``N(L > d)`` (absolute) with the eq. (25) envelope fitted to the last snapshot;
 (d) % finer by mass (plan area);
 (e) voids ratio ``e`` against stress (eqs. 20, 24);
@@ -42,7 +43,13 @@ __all__ = [
     "save",
     "read_run",
     "write_run_figures",
+    "skipped_figures",
+    "FIGURES",
 ]
+
+# the figures of a run, by file stem, and what each shows
+FIGURES = {"fig1": "Fig. 1, the initial array", "panels": "Figs. 5/6 (a)-(f)",
+           "array": "Fig. 7, the fractured array"}
 
 
 @dataclass(frozen=True)
@@ -118,12 +125,31 @@ def _case_title(scene: dict) -> str:
     return f"m = {mat.get('m', 5):g}, a = {mat.get('a', 5):g}"
 
 
+def skipped_figures(run_dir: str | Path) -> dict[str, str]:
+    """The figures :func:`write_run_figures` leaves out for a run, with the reason.
+
+    Only ``array`` can be left out: it needs the grains' geometry, kept in
+    ``grains.npz`` (``[output] state``) or in snapshots (``[output] geometry``).
+
+    Examples
+    --------
+    >>> skipped_figures("trisplit-out")  # doctest: +SKIP
+    {'array': 'the run kept no grain geometry (output.geometry = false and ...'}
+    """
+    d = RunDir(run_dir)
+    if d.grains.is_file() or d.snapshot_labels():
+        return {}
+    return {"array": "the run kept no grain geometry (output.geometry = false and "
+                     "output.state = false); run again with --set output.geometry=true"}
+
+
 def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
                       formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
     """Write ``fig1``, ``panels`` (Fig. 5/6 style) and ``array`` (Fig. 7 style) for a run.
 
     ``out`` defaults to ``<run_dir>/figures``. ``array`` is skipped when the
-    run kept no geometry. Returns the files written.
+    run kept no geometry (:func:`skipped_figures` says so). Returns the files
+    written.
     """
     rec = read_run(run_dir)
     out = Path(out) if out is not None else Path(run_dir) / "figures"
