@@ -172,6 +172,74 @@ def _sign(v):
 
 
 @_jit
+def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+               rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits):
+    """Split leaf ``g`` into nodes ``n_nodes, n_nodes + 1``; update the counts it changes.
+
+    Returns the grain whose count across its side rose by one (the body
+    whose side spans ``M``), or -1 if that body is a wall or there is none.
+    """
+    k = level[g]
+    d = dirs[g]
+    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
+    Mx = (Px + Qx) >> 1
+    My = (Py + Qy) >> 1
+    nxd = _DX[d]
+    nyd = _DY[d]
+    ex = _sign(Mx - Px)
+    ey = _sign(My - Py)
+    tM = _param(ex, ey, Mx, My)
+    # walk the far side of P -> M: count bodies across the open half PM,
+    # and find the body (if any) whose side spans M
+    x = Px
+    y = Py
+    n_pm = 0
+    spans_m = 0
+    raised = -1
+    while True:
+        h, side, t_far, fx, fy = _across(
+            x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+        )
+        n_pm += 1
+        if h < 0:
+            spans_m = 1
+            break
+        if t_far > tM:
+            spans_m = 1
+            cnt[h, side] += 1
+            raised = h
+            break
+        if t_far == tM:
+            break
+        x = fx
+        y = fy
+    c1 = n_nodes
+    c2 = n_nodes + 1
+    for c in (c1, c2):
+        rx[c] = Mx
+        ry[c] = My
+        level[c] = k + 1
+        child[c] = -1
+        parent[c] = g
+        birth[c] = increment
+    dirs[c1] = (d + 3) & 7
+    dirs[c2] = (d + 5) & 7
+    # c1 = (M; R, P): sides MR (sibling), MP (half hypotenuse), RP (old leg 0)
+    cnt[c1, 0] = 1
+    cnt[c1, 1] = n_pm
+    cnt[c1, 2] = cnt[g, 0]
+    # c2 = (M; Q, R): sides MQ (other half), MR (sibling), QR (old leg 1)
+    cnt[c2, 0] = cnt[g, 2] + spans_m - n_pm
+    cnt[c2, 1] = 1
+    cnt[c2, 2] = cnt[g, 1]
+    child[g] = c1
+    level_counts[k] -= 1
+    level_counts[k + 1] += 2
+    level_splits[k] += 1
+    return raised
+
+
+@_jit
 def _split_all(
     positions, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
@@ -180,65 +248,12 @@ def _split_all(
 ):
     for pos in positions:
         g = leaves[pos]
-        k = level[g]
-        d = dirs[g]
-        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
-        Mx = (Px + Qx) >> 1
-        My = (Py + Qy) >> 1
-        nxd = _DX[d]
-        nyd = _DY[d]
-        ex = _sign(Mx - Px)
-        ey = _sign(My - Py)
-        tM = _param(ex, ey, Mx, My)
-        # walk the far side of P -> M: count bodies across the open half PM,
-        # and find the body (if any) whose side spans M
-        x = Px
-        y = Py
-        n_pm = 0
-        spans_m = 0
-        while True:
-            h, side, t_far, fx, fy = _across(
-                x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
-            )
-            n_pm += 1
-            if h < 0:
-                spans_m = 1
-                break
-            if t_far > tM:
-                spans_m = 1
-                cnt[h, side] += 1
-                break
-            if t_far == tM:
-                break
-            x = fx
-            y = fy
-        c1 = n_nodes
-        c2 = n_nodes + 1
+        _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+                   rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
+        leaves[pos] = n_nodes
+        leaves[n_leaves] = n_nodes + 1
         n_nodes += 2
-        for c in (c1, c2):
-            rx[c] = Mx
-            ry[c] = My
-            level[c] = k + 1
-            child[c] = -1
-            parent[c] = g
-            birth[c] = increment
-        dirs[c1] = (d + 3) & 7
-        dirs[c2] = (d + 5) & 7
-        # c1 = (M; R, P): sides MR (sibling), MP (half hypotenuse), RP (old leg 0)
-        cnt[c1, 0] = 1
-        cnt[c1, 1] = n_pm
-        cnt[c1, 2] = cnt[g, 0]
-        # c2 = (M; Q, R): sides MQ (other half), MR (sibling), QR (old leg 1)
-        cnt[c2, 0] = cnt[g, 2] + spans_m - n_pm
-        cnt[c2, 1] = 1
-        cnt[c2, 2] = cnt[g, 1]
-        child[g] = c1
-        leaves[pos] = c1
-        leaves[n_leaves] = c2
         n_leaves += 1
-        level_counts[k] -= 1
-        level_counts[k + 1] += 2
-        level_splits[k] += 1
     return n_leaves, n_nodes
 
 

@@ -71,6 +71,13 @@ class Grains:
         self.S = specimen.S
         self.budget = budget if budget is not None else Budget()
         self.extra: dict[str, np.ndarray] = {}
+        # per-node working arrays a sampler keeps (grown and budgeted with the
+        # columns, never saved: derivable from them)
+        self.aux: dict[str, np.ndarray] = {}
+        # bytes held outside the per-node columns (a sampler's class lists)
+        self.side_bytes = 0
+        self._leaf_source = None
+        self._leaves = None
         # the loop's clock: the increment being run and the round within it
         # (0 = first). Set by trisplit.engine.loading before every round, so a
         # rule reads "first round of a stress" from the state, not from memory
@@ -121,18 +128,22 @@ class Grains:
                 f"a run can hold at most {_MAX_NODES // 2} grains (int32 node ids); "
                 f"this round would make {need_leaves}"
             )
-        if need_nodes > self.node_capacity or need_leaves > self.leaves.shape[0]:
-            self._check_fits(max(need_nodes, self.node_capacity),
-                             max(need_leaves, self.leaves.shape[0]))
+        leaf_cap = self.n_leaves if self._leaf_source is not None else self.leaves.shape[0]
+        if need_nodes > self.node_capacity or need_leaves > leaf_cap:
+            self._check_fits(max(need_nodes, self.node_capacity), max(need_leaves, leaf_cap))
         if need_nodes > self.node_capacity:
             new = min(_MAX_NODES, max(need_nodes, int(self.node_capacity * 1.5)))
-            if not self.budget.fits(self._projected(new, max(need_leaves, self.leaves.shape[0]))):
+            if not self.budget.fits(self._projected(new, max(need_leaves, leaf_cap))):
                 new = need_nodes  # grow only as far as the budget allows
             for name in (*_NODE_COLUMNS, "cnt"):
                 setattr(self, name, self._grow(getattr(self, name), new))
             for name, old in self.extra.items():
                 self.extra[name] = self._grow(old, new)
-        if need_leaves > self.leaves.shape[0]:
+            for name, old in self.aux.items():
+                self.aux[name] = self._grow(old, new)
+        if self._leaf_source is not None:
+            self._leaves = None  # detached: rebuilt from the sampler on demand
+        elif need_leaves > self.leaves.shape[0]:
             grown = np.empty(max(need_leaves, int(self.leaves.shape[0] * 1.5)), dtype=np.int32)
             grown[: self.n_leaves] = self.leaves[: self.n_leaves]
             self.leaves = grown
@@ -140,7 +151,8 @@ class Grains:
     def _projected(self, nodes: int, leaves: int) -> int:
         """Bytes of the state's arrays at ``nodes`` node and ``leaves`` leaf capacity."""
         per_node = BYTES_PER_NODE + sum(a.dtype.itemsize for a in self.extra.values())
-        return nodes * per_node + leaves * BYTES_PER_LEAF
+        per_node += sum(a.dtype.itemsize for a in self.aux.values())
+        return nodes * per_node + leaves * BYTES_PER_LEAF + self.side_bytes
 
     def _check_fits(self, nodes: int, leaves: int) -> None:
         need = self._projected(nodes, leaves)
@@ -163,11 +175,51 @@ class Grains:
         self.extra[name] = np.empty(self.node_capacity, dtype=dtype)
         return self.extra[name]
 
+    def add_aux(self, name: str, dtype) -> np.ndarray:
+        """A per-node working array, grown with the columns but never saved."""
+        self.aux[name] = np.empty(0, dtype=dtype)  # counted in the projection
+        try:
+            self._check_fits(self.node_capacity, self.n_leaves)
+        except CapacityError:
+            del self.aux[name]
+            raise
+        self.aux[name] = np.empty(self.node_capacity, dtype=dtype)
+        return self.aux[name]
+
+    # -- the live-grain list ---------------------------------------------
+    @property
+    def leaves(self) -> np.ndarray:
+        """Node ids of the live grains in draw order (``[:n_leaves]``).
+
+        A sampler that keeps its own lists (:mod:`trisplit.engine.classes`)
+        detaches this array (:meth:`detach_leaves`); it is then rebuilt from
+        the sampler when read.
+        """
+        if self._leaves is None:
+            self._leaves = self._leaf_source()
+        return self._leaves
+
+    @leaves.setter
+    def leaves(self, value: np.ndarray) -> None:
+        self._leaves = value
+
+    def detach_leaves(self, source) -> None:
+        """Stop keeping :attr:`leaves`; ``source()`` rebuilds it (int32, ``n_leaves`` long)."""
+        self._leaf_source = source
+        self._leaves = None
+
+    def leaves_changed(self) -> None:
+        """Forget a rebuilt detached :attr:`leaves` (the sampler's lists changed)."""
+        if self._leaf_source is not None:
+            self._leaves = None
+
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        base = sum(getattr(self, n).nbytes for n in (*_NODE_COLUMNS, "cnt", "leaves"))
-        return base + sum(a.nbytes for a in self.extra.values())
+        base = sum(getattr(self, n).nbytes for n in (*_NODE_COLUMNS, "cnt"))
+        base += 0 if self._leaves is None else self._leaves.nbytes
+        return (base + sum(a.nbytes for a in self.extra.values())
+                + sum(a.nbytes for a in self.aux.values()) + self.side_bytes)
 
     # -- views of the live grains ---------------------------------------
     def leaf_ids(self) -> np.ndarray:

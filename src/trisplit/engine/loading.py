@@ -25,20 +25,18 @@ from typing import Protocol
 
 import numpy as np
 
+from trisplit.engine.classes import TABLE_COORD
 from trisplit.engine.contacts import apply_splits
 from trisplit.engine.grains import Grains
 from trisplit.engine.numerics import beyond
+from trisplit.engine.sampler import SAMPLERS, PerClassFresh
 from trisplit.engine.selection import select_fresh, select_quenched
 from trisplit.errors import DepthLimitError, SceneError
 
 __all__ = ["Loading", "Increment", "Observer", "crush", "run_increment", "make_scheme",
-           "stopped_before", "stress_at", "TABLE_COORD", "SCHEMES"]
+           "stopped_before", "stress_at", "TABLE_COORD", "SCHEMES", "SAMPLERS"]
 
 SCHEMES = ("paper", "quenched")
-
-# Coordination numbers below this are looked up in a table; larger ones
-# (rare) are evaluated exactly per grain.
-TABLE_COORD = 64
 
 
 @dataclass(frozen=True)
@@ -57,10 +55,14 @@ class Loading:
     max_grains: int | None = None
     max_increments: int | None = None
     scheme: str = "paper"
+    sampler: str = "per-grain"
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:
             raise SceneError(f"loading.scheme: expected one of {list(SCHEMES)}, got {self.scheme!r}")
+        if self.sampler not in SAMPLERS:
+            raise SceneError(f"loading.sampler: expected one of {list(SAMPLERS)}, "
+                             f"got {self.sampler!r}")
 
 
 @dataclass
@@ -102,7 +104,21 @@ def _merge_tail(state, sel, tail, exact, sigma, score):
     return np.sort(np.concatenate([sel, tail[score(tail, ids) <= bound]]))
 
 
-class _Fresh:
+class _ByPosition:
+    """Schemes whose selections are positions in ``state.leaves`` (the per-grain sampler)."""
+
+    def truncate(self, sel, keep):
+        """A uniform sample of ``keep`` of the selected positions (the ``max_grains`` cap)."""
+        return sel[np.sort(self.rng.choice(sel.size, keep, replace=False))]
+
+    def deepest(self, state, sel):
+        return int(state.level[state.leaves[sel]].max())
+
+    def split(self, state, sel, increment):
+        apply_splits(state, sel, increment)
+
+
+class _Fresh(_ByPosition):
     """The paper's scheme: fresh ``u`` per grain per round, ``u <= Pf``."""
 
     def __init__(self, state, rule, rng):
@@ -128,7 +144,7 @@ class _Fresh:
         return n_split == 0 or n_split < stop_fraction * n_start
 
 
-class _Quenched:
+class _Quenched(_ByPosition):
     """Strength ``t = -ln u`` drawn at birth; break when ``ln x >= ln t``."""
 
     def __init__(self, state, rule, rng):
@@ -169,7 +185,14 @@ def make_scheme(state: Grains, rule, loading, rng):
     """
     if loading.scheme not in _SCHEMES:
         raise SceneError(f"loading.scheme: expected one of {list(SCHEMES)}, got {loading.scheme!r}")
+    if (_sampler(loading) == "per-class" and loading.scheme == "paper"
+            and getattr(rule, "select", None) is None):
+        return PerClassFresh(state, rule, rng)
     return _SCHEMES[loading.scheme](state, rule, rng)
+
+
+def _sampler(loading) -> str:
+    return getattr(loading, "sampler", "per-grain")
 
 
 def stopped_before(state: Grains, loading, increment: int) -> str | None:
@@ -211,12 +234,18 @@ def run_increment(state: Grains, scheme, loading, increment: int,
     before = state.level_splits.copy()
     splits = rounds = 0
     state.increment = increment
+    # the per-class sampler stops exactly at max_grains: the round that would
+    # cross it splits a uniform sample of its selection, and the run ends
+    exact_cap = loading.max_grains if _sampler(loading) == "per-class" else None
     while True:
         state.round = rounds
         n0 = state.n_leaves
         sel = scheme.select(state)
+        capped = exact_cap is not None and n0 + sel.size >= exact_cap
+        if capped and n0 + sel.size > exact_cap:
+            sel = scheme.truncate(sel, exact_cap - n0)
         if sel.size:
-            deepest = int(state.level[state.leaves[sel]].max())
+            deepest = scheme.deepest(state, sel)
             if deepest >= lattice_max:
                 raise DepthLimitError(
                     f"a grain at level {deepest} was selected to split at increment "
@@ -225,11 +254,11 @@ def run_increment(state: Grains, scheme, loading, increment: int,
                     f"(a comminution limit) to at most {lattice_max}"
                 )
         first_new = state.n_nodes
-        apply_splits(state, sel, increment)
+        scheme.split(state, sel, increment)
         scheme.born(state, first_new)
         rounds += 1
         splits += sel.size
-        if scheme.done(sel.size, n0, loading.stop_fraction):
+        if capped or scheme.done(sel.size, n0, loading.stop_fraction):
             break
     row = Increment(increment, sigma, state.n_leaves, splits, rounds,
                     state.level_splits - before)

@@ -1,0 +1,205 @@
+"""The per-class sampler: rounds that cost what they split, not what is alive.
+
+``[loading] sampler = "per-class"`` draws the paper's round (section 3,
+eq. 13) class by class. Every live grain of one (level, C) class has the
+same ``Pf`` at the round's stress and the grains choose independently, so
+the number selected in a class of ``n`` grains is ``Binomial(n, Pf)`` and,
+given that number, the selected set is a uniform sample without
+replacement of the class. Drawing the number and then the sample (a
+partial Fisher-Yates shuffle of the class's block) is therefore the same
+law as one ``u <= Pf`` test per grain, at a cost of O(classes + selected)
+per round instead of O(live grains). The grains are then split in the
+order drawn; the geometry and contacts do not depend on that order
+(:func:`trisplit.engine.contacts.apply_splits`).
+
+The draws come from the run's generator (numba's ``Generator`` support),
+so a seed fixes the run, and the class lists are rebuilt from the grain
+columns on resume (:mod:`trisplit.engine.classes`).
+
+Grains whose ``C`` lies beyond the table (``C >= TABLE_COORD``, rare) are
+tested one by one with the rule's exact formula.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from trisplit.engine.classes import TABLE_COORD, W, ClassIndex, _add, _cls, _remove
+from trisplit.engine.contacts import _split_one
+
+__all__ = ["PerClassFresh", "SAMPLERS"]
+
+SAMPLERS = ("per-class", "per-grain")
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _class_counts(rng, pf, w, size, m_out):
+    """``Binomial(n_class, Pf)`` per table class (the tail column stays 0)."""
+    total = 0
+    for k in range(pf.shape[0]):
+        for C in range(w - 1):
+            c = k * w + C
+            s = size[c]
+            m = 0
+            if s > 0:
+                p = pf[k, C]
+                if p >= 1.0:
+                    m = s
+                elif p > 0.0:
+                    m = rng.binomial(s, p)
+            m_out[c] = m
+            total += m
+    return total
+
+
+@_jit
+def _sample(rng, m_in, pool, start, size, slot, out):
+    """A uniform sample of ``m_in[c]`` grains per class: a partial Fisher-Yates shuffle."""
+    n = 0
+    for c in range(m_in.shape[0]):
+        m = m_in[c]
+        s = size[c]
+        b = start[c]
+        for j in range(m):
+            r = j + rng.integers(0, s - j)
+            a = pool[b + j]
+            z = pool[b + r]
+            pool[b + j] = z
+            pool[b + r] = a
+            slot[z] = j
+            slot[a] = r
+            out[n] = z
+            n += 1
+    return n
+
+
+@_jit
+def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
+                   nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
+                   level_counts, level_splits, w, pool, start, size, cap, slot, meta):
+    """Split ``sel[i:]`` keeping the classes; stop early when the pool is full.
+
+    Returns ``(i, op, n_nodes, n_leaves)``: ``i == sel.size`` when done,
+    else the split whose class bookkeeping (``ops[op:]``) waits for room.
+    """
+    n_sel = sel.shape[0]
+    while i < n_sel:
+        if op < 0:
+            g = sel[i]
+            _remove(_cls(g, level, cnt, w), g, pool, start, size, slot)
+            h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+                           rx, ry, dirs, level, child, parent, birth, cnt,
+                           level_counts, level_splits)
+            c1 = n_nodes
+            c2 = n_nodes + 1
+            n_nodes += 2
+            n_leaves += 1
+            ops[0, 0] = _cls(c1, level, cnt, w)
+            ops[0, 1] = c1
+            ops[0, 2] = 1
+            ops[1, 0] = _cls(c2, level, cnt, w)
+            ops[1, 1] = c2
+            ops[1, 2] = 1
+            ops[4, 0] = 2
+            if h >= 0:
+                cn = _cls(h, level, cnt, w)
+                cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
+                co = level[h] * w + (cc if cc < w - 1 else w - 1)
+                if co != cn:
+                    ops[2, 0] = co
+                    ops[2, 1] = h
+                    ops[2, 2] = 0
+                    ops[3, 0] = cn
+                    ops[3, 1] = h
+                    ops[3, 2] = 1
+                    ops[4, 0] = 4
+            op = 0
+        while op < ops[4, 0]:
+            if ops[op, 2] == 1:
+                if not _add(ops[op, 0], ops[op, 1], pool, start, size, cap, slot, meta):
+                    return i, op, n_nodes, n_leaves
+            else:
+                _remove(ops[op, 0], ops[op, 1], pool, start, size, slot)
+            op += 1
+        op = -1
+        i += 1
+    return i, -1, n_nodes, n_leaves
+
+
+class PerClassFresh:
+    """The paper's scheme drawn per (level, C) class (module docstring).
+
+    Selections are node ids (not positions in the live-grain list).
+    """
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        self.index = ClassIndex(state)
+        self._ops = np.zeros((5, 3), np.int64)
+        self._m = np.zeros(self.index.n_classes, np.int64)
+
+    def at_stress(self, sigma, n_levels):
+        self.sigma = sigma
+        self.table = np.ascontiguousarray(self.rule.table(sigma, n_levels, TABLE_COORD),
+                                          dtype=np.float64)
+
+    def select(self, state):
+        ix = self.index
+        total = _class_counts(self.rng, self.table, W, ix.size, self._m)
+        sel = np.empty(total, np.int32)
+        _sample(self.rng, self._m, ix.pool, ix.start, ix.size, ix.slot, sel)
+        tail = self._tail(state)
+        if tail.size:
+            sel = np.concatenate([sel, tail])
+        return sel
+
+    def _tail(self, state):
+        """Grains with ``C >= TABLE_COORD``: the rule's exact ``Pf`` per grain."""
+        picked = []
+        for k in range(self.table.shape[0]):
+            ids = self.index.members(k * W + W - 1)
+            if ids.size:
+                ids = ids.copy()
+                p = self.rule.probability(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+                picked.append(ids[self.rng.random(ids.size) <= p])
+        return np.concatenate(picked).astype(np.int32) if picked else np.empty(0, np.int32)
+
+    def truncate(self, sel, keep):
+        """A uniform sample of ``keep`` of the selected grains (the ``max_grains`` cap)."""
+        return sel[np.sort(self.rng.choice(sel.size, keep, replace=False))]
+
+    def deepest(self, state, sel):
+        return int(state.level[sel].max())
+
+    def split(self, state, sel, increment):
+        if not sel.size:
+            return
+        # split in space order (rows of 1/16 squares): consecutive point
+        # locations then walk the same top of the tree (fewer cache misses)
+        sel = np.asarray(sel, dtype=np.int32)
+        sh = max(state.S - 4, 0)
+        key = (state.ry[sel] >> sh) * ((state.specimen.nx + 1) << 4) + (state.rx[sel] >> sh)
+        sel = sel[np.argsort(key, kind="stable")]
+        state.reserve(sel.size)
+        ix = self.index
+        i, op = 0, -1
+        sp = state.specimen_arrays
+        while True:
+            i, op, state.n_nodes, state.n_leaves = _split_classes(
+                sel, i, op, self._ops, state.n_nodes, state.n_leaves, np.int32(increment),
+                *sp, state.rx, state.ry, state.dirs, state.level, state.child,
+                state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
+                W, *ix.arrays())
+            if i >= sel.size:
+                break
+            ix.make_room()
+        state.leaves_changed()
+
+    def born(self, state, first_node):
+        pass
+
+    def done(self, n_split, n_start, stop_fraction):
+        return n_split == 0 or n_split < stop_fraction * n_start
