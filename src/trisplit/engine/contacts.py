@@ -39,7 +39,7 @@ import numpy as np
 from trisplit.engine.lattice import DIR_X as _DX_NP
 from trisplit.engine.lattice import DIR_Y as _DY_NP
 
-__all__ = ["apply_splits", "contact_pairs", "locate_point"]
+__all__ = ["apply_splits", "contact_pairs", "equal_neighbours", "locate_point"]
 
 _DX = _DX_NP.copy()
 _DY = _DY_NP.copy()
@@ -299,6 +299,64 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, cnt,
             if found != cnt[g, side]:
                 return -1 - g
     return n
+
+
+@_jit
+def _equal_neighbours(leaf_ids, finest, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+                      out):
+    """Positions of live grains of level <= finest touching a grain of their own level."""
+    n = 0
+    for i in range(leaf_ids.shape[0]):
+        g = leaf_ids[i]
+        k = level[g]
+        if k > finest:
+            continue
+        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
+        hit = False
+        for side in range(3):
+            if side == 0:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
+            elif side == 1:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
+            else:
+                ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
+            ex = _sign(bx - ax)
+            ey = _sign(by - ay)
+            nxd = -ey
+            nyd = ex
+            if nxd * (ox - ax) + nyd * (oy - ay) > 0:
+                nxd = ey
+                nyd = -ex
+            tB = _param(ex, ey, bx, by)
+            x = ax
+            y = ay
+            while True:
+                h, hs, t_far, fx, fy = _across(
+                    x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                )
+                if h >= 0 and level[h] == k:
+                    hit = True
+                    break
+                if h < 0 or t_far >= tB:
+                    break
+                x = fx
+                y = fy
+            if hit:
+                break
+        if hit:
+            out[n] = i
+            n += 1
+    return n
+
+
+def equal_neighbours(state, finest: int) -> np.ndarray:
+    """Positions (into ``state.leaves``) of live grains of level ``<= finest``
+    that share a side segment with a live grain of the same level (Sammis et al.)."""
+    leaf_ids = state.leaf_ids()
+    out = np.empty(leaf_ids.size, dtype=np.int64)
+    n = _equal_neighbours(leaf_ids, np.int64(finest), *state.specimen_arrays, state.rx,
+                          state.ry, state.dirs, state.level, state.child, out)
+    return out[:n]
 
 
 def apply_splits(state, positions: np.ndarray, increment: int) -> None:

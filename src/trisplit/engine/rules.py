@@ -279,18 +279,12 @@ class SammisRule:
         return k
 
     def endangered(self, state, sigma: float) -> np.ndarray:
-        """Positions of loaded grains touching a grain of the same level."""
+        """Positions of loaded grains touching a grain of the same level (compiled walk)."""
         from trisplit.engine.contacts import (
-            contact_pairs,  # numba kernels: only when a run needs them
+            equal_neighbours,  # numba kernels: only when a run needs them
         )
 
-        pairs = contact_pairs(state)
-        g, body = pairs[:, 0], pairs[:, 2]
-        other = np.where(body >= 0, state.level[np.maximum(body, 0)], -1)
-        same = (body >= 0) & (other == state.level[g]) & (state.level[g] <= self.finest_loaded(sigma))
-        pos = np.full(state.n_nodes, -1, dtype=np.int64)
-        pos[state.leaf_ids()] = np.arange(state.n_leaves)
-        return np.unique(pos[g[same]])
+        return equal_neighbours(state, self.finest_loaded(sigma))
 
     def select(self, state, sigma: float, rng) -> np.ndarray:
         """Endangered grains, each with probability ``p`` (at least one)."""

@@ -41,7 +41,7 @@ from typing import Any
 
 from trisplit.engine import rules as _rules
 from trisplit.engine.lattice import max_level, scale_exponent
-from trisplit.engine.loading import SCHEMES
+from trisplit.engine.loading import SAMPLERS, SCHEMES
 from trisplit.engine.numerics import floor_count
 from trisplit.engine.specimen import BOUNDARIES, PATTERNS, check_periodic
 from trisplit.errors import SceneError, did_you_mean
@@ -112,7 +112,10 @@ class LoadingKeys:
     sigma_max: float = key(4.0, lo=0, lo_open=True, unit="sigma0",
                            meaning="stop when the stress passes this")
     max_grains: int | None = key(None, lo=1, hi=2**30, unit="grains",
-                                 meaning="optional stop: at this many grains")
+                                 meaning="optional stop: at this many grains; exact with "
+                                         "sampler = per-class (the crossing round splits a "
+                                         "uniform sample of its selection), per-grain stops "
+                                         "after the increment that reaches it (overshoots)")
     max_increments: int | None = key(None, lo=1, unit="increments",
                                      meaning="optional stop: after this many increments")
     max_level: int | None = key(None, lo=1, hi=127,
@@ -124,6 +127,10 @@ class LoadingKeys:
     scheme: str = key("paper", choices=SCHEMES,
                       meaning="fresh draws each round (paper) or one strength per grain "
                               "at birth (quenched)")
+    sampler: str = key("per-grain", choices=SAMPLERS,
+                       meaning="how a paper-scheme round draws: Binomial per (level, C) class "
+                               "then a uniform sample (per-class, cost per split) or one u "
+                               "per live grain (per-grain, the runs of trisplit <= 0.x)")
 
     @property
     def comminution_level(self) -> int | None:
