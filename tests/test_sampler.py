@@ -1,0 +1,165 @@
+"""The per-class sampler: exact geometry, class lists, determinism, resume, the cap."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
+from trisplit.engine import classes, sampler
+from trisplit.engine.breakage import PaperRule, start_stress
+from trisplit.engine.classes import W
+from trisplit.engine.grains import Grains
+from trisplit.engine.loading import Loading, crush
+from trisplit.engine.specimen import Specimen
+from trisplit.errors import SceneError
+from trisplit.io.rundir import resume_run, run_scene
+from trisplit.io.validate.geometry import check_state
+from trisplit.model.run import simulate
+from trisplit.model.scene import Scene
+
+
+def _assert_ok(state):
+    report = check_state(state)
+    assert report.ok, report.failures
+    _assert_classes(state)
+
+
+def _assert_classes(state):
+    """Every live grain sits in the block of its (level, C) class at its slot."""
+    ix = state._leaf_source.__self__
+    live = np.sort(state.leaf_ids())
+    assert np.array_equal(live, np.flatnonzero(state.child[: state.n_nodes] == -1))
+    c = np.minimum(state.cnt[live].sum(axis=1), W - 1) + state.level[live].astype(np.int64) * W
+    assert np.array_equal(ix.pool[ix.start[c] + ix.slot[live]], live)
+    assert int(ix.size.sum()) == state.n_leaves
+
+
+@pytest.mark.parametrize("name", sorted(SPECIMENS))
+@pytest.mark.parametrize("seed", SEEDS[:2])
+def test_per_class_contacts_equal_shapely_after_every_increment(name, seed):
+    watch = EveryIncrement(_assert_ok)
+    state = crushed(SPECIMENS[name], seed, sigma_max=1.15, observers=(watch,),
+                    sampler="per-class")
+    assert watch.calls > 50 and state.n_leaves > SPECIMENS[name].n_grains
+
+
+def test_per_class_contacts_at_sampled_increments_past_ten_thousand_grains():
+    state = crushed(SPECIMENS["paper"], 1, sigma_max=2.6, a=5.0, sampler="per-class",
+                    observers=(EveryIncrement(_assert_ok, every=40),))
+    assert state.n_leaves > 10_000
+    _assert_ok(state)
+
+
+def test_tail_grains_beyond_the_table_are_drawn_exactly(monkeypatch):
+    # a table 6 wide sends every grain with C >= 5 to the per-grain tail
+    monkeypatch.setattr(classes, "W", 6)
+    monkeypatch.setattr(sampler, "W", 6)
+    monkeypatch.setitem(globals(), "W", 6)
+    state = crushed(SPECIMENS["paper"], 3, sigma_max=1.4, a=2.0, sampler="per-class",
+                    observers=(EveryIncrement(_assert_ok, every=20),))
+    tail = state.cnt[state.leaf_ids()].sum(axis=1) >= 5
+    assert tail.any() and (state.level_splits > 0).sum() > 5
+
+
+def _digest(state):
+    h = hashlib.sha256()
+    for name, col in sorted(state.columns().items()):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    return h.hexdigest()
+
+
+def test_same_seed_same_state_different_seed_different():
+    a, b, c = (crushed(SPECIMENS["alternating"], s, sigma_max=1.8, sampler="per-class")
+               for s in (4, 4, 5))
+    assert _digest(a) == _digest(b) != _digest(c)
+
+
+@pytest.mark.parametrize("cap", [700, 2500])
+def test_max_grains_is_exact_under_per_class(cap):
+    state = Grains(Specimen(5, 5))
+    rule = PaperRule(5.0, 5.0)
+    reason = crush(state, rule, Loading(sigma_max=1e9, max_grains=cap, sampler="per-class"),
+                   np.random.default_rng(0), start_stress(5.0))
+    assert reason == "max_grains" and state.n_leaves == cap
+    assert int(state.level_counts.sum()) == cap
+    _assert_ok(state)
+
+
+def test_per_grain_still_overshoots_as_documented():
+    state = crushed(SPECIMENS["paper"], 0, sigma_max=1e9, max_grains=2500)
+    assert state.n_leaves > 2500
+
+
+def test_unknown_sampler_is_one_clear_error():
+    with pytest.raises(SceneError, match="loading.sampler"):
+        Loading(sampler="per-cls")
+    with pytest.raises(SceneError, match="sampler"):
+        Scene.from_dict({"loading": {"sampler": "fast"}})
+
+
+# digests of the engine's output (final columns and per-increment records)
+# computed with trisplit 0.2.0 (main before the per-class sampler)
+_GOLDEN = {
+    "paper": ({"seed": 5, "loading": {"sigma_max": 1.6}}, "69f7b6ab03859fbb", 2326),
+    "quenched-alternating": ({"seed": 2, "specimen": {"pattern": "alternating"},
+                              "loading": {"sigma_max": 2.0, "scheme": "quenched"}},
+                             "4dda00c2a556a38c", 700),
+    "periodic-a2-cap": ({"seed": 7, "specimen": {"nx": 4, "ny": 3, "boundary": "periodic"},
+                         "material": {"a": 2.0}, "loading": {"max_grains": 3000}},
+                        "dda9f0a0e1f01e36", 3028),
+    "sammis": ({"seed": 3, "breakage": {"rule": "sammis"}, "loading": {"max_grains": 3000}},
+               "51144ffe9c0b58cf", 4225),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_GOLDEN))
+def test_per_grain_reproduces_the_runs_of_0_2_0(name):
+    data, digest, grains = _GOLDEN[name]
+    data = json.loads(json.dumps(data))
+    data["loading"]["sampler"] = "per-grain"
+    data["output"] = {"geometry": False, "state": False}
+    r = simulate(Scene.from_dict(data))
+    h = hashlib.sha256()
+    for key, col in sorted(r.state.columns().items()):
+        h.update(key.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    for key, col in sorted(r.recorder.arrays().items()):
+        h.update(key.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    assert (h.hexdigest()[:16], int(r.state.n_leaves)) == (digest, grains)
+
+
+class _Crash(Exception):
+    pass
+
+
+class _CrashAt:
+    def __init__(self, n):
+        self.n = n
+
+    def on_increment(self, state, row):
+        if row.increment == self.n:
+            raise _Crash
+
+    def on_end(self, state, reason):
+        pass
+
+
+@pytest.mark.parametrize("crash_at", [9, 40])
+def test_per_class_resume_gives_the_same_bytes(tmp_path, crash_at):
+    scene = Scene.from_dict({"seed": 5, "loading": {"sigma_max": 1.6, "sampler": "per-class"},
+                             "output": {"checkpoint_every": 7, "checkpoint_seconds": 0,
+                                        "snapshot_every": 20}})
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    run_scene(scene, ref)
+    with pytest.raises(_Crash):
+        run_scene(scene, cut, (_CrashAt(crash_at),))
+    resume_run(cut)
+    for name in ("summary.json", "series.csv", "levels.csv", "grains.npz"):
+        assert (cut / name).read_bytes() == (ref / name).read_bytes(), name
+    snaps = sorted(p.name for p in (ref / "snapshots").glob("*.npz"))
+    assert snaps and all((cut / "snapshots" / s).read_bytes() == (ref / "snapshots" / s).read_bytes()
+                         for s in snaps)
