@@ -227,3 +227,31 @@ def test_weibull_scavenges_large_grains_the_paper_rule_keeps():
     for s in SEEDS[:4]:
         assert run("weibull", s, sigma_max=1.7).state.level_counts[0] == 0
         assert run("paper", s, sigma_max=1.7).state.level_counts[0] > 0
+
+
+def test_sammis_kept_flags_equal_a_full_walk_after_every_increment():
+    from helpers import EveryIncrement
+
+    from trisplit.engine.contacts import contact_pairs
+    from trisplit.engine.grains import Grains
+    from trisplit.engine.loading import Loading, crush
+    from trisplit.engine.specimen import Specimen
+
+    rule = SammisRule()
+
+    def check(state):
+        sigma = 4.0
+        kept = rule.endangered(state, sigma)  # flags refreshed from the last call
+        pairs = contact_pairs(state)
+        g, body = pairs[:, 0], pairs[:, 2]
+        other = np.where(body >= 0, state.level[np.maximum(body, 0)], -1)
+        same = (body >= 0) & (other == state.level[g]) & (state.level[g] <= rule.finest_loaded(sigma))
+        pos = np.full(state.n_nodes, -1, dtype=np.int64)
+        pos[state.leaf_ids()] = np.arange(state.n_leaves)
+        assert np.array_equal(kept, np.unique(pos[g[same]]))
+
+    watch = EveryIncrement(check)
+    state = Grains(Specimen(4, 4))
+    crush(state, rule, Loading(sigma_max=1e9, max_grains=4000), np.random.default_rng(2),
+          rule.start_stress(), (watch,))
+    assert watch.calls > 10 and state.n_leaves >= 4000

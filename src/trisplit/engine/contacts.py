@@ -302,17 +302,58 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, cnt,
 
 
 @_jit
-def _equal_neighbours(leaf_ids, finest, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
-                      out):
-    """Positions of live grains of level <= finest touching a grain of their own level."""
-    n = 0
-    for i in range(leaf_ids.shape[0]):
-        g = leaf_ids[i]
-        k = level[g]
-        if k > finest:
+def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
+    """Whether leaf ``g`` shares a side segment with a leaf of its own level."""
+    k = level[g]
+    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
+    for side in range(3):
+        if side == 0:
+            ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
+        elif side == 1:
+            ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
+        else:
+            ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
+        ex = _sign(bx - ax)
+        ey = _sign(by - ay)
+        nxd = -ey
+        nyd = ex
+        if nxd * (ox - ax) + nyd * (oy - ay) > 0:
+            nxd = ey
+            nyd = -ex
+        tB = _param(ex, ey, bx, by)
+        x = ax
+        y = ay
+        while True:
+            h, hs, t_far, fx, fy = _across(
+                x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+            )
+            if h >= 0 and level[h] == k:
+                return True
+            if h < 0 or t_far >= tB:
+                break
+            x = fx
+            y = fy
+    return False
+
+
+@_jit
+def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+    for g in leaf_ids:
+        flags[g] = _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+
+
+@_jit
+def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+    """Refresh the flags the splits that made nodes ``first..n_nodes-1`` can change.
+
+    Those of the new grains and of every grain across their sides (a split
+    changes only its own neighbours' surroundings).
+    """
+    for c in range(first, n_nodes):
+        if child[c] >= 0:
             continue
-        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
-        hit = False
+        flags[c] = _has_equal(c, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(c, S, rx, ry, dirs, level)
         for side in range(3):
             if side == 0:
                 ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
@@ -334,16 +375,21 @@ def _equal_neighbours(leaf_ids, finest, nx, ny, S, periodic, diag, rx, ry, dirs,
                 h, hs, t_far, fx, fy = _across(
                     x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
                 )
-                if h >= 0 and level[h] == k:
-                    hit = True
-                    break
+                if h >= 0:
+                    flags[h] = _has_equal(h, nx, ny, S, periodic, diag, rx, ry, dirs, level,
+                                          child)
                 if h < 0 or t_far >= tB:
                     break
                 x = fx
                 y = fy
-            if hit:
-                break
-        if hit:
+
+
+@_jit
+def _flagged(leaves, n_leaves, finest, level, flags, out):
+    n = 0
+    for i in range(n_leaves):
+        g = leaves[i]
+        if flags[g] and level[g] <= finest:
             out[n] = i
             n += 1
     return n
@@ -351,11 +397,24 @@ def _equal_neighbours(leaf_ids, finest, nx, ny, S, periodic, diag, rx, ry, dirs,
 
 def equal_neighbours(state, finest: int) -> np.ndarray:
     """Positions (into ``state.leaves``) of live grains of level ``<= finest``
-    that share a side segment with a live grain of the same level (Sammis et al.)."""
-    leaf_ids = state.leaf_ids()
-    out = np.empty(leaf_ids.size, dtype=np.int64)
-    n = _equal_neighbours(leaf_ids, np.int64(finest), *state.specimen_arrays, state.rx,
-                          state.ry, state.dirs, state.level, state.child, out)
+    that share a side segment with a live grain of the same level (Sammis et al.).
+
+    The flags are kept in ``state.aux["equal_level"]`` (derivable, never
+    saved): the first call walks every grain, later calls only the grains
+    made since the previous call and their neighbours.
+    """
+    sp = state.specimen_arrays
+    args = (state.rx, state.ry, state.dirs, state.level, state.child)
+    seen = state.memo.get("equal_level_nodes")
+    if "equal_level" not in state.aux or seen is None or seen > state.n_nodes:
+        flags = state.add_aux("equal_level", np.bool_)
+        _flag_all(state.leaf_ids(), *sp, *args, flags)
+    elif seen < state.n_nodes:
+        _flag_new(np.int64(seen), np.int64(state.n_nodes), *sp, *args, state.aux["equal_level"])
+    state.memo["equal_level_nodes"] = state.n_nodes
+    out = np.empty(state.n_leaves, dtype=np.int64)
+    n = _flagged(state.leaves, state.n_leaves, np.int64(finest), state.level,
+                 state.aux["equal_level"], out)
     return out[:n]
 
 

@@ -76,6 +76,8 @@ class Grains:
         self.aux: dict[str, np.ndarray] = {}
         # bytes held outside the per-node columns (a sampler's class lists)
         self.side_bytes = 0
+        # small derived facts a rule caches between rounds (never saved)
+        self.memo: dict = {}
         self._leaf_source = None
         self._leaves = None
         # the loop's clock: the increment being run and the round within it
