@@ -36,7 +36,7 @@ def rss():
 n, sampler, rule, nx = int(float(sys.argv[1])), sys.argv[2], sys.argv[3], sys.argv[4]
 common = ["output.geometry=false", "output.state=false", f"loading.sampler={sampler}",
           f"breakage.rule={rule}", f"specimen.nx={nx}", f"specimen.ny={nx}"]
-simulate(load_scene(None, common + ["loading.max_grains=2000"]))  # load the compiled kernels
+simulate(load_scene(None, common + ["loading.max_grains=30000"]))  # load the compiled kernels
 base = rss()
 scene = load_scene(None, common + [f"loading.max_grains={n}", "loading.sigma_max=1e9"], seed=1)
 t = time.perf_counter()

@@ -231,7 +231,6 @@ def test_weibull_scavenges_large_grains_the_paper_rule_keeps():
 
 def test_sammis_kept_flags_equal_a_full_walk_after_every_increment():
     from helpers import EveryIncrement
-
     from trisplit.engine.contacts import contact_pairs
     from trisplit.engine.grains import Grains
     from trisplit.engine.loading import Loading, crush

@@ -396,8 +396,9 @@ def _flagged(leaves, n_leaves, finest, level, flags, out):
 
 
 def equal_neighbours(state, finest: int) -> np.ndarray:
-    """Positions (into ``state.leaves``) of live grains of level ``<= finest``
-    that share a side segment with a live grain of the same level (Sammis et al.).
+    """Positions (into ``state.leaves``) of loaded grains touching a grain of their level.
+
+    Loaded: level ``<= finest``; touching: sharing a side segment (Sammis et al.).
 
     The flags are kept in ``state.aux["equal_level"]`` (derivable, never
     saved): the first call walks every grain, later calls only the grains

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine.classes import TABLE_COORD, W, ClassIndex, _add, _cls, _remove
+from trisplit.engine.classes import TABLE_COORD, ClassIndex, W, _add, _cls, _remove
 from trisplit.engine.contacts import _split_one
 
 __all__ = ["PerClassFresh", "SAMPLERS"]
@@ -142,11 +142,13 @@ class PerClassFresh:
         self._m = np.zeros(self.index.n_classes, np.int64)
 
     def at_stress(self, sigma, n_levels):
+        """The ``Pf[level, C]`` table of the stress ``sigma`` (eq. 13)."""
         self.sigma = sigma
         self.table = np.ascontiguousarray(self.rule.table(sigma, n_levels, TABLE_COORD),
                                           dtype=np.float64)
 
     def select(self, state):
+        """Node ids selected this round: class counts, then uniform samples, then the tail."""
         ix = self.index
         total = _class_counts(self.rng, self.table, W, ix.size, self._m)
         sel = np.empty(total, np.int32)
@@ -172,9 +174,11 @@ class PerClassFresh:
         return sel[np.sort(self.rng.choice(sel.size, keep, replace=False))]
 
     def deepest(self, state, sel):
+        """Deepest level among the selected (the depth-limit check)."""
         return int(state.level[sel].max())
 
     def split(self, state, sel, increment):
+        """Split the selected grains, keeping the class lists."""
         if not sel.size:
             return
         # split in space order (rows of 1/16 squares): consecutive point
@@ -199,7 +203,9 @@ class PerClassFresh:
         state.leaves_changed()
 
     def born(self, state, first_node):
+        """Nothing to draw at birth in the paper's scheme."""
         pass
 
     def done(self, n_split, n_start, stop_fraction):
+        """The 2 % rule of section 3."""
         return n_split == 0 or n_split < stop_fraction * n_start
