@@ -34,6 +34,11 @@ def _assert_classes(state):
     c = np.minimum(state.cnt[live].sum(axis=1), W - 1) + state.level[live].astype(np.int64) * W
     assert np.array_equal(ix.pool[ix.start[c] + ix.slot[live]], live)
     assert int(ix.size.sum()) == state.n_leaves
+    if "ln_strength" in state.extra:  # quenched: every block a min-heap on strength
+        key = state.extra["ln_strength"]
+        up = ix.slot[live] > 0
+        parent = ix.pool[ix.start[c[up]] + (ix.slot[live[up]] - 1) // 2]
+        assert (key[parent] <= key[live[up]]).all()
 
 
 @pytest.mark.parametrize("name", sorted(SPECIMENS))
@@ -43,6 +48,36 @@ def test_per_class_contacts_equal_shapely_after_every_increment(name, seed):
     state = crushed(SPECIMENS[name], seed, sigma_max=1.15, observers=(watch,),
                     sampler="per-class")
     assert watch.calls > 50 and state.n_leaves > SPECIMENS[name].n_grains
+
+
+@pytest.mark.parametrize("name", ["alternating", "periodic"])
+def test_quenched_per_class_contacts_and_heaps_after_every_increment(name):
+    watch = EveryIncrement(_assert_ok)
+    state = crushed(SPECIMENS[name], 1, sigma_max=1.6, observers=(watch,),
+                    scheme="quenched", sampler="per-class")
+    assert watch.calls > 50 and state.n_leaves > 2 * SPECIMENS[name].n_grains
+
+
+def test_quenched_per_class_breaks_exactly_the_grains_whose_strength_is_reached():
+    # after an increment no live grain's load reaches its strength (rounds ran to the end)
+    from trisplit.engine.breakage import log_load
+
+    def check(state):
+        ids = state.leaf_ids()
+        lnx = log_load(state.level[ids], state.cnt[ids].sum(axis=1), state_sigma[0], 5.0, 4.0)
+        assert (state.extra["ln_strength"][ids] > lnx).all()
+
+    class Sigma:
+        def on_increment(self, state, row):
+            state_sigma[0] = row.sigma
+            check(state)
+
+        def on_end(self, state, reason):
+            pass
+
+    state_sigma = [0.0]
+    crushed(SPECIMENS["paper"], 2, sigma_max=2.0, observers=(Sigma(),), scheme="quenched",
+            sampler="per-class")
 
 
 def test_per_class_contacts_at_sampled_increments_past_ten_thousand_grains():
@@ -148,9 +183,11 @@ class _CrashAt:
         pass
 
 
+@pytest.mark.parametrize("scheme", ["paper", "quenched"])
 @pytest.mark.parametrize("crash_at", [9, 40])
-def test_per_class_resume_gives_the_same_bytes(tmp_path, crash_at):
-    scene = Scene.from_dict({"seed": 5, "loading": {"sigma_max": 1.6, "sampler": "per-class"},
+def test_per_class_resume_gives_the_same_bytes(tmp_path, scheme, crash_at):
+    scene = Scene.from_dict({"seed": 5, "loading": {"sigma_max": 1.6, "sampler": "per-class",
+                                                    "scheme": scheme},
                              "output": {"checkpoint_every": 7, "checkpoint_seconds": 0,
                                         "snapshot_every": 20}})
     ref, cut = tmp_path / "ref", tmp_path / "cut"

@@ -74,6 +74,47 @@ def _build(leaves, n, level, cnt, w, pool, start, size, cap, slot):
 
 
 @_jit
+def _sift(c, i, key, pool, start, size, slot, up=True):
+    """Restore the min-heap order of block ``c`` on ``key`` around block index ``i``.
+
+    Up, then down; ``up=False`` (bottom-up heapify, parents not yet ordered): down only.
+    """
+    b = start[c]
+    s = size[c]
+    g = pool[b + i]
+    kg = key[g]
+    while up and i > 0:
+        j = (i - 1) >> 1
+        h = pool[b + j]
+        if key[h] <= kg:
+            break
+        pool[b + i] = h
+        slot[h] = i
+        i = j
+    while True:  # down
+        j = 2 * i + 1
+        if j >= s:
+            break
+        if j + 1 < s and key[pool[b + j + 1]] < key[pool[b + j]]:
+            j += 1
+        h = pool[b + j]
+        if key[h] >= kg:
+            break
+        pool[b + i] = h
+        slot[h] = i
+        i = j
+    pool[b + i] = g
+    slot[g] = i
+
+
+@_jit
+def _heapify(key, pool, start, size, slot):
+    for c in range(start.shape[0]):
+        for i in range(size[c] // 2 - 1, -1, -1):
+            _sift(c, i, key, pool, start, size, slot, False)
+
+
+@_jit
 def _add(c, g, pool, start, size, cap, slot, meta):
     """Append ``g`` to class ``c``; False (nothing changed) if the pool is full."""
     s = size[c]

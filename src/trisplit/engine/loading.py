@@ -29,7 +29,7 @@ from trisplit.engine.classes import TABLE_COORD
 from trisplit.engine.contacts import apply_splits
 from trisplit.engine.grains import Grains
 from trisplit.engine.numerics import beyond
-from trisplit.engine.sampler import SAMPLERS, PerClassFresh
+from trisplit.engine.sampler import SAMPLERS, PerClassFresh, PerClassQuenched
 from trisplit.engine.selection import select_fresh, select_quenched
 from trisplit.errors import DepthLimitError, SceneError
 
@@ -185,9 +185,8 @@ def make_scheme(state: Grains, rule, loading, rng):
     """
     if loading.scheme not in _SCHEMES:
         raise SceneError(f"loading.scheme: expected one of {list(SCHEMES)}, got {loading.scheme!r}")
-    if (_sampler(loading) == "per-class" and loading.scheme == "paper"
-            and getattr(rule, "select", None) is None):
-        return PerClassFresh(state, rule, rng)
+    if _sampler(loading) == "per-class" and getattr(rule, "select", None) is None:
+        return (PerClassFresh if loading.scheme == "paper" else PerClassQuenched)(state, rule, rng)
     return _SCHEMES[loading.scheme](state, rule, rng)
 
 

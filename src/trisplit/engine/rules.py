@@ -280,7 +280,7 @@ class SammisRule:
 
     def endangered(self, state, sigma: float) -> np.ndarray:
         """Positions of loaded grains touching a grain of the same level (compiled walk)."""
-        from trisplit.engine.contacts import (
+        from trisplit.engine.equal_level import (
             equal_neighbours,  # numba kernels: only when a run needs them
         )
 

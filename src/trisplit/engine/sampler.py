@@ -25,10 +25,19 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine.classes import TABLE_COORD, ClassIndex, W, _add, _cls, _remove
+from trisplit.engine.classes import (
+    TABLE_COORD,
+    ClassIndex,
+    W,
+    _add,
+    _cls,
+    _heapify,
+    _remove,
+    _sift,
+)
 from trisplit.engine.contacts import _split_one
 
-__all__ = ["PerClassFresh", "SAMPLERS"]
+__all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 
 SAMPLERS = ("per-class", "per-grain")
 
@@ -77,9 +86,52 @@ def _sample(rng, m_in, pool, start, size, slot, out):
 
 
 @_jit
+def _reached(lnx, w, key, pool, start, size, out, fill):
+    """Grains whose ``ln t <= ln x[level, C]``: the top of each class's heap.
+
+    Those form a subtree at the heap's root, found by a depth-first walk
+    (a stack of heap depth); counts them, and writes them when ``fill``.
+    """
+    stack = np.empty(256, np.int64)
+    n = 0
+    for k in range(lnx.shape[0]):
+        for C in range(w - 1):
+            c = k * w + C
+            s = size[c]
+            if s == 0:
+                continue
+            t = lnx[k, C]
+            b = start[c]
+            if not key[pool[b]] <= t:
+                continue
+            top = 0
+            stack[0] = 0
+            top = 1
+            while top > 0:
+                top -= 1
+                i = stack[top]
+                if fill:
+                    out[n] = pool[b + i]
+                n += 1
+                for j in (2 * i + 1, 2 * i + 2):
+                    if j < s and key[pool[b + j]] <= t:
+                        stack[top] = j
+                        top += 1
+    return n
+
+
+@_jit
+def _drop(c, g, heap, key, pool, start, size, slot):
+    i = slot[g]
+    _remove(c, g, pool, start, size, slot)
+    if heap and i < size[c]:
+        _sift(c, i, key, pool, start, size, slot)
+
+
+@_jit
 def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
                    nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
-                   level_counts, level_splits, w, pool, start, size, cap, slot, meta):
+                   level_counts, level_splits, w, heap, key, pool, start, size, cap, slot, meta):
     """Split ``sel[i:]`` keeping the classes; stop early when the pool is full.
 
     Returns ``(i, op, n_nodes, n_leaves)``: ``i == sel.size`` when done,
@@ -89,7 +141,7 @@ def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
     while i < n_sel:
         if op < 0:
             g = sel[i]
-            _remove(_cls(g, level, cnt, w), g, pool, start, size, slot)
+            _drop(_cls(g, level, cnt, w), g, heap, key, pool, start, size, slot)
             h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
                            rx, ry, dirs, level, child, parent, birth, cnt,
                            level_counts, level_splits)
@@ -121,8 +173,11 @@ def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
             if ops[op, 2] == 1:
                 if not _add(ops[op, 0], ops[op, 1], pool, start, size, cap, slot, meta):
                     return i, op, n_nodes, n_leaves
+                if heap:
+                    c = ops[op, 0]
+                    _sift(c, size[c] - 1, key, pool, start, size, slot)
             else:
-                _remove(ops[op, 0], ops[op, 1], pool, start, size, slot)
+                _drop(ops[op, 0], ops[op, 1], heap, key, pool, start, size, slot)
             op += 1
         op = -1
         i += 1
@@ -134,6 +189,9 @@ class PerClassFresh:
 
     Selections are node ids (not positions in the live-grain list).
     """
+
+    _heap = False
+    _nokey = np.zeros(1)
 
     def __init__(self, state, rule, rng):
         self.rule, self.rng = rule, rng
@@ -188,6 +246,7 @@ class PerClassFresh:
         key = (state.ry[sel] >> sh) * ((state.specimen.nx + 1) << 4) + (state.rx[sel] >> sh)
         sel = sel[np.argsort(key, kind="stable")]
         state.reserve(sel.size)
+        self._before_split(state, sel.size)
         ix = self.index
         i, op = 0, -1
         sp = state.specimen_arrays
@@ -196,11 +255,17 @@ class PerClassFresh:
                 sel, i, op, self._ops, state.n_nodes, state.n_leaves, np.int32(increment),
                 *sp, state.rx, state.ry, state.dirs, state.level, state.child,
                 state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
-                W, *ix.arrays())
+                W, self._heap, self._key(state), *ix.arrays())
             if i >= sel.size:
                 break
             ix.make_room()
         state.leaves_changed()
+
+    def _key(self, state):
+        return self._nokey
+
+    def _before_split(self, state, n_splits):
+        pass
 
     def born(self, state, first_node):
         """Nothing to draw at birth in the paper's scheme."""
@@ -209,3 +274,66 @@ class PerClassFresh:
     def done(self, n_split, n_start, stop_fraction):
         """The 2 % rule of section 3."""
         return n_split == 0 or n_split < stop_fraction * n_start
+
+
+class PerClassQuenched(PerClassFresh):
+    """The quenched scheme per class: each class a min-heap on the grains' strengths.
+
+    A grain breaks when ``ln x(level, C, sigma) >= ln t`` (:mod:`trisplit.engine.selection`);
+    within a class ``ln x`` is one number, so the grains that break are the
+    top of the class's heap, found without visiting the others. Strengths
+    are drawn at birth as in the per-grain scheme (one ``u`` per new node,
+    in node order), before the split that makes the node, so the new grain
+    enters its heap with its strength.
+    """
+
+    _heap = True
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        if "ln_strength" not in state.extra:
+            state.add_column("ln_strength", np.float64)
+            self._draw(state, 0, state.n_nodes)
+        self.index = ClassIndex(state)
+        ix = self.index
+        _heapify(state.extra["ln_strength"], ix.pool, ix.start, ix.size, ix.slot)
+        self._ops = np.zeros((5, 3), np.int64)
+
+    def _draw(self, state, first, last):
+        if last > first:
+            u = self.rng.random(last - first)
+            with np.errstate(divide="ignore"):
+                state.extra["ln_strength"][first:last] = np.log(-np.log(u))
+
+    def _key(self, state):
+        return state.extra["ln_strength"]
+
+    def _before_split(self, state, n_splits):
+        self._draw(state, state.n_nodes, state.n_nodes + 2 * n_splits)
+
+    def at_stress(self, sigma, n_levels):
+        """The ``ln x[level, C]`` table of the stress ``sigma``."""
+        self.sigma = sigma
+        self.table = np.ascontiguousarray(self.rule.log_table(sigma, n_levels, TABLE_COORD),
+                                          dtype=np.float64)
+
+    def select(self, state):
+        """Node ids whose strength the load reaches: heap tops, then the tail."""
+        ix, key = self.index, state.extra["ln_strength"]
+        n = _reached(self.table, W, key, ix.pool, ix.start, ix.size, self._nokey_i, False)
+        sel = np.empty(n, np.int32)
+        _reached(self.table, W, key, ix.pool, ix.start, ix.size, sel, True)
+        picked = [sel]
+        for k in range(self.table.shape[0]):
+            ids = ix.members(k * W + W - 1)
+            if ids.size:
+                ids = ids.copy()
+                lnx = self.rule.log_load(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+                picked.append(ids[key[ids] <= lnx].astype(np.int32))
+        return np.concatenate(picked) if len(picked) > 1 else sel
+
+    _nokey_i = np.zeros(1, np.int32)
+
+    def done(self, n_split, n_start, stop_fraction):
+        """Rounds until no grain breaks."""
+        return n_split == 0

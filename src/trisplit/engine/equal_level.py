@@ -1,0 +1,141 @@
+"""Which live grains touch a grain of their own level (the Sammis rule's test).
+
+Sammis et al. (1987), as :class:`trisplit.engine.rules.SammisRule` reads
+them: a loaded grain is endangered while it shares a side segment with a
+grain of the same level. The test walks a grain's sides with the exact
+point location of :mod:`trisplit.engine.contacts`. A flag per node is kept
+in ``state.aux`` (derivable from the grain columns, never saved): the first
+call walks every grain, later calls only the grains made since the previous
+call and the grains across their sides, since a split changes no other
+grain's neighbourhood. A round then costs what it split plus one compiled
+pass over the flags, not a walk of every grain.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from trisplit.engine.contacts import _across, _grain_vertices, _param, _sign
+
+__all__ = ["equal_neighbours"]
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
+    """Whether leaf ``g`` shares a side segment with a leaf of its own level."""
+    k = level[g]
+    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
+    for side in range(3):
+        if side == 0:
+            ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
+        elif side == 1:
+            ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
+        else:
+            ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
+        ex = _sign(bx - ax)
+        ey = _sign(by - ay)
+        nxd = -ey
+        nyd = ex
+        if nxd * (ox - ax) + nyd * (oy - ay) > 0:
+            nxd = ey
+            nyd = -ex
+        tB = _param(ex, ey, bx, by)
+        x = ax
+        y = ay
+        while True:
+            h, hs, t_far, fx, fy = _across(
+                x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+            )
+            if h >= 0 and level[h] == k:
+                return True
+            if h < 0 or t_far >= tB:
+                break
+            x = fx
+            y = fy
+    return False
+
+
+@_jit
+def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+    for g in leaf_ids:
+        flags[g] = _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+
+
+@_jit
+def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+    """Refresh the flags the splits that made nodes ``first..n_nodes-1`` can change.
+
+    Those of the new grains and of every grain across their sides (a split
+    changes only its own neighbours' surroundings).
+    """
+    for c in range(first, n_nodes):
+        if child[c] >= 0:
+            continue
+        flags[c] = _has_equal(c, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+        Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(c, S, rx, ry, dirs, level)
+        for side in range(3):
+            if side == 0:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
+            elif side == 1:
+                ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
+            else:
+                ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
+            ex = _sign(bx - ax)
+            ey = _sign(by - ay)
+            nxd = -ey
+            nyd = ex
+            if nxd * (ox - ax) + nyd * (oy - ay) > 0:
+                nxd = ey
+                nyd = -ex
+            tB = _param(ex, ey, bx, by)
+            x = ax
+            y = ay
+            while True:
+                h, hs, t_far, fx, fy = _across(
+                    x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                )
+                if h >= 0:
+                    flags[h] = _has_equal(h, nx, ny, S, periodic, diag, rx, ry, dirs, level,
+                                          child)
+                if h < 0 or t_far >= tB:
+                    break
+                x = fx
+                y = fy
+
+
+@_jit
+def _flagged(leaves, n_leaves, finest, level, flags, out):
+    n = 0
+    for i in range(n_leaves):
+        g = leaves[i]
+        if flags[g] and level[g] <= finest:
+            out[n] = i
+            n += 1
+    return n
+
+
+def equal_neighbours(state, finest: int) -> np.ndarray:
+    """Positions (into ``state.leaves``) of loaded grains touching a grain of their level.
+
+    Loaded: level ``<= finest``; touching: sharing a side segment (Sammis et al.).
+
+    The flags are kept in ``state.aux["equal_level"]`` (derivable, never
+    saved): the first call walks every grain, later calls only the grains
+    made since the previous call and their neighbours.
+    """
+    sp = state.specimen_arrays
+    args = (state.rx, state.ry, state.dirs, state.level, state.child)
+    seen = state.memo.get("equal_level_nodes")
+    if "equal_level" not in state.aux or seen is None or seen > state.n_nodes:
+        flags = state.add_aux("equal_level", np.bool_)
+        _flag_all(state.leaf_ids(), *sp, *args, flags)
+    elif seen < state.n_nodes:
+        _flag_new(np.int64(seen), np.int64(state.n_nodes), *sp, *args, state.aux["equal_level"])
+    state.memo["equal_level_nodes"] = state.n_nodes
+    out = np.empty(state.n_leaves, dtype=np.int64)
+    n = _flagged(state.leaves, state.n_leaves, np.int64(finest), state.level,
+                 state.aux["equal_level"], out)
+    return out[:n]
