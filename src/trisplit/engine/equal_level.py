@@ -68,13 +68,17 @@ def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, f
 def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
     """Refresh the flags the splits that made nodes ``first..n_nodes-1`` can change.
 
-    Those of the new grains and of every grain across their sides (a split
-    changes only its own neighbours' surroundings).
+    A split of ``g`` (level ``k``) into grains of level ``k + 1`` changes
+    only grains across the new grains' sides: one of level ``k + 1`` gains
+    an equal neighbour; one of level ``k`` may have lost ``g`` and is walked
+    again; no other flag can change. A new grain's own flag comes from the
+    same walk.
     """
     for c in range(first, n_nodes):
         if child[c] >= 0:
             continue
-        flags[c] = _has_equal(c, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+        kc = level[c]
+        mine = False
         Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(c, S, rx, ry, dirs, level)
         for side in range(3):
             if side == 0:
@@ -98,12 +102,17 @@ def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, ch
                     x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
                 )
                 if h >= 0:
-                    flags[h] = _has_equal(h, nx, ny, S, periodic, diag, rx, ry, dirs, level,
-                                          child)
+                    if level[h] == kc:
+                        mine = True
+                        flags[h] = True
+                    elif level[h] == kc - 1:
+                        flags[h] = _has_equal(h, nx, ny, S, periodic, diag, rx, ry, dirs,
+                                              level, child)
                 if h < 0 or t_far >= tB:
                     break
                 x = fx
                 y = fy
+        flags[c] = mine
 
 
 @_jit
