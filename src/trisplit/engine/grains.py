@@ -6,7 +6,9 @@ the two children of a split are appended together. A node is a live grain
 (a *leaf*) while ``child[node] == -1``. ``leaves[:n_leaves]`` lists the live
 grains; its order is deterministic (a split puts its first child in the
 parent's slot and appends the second), so the random draw of a round is
-tied to the same grain for the same seed.
+tied to the same grain for the same seed. The per-class sampler keeps its
+own class lists instead and rebuilds ``leaves`` from them when it is read
+(:meth:`Grains.detach_leaves`).
 
 Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 ``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and

@@ -14,6 +14,14 @@ at birth (:mod:`trisplit.engine.selection`), and at each stress rounds repeat un
 no grain's load reaches its strength: cascades of splits at one stress are
 followed to the end, and ``stop_fraction`` plays no part.
 
+``[loading] sampler`` says how a round draws (:mod:`trisplit.engine.sampler`):
+``"per-grain"`` tests every live grain as above; ``"per-class"`` draws the
+same law per (level, C) class, Binomial count then a uniform sample (paper
+scheme) or the top of a strength heap (quenched), at a cost per split; it
+also stops exactly at ``max_grains`` (the crossing round splits a uniform
+sample of its selection). Rules that choose their grains themselves
+(``select``) run the same under both, except for that exact stop.
+
 The loop knows nothing of files or screens: it tells observers
 (:class:`Observer`) after each increment and at the end.
 """
@@ -287,8 +295,10 @@ def crush(
     loading : Loading or trisplit.model.scene.LoadingKeys
         Anything with the fields of :class:`Loading`.
     rng : numpy.random.Generator
-        The run's only source of randomness; only ``rng.random(n)`` is used
-        (one draw per live grain per round, or per new grain when quenched).
+        The run's only source of randomness: ``rng.random(n)`` under the
+        per-grain sampler (one draw per live grain per round, or per new
+        grain when quenched); binomial and integer draws (compiled) under
+        the per-class sampler.
     sigma_start : float
         Stress of increment 1 (eq. 21 for the paper's rule).
     observers : tuple of Observer
