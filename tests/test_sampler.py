@@ -123,6 +123,11 @@ def test_max_grains_is_exact_under_per_class(cap):
     _assert_ok(state)
 
 
+def test_a_cap_below_the_initial_grains_splits_nothing():
+    state = crushed(SPECIMENS["paper"], 0, sigma_max=1e9, max_grains=10, sampler="per-class")
+    assert state.n_leaves == SPECIMENS["paper"].n_grains
+
+
 def test_per_grain_still_overshoots_as_documented():
     state = crushed(SPECIMENS["paper"], 0, sigma_max=1e9, max_grains=2500)
     assert state.n_leaves > 2500

@@ -250,7 +250,7 @@ def run_increment(state: Grains, scheme, loading, increment: int,
         sel = scheme.select(state)
         capped = exact_cap is not None and n0 + sel.size >= exact_cap
         if capped and n0 + sel.size > exact_cap:
-            sel = scheme.truncate(sel, exact_cap - n0)
+            sel = scheme.truncate(sel, max(exact_cap - n0, 0))
         if sel.size:
             deepest = scheme.deepest(state, sel)
             if deepest >= lattice_max:
