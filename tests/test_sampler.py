@@ -205,3 +205,16 @@ def test_per_class_resume_gives_the_same_bytes(tmp_path, scheme, crash_at):
     snaps = sorted(p.name for p in (ref / "snapshots").glob("*.npz"))
     assert snaps and all((cut / "snapshots" / s).read_bytes() == (ref / "snapshots" / s).read_bytes()
                          for s in snaps)
+
+
+def test_memory_guard_stops_a_per_class_run_before_it_allocates():
+    from trisplit.engine.memory import Budget
+    from trisplit.errors import CapacityError
+
+    budget = Budget(0.004)  # 4 MB: about 40 000 grains
+    state = Grains(Specimen(5, 5), budget=budget)
+    rule = PaperRule(5.0, 5.0)
+    with pytest.raises(CapacityError, match="memory"):
+        crush(state, rule, Loading(sigma_max=1e9, sampler="per-class"),
+              np.random.default_rng(0), start_stress(5.0))
+    assert 10_000 < state.n_leaves and state.nbytes <= 4e6
