@@ -1,0 +1,339 @@
+"""The per-class sampler: rounds that cost what they split, not what is alive.
+
+``[loading] sampler = "per-class"`` draws the paper's round (section 3,
+eq. 13) class by class. Every live grain of one (level, C) class has the
+same ``Pf`` at the round's stress and the grains choose independently, so
+the number selected in a class of ``n`` grains is ``Binomial(n, Pf)`` and,
+given that number, the selected set is a uniform sample without
+replacement of the class. Drawing the number and then the sample (a
+partial Fisher-Yates shuffle of the class's block) is therefore the same
+law as one ``u <= Pf`` test per grain, at a cost of O(classes + selected)
+per round instead of O(live grains). The grains are then split in the
+order drawn; the geometry and contacts do not depend on that order
+(:func:`trisplit.engine.contacts.apply_splits`).
+
+The draws come from the run's generator (numba's ``Generator`` support),
+so a seed fixes the run, and the class lists are rebuilt from the grain
+columns on resume (:mod:`trisplit.engine.classes`).
+
+Grains whose ``C`` lies beyond the table (``C >= TABLE_COORD``, rare) are
+tested one by one with the rule's exact formula.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from trisplit.engine.classes import (
+    TABLE_COORD,
+    ClassIndex,
+    W,
+    _add,
+    _cls,
+    _heapify,
+    _remove,
+    _sift,
+)
+from trisplit.engine.contacts import _split_one
+
+__all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
+
+SAMPLERS = ("per-class", "per-grain")
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _class_counts(rng, pf, w, size, m_out):
+    """``Binomial(n_class, Pf)`` per table class (the tail column stays 0)."""
+    total = 0
+    for k in range(pf.shape[0]):
+        for C in range(w - 1):
+            c = k * w + C
+            s = size[c]
+            m = 0
+            if s > 0:
+                p = pf[k, C]
+                if p >= 1.0:
+                    m = s
+                elif p > 0.0:
+                    m = rng.binomial(s, p)
+            m_out[c] = m
+            total += m
+    return total
+
+
+@_jit
+def _sample(rng, m_in, pool, start, size, slot, out):
+    """A uniform sample of ``m_in[c]`` grains per class: a partial Fisher-Yates shuffle."""
+    n = 0
+    for c in range(m_in.shape[0]):
+        m = m_in[c]
+        s = size[c]
+        b = start[c]
+        for j in range(m):
+            r = j + rng.integers(0, s - j)
+            a = pool[b + j]
+            z = pool[b + r]
+            pool[b + j] = z
+            pool[b + r] = a
+            slot[z] = j
+            slot[a] = r
+            out[n] = z
+            n += 1
+    return n
+
+
+@_jit
+def _reached(lnx, w, key, pool, start, size, out, fill):
+    """Grains whose ``ln t <= ln x[level, C]``: the top of each class's heap.
+
+    Those form a subtree at the heap's root, found by a depth-first walk
+    (a stack of heap depth); counts them, and writes them when ``fill``.
+    """
+    stack = np.empty(256, np.int64)
+    n = 0
+    for k in range(lnx.shape[0]):
+        for C in range(w - 1):
+            c = k * w + C
+            s = size[c]
+            if s == 0:
+                continue
+            t = lnx[k, C]
+            b = start[c]
+            if not key[pool[b]] <= t:
+                continue
+            top = 0
+            stack[0] = 0
+            top = 1
+            while top > 0:
+                top -= 1
+                i = stack[top]
+                if fill:
+                    out[n] = pool[b + i]
+                n += 1
+                for j in (2 * i + 1, 2 * i + 2):
+                    if j < s and key[pool[b + j]] <= t:
+                        stack[top] = j
+                        top += 1
+    return n
+
+
+@_jit
+def _drop(c, g, heap, key, pool, start, size, slot):
+    i = slot[g]
+    _remove(c, g, pool, start, size, slot)
+    if heap and i < size[c]:
+        _sift(c, i, key, pool, start, size, slot)
+
+
+@_jit
+def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
+                   nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
+                   level_counts, level_splits, w, heap, key, pool, start, size, cap, slot, meta):
+    """Split ``sel[i:]`` keeping the classes; stop early when the pool is full.
+
+    Returns ``(i, op, n_nodes, n_leaves)``: ``i == sel.size`` when done,
+    else the split whose class bookkeeping (``ops[op:]``) waits for room.
+    """
+    n_sel = sel.shape[0]
+    while i < n_sel:
+        if op < 0:
+            g = sel[i]
+            _drop(_cls(g, level, cnt, w), g, heap, key, pool, start, size, slot)
+            h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+                           rx, ry, dirs, level, child, parent, birth, cnt,
+                           level_counts, level_splits)
+            c1 = n_nodes
+            c2 = n_nodes + 1
+            n_nodes += 2
+            n_leaves += 1
+            ops[0, 0] = _cls(c1, level, cnt, w)
+            ops[0, 1] = c1
+            ops[0, 2] = 1
+            ops[1, 0] = _cls(c2, level, cnt, w)
+            ops[1, 1] = c2
+            ops[1, 2] = 1
+            ops[4, 0] = 2
+            if h >= 0:
+                cn = _cls(h, level, cnt, w)
+                cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
+                co = level[h] * w + (cc if cc < w - 1 else w - 1)
+                if co != cn:
+                    ops[2, 0] = co
+                    ops[2, 1] = h
+                    ops[2, 2] = 0
+                    ops[3, 0] = cn
+                    ops[3, 1] = h
+                    ops[3, 2] = 1
+                    ops[4, 0] = 4
+            op = 0
+        while op < ops[4, 0]:
+            if ops[op, 2] == 1:
+                if not _add(ops[op, 0], ops[op, 1], pool, start, size, cap, slot, meta):
+                    return i, op, n_nodes, n_leaves
+                if heap:
+                    c = ops[op, 0]
+                    _sift(c, size[c] - 1, key, pool, start, size, slot)
+            else:
+                _drop(ops[op, 0], ops[op, 1], heap, key, pool, start, size, slot)
+            op += 1
+        op = -1
+        i += 1
+    return i, -1, n_nodes, n_leaves
+
+
+class PerClassFresh:
+    """The paper's scheme drawn per (level, C) class (module docstring).
+
+    Selections are node ids (not positions in the live-grain list).
+    """
+
+    _heap = False
+    _nokey = np.zeros(1)
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        self.index = ClassIndex(state)
+        self._ops = np.zeros((5, 3), np.int64)
+        self._m = np.zeros(self.index.n_classes, np.int64)
+
+    def at_stress(self, sigma, n_levels):
+        """The ``Pf[level, C]`` table of the stress ``sigma`` (eq. 13)."""
+        self.sigma = sigma
+        self.table = np.ascontiguousarray(self.rule.table(sigma, n_levels, TABLE_COORD),
+                                          dtype=np.float64)
+
+    def select(self, state):
+        """Node ids selected this round: class counts, then uniform samples, then the tail."""
+        ix = self.index
+        total = _class_counts(self.rng, self.table, W, ix.size, self._m)
+        sel = np.empty(total, np.int32)
+        _sample(self.rng, self._m, ix.pool, ix.start, ix.size, ix.slot, sel)
+        tail = self._tail(state)
+        if tail.size:
+            sel = np.concatenate([sel, tail])
+        return sel
+
+    def _tail(self, state):
+        """Grains with ``C >= TABLE_COORD``: the rule's exact ``Pf`` per grain."""
+        picked = []
+        for k in range(self.table.shape[0]):
+            ids = self.index.members(k * W + W - 1)
+            if ids.size:
+                ids = ids.copy()
+                p = self.rule.probability(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+                picked.append(ids[self.rng.random(ids.size) <= p])
+        return np.concatenate(picked).astype(np.int32) if picked else np.empty(0, np.int32)
+
+    def truncate(self, sel, keep):
+        """A uniform sample of ``keep`` of the selected grains (the ``max_grains`` cap)."""
+        return sel[np.sort(self.rng.choice(sel.size, keep, replace=False))]
+
+    def deepest(self, state, sel):
+        """Deepest level among the selected (the depth-limit check)."""
+        return int(state.level[sel].max())
+
+    def split(self, state, sel, increment):
+        """Split the selected grains, keeping the class lists."""
+        if not sel.size:
+            return
+        # split in space order (rows of 1/16 squares): consecutive point
+        # locations then walk the same top of the tree (fewer cache misses)
+        sel = np.asarray(sel, dtype=np.int32)
+        sh = max(state.S - 4, 0)
+        key = (state.ry[sel] >> sh) * ((state.specimen.nx + 1) << 4) + (state.rx[sel] >> sh)
+        sel = sel[np.argsort(key, kind="stable")]
+        state.reserve(sel.size)
+        self._before_split(state, sel.size)
+        ix = self.index
+        i, op = 0, -1
+        sp = state.specimen_arrays
+        while True:
+            i, op, state.n_nodes, state.n_leaves = _split_classes(
+                sel, i, op, self._ops, state.n_nodes, state.n_leaves, np.int32(increment),
+                *sp, state.rx, state.ry, state.dirs, state.level, state.child,
+                state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
+                W, self._heap, self._key(state), *ix.arrays())
+            if i >= sel.size:
+                break
+            ix.make_room()
+        state.leaves_changed()
+
+    def _key(self, state):
+        return self._nokey
+
+    def _before_split(self, state, n_splits):
+        pass
+
+    def born(self, state, first_node):
+        """Nothing to draw at birth in the paper's scheme."""
+        pass
+
+    def done(self, n_split, n_start, stop_fraction):
+        """The 2 % rule of section 3."""
+        return n_split == 0 or n_split < stop_fraction * n_start
+
+
+class PerClassQuenched(PerClassFresh):
+    """The quenched scheme per class: each class a min-heap on the grains' strengths.
+
+    A grain breaks when ``ln x(level, C, sigma) >= ln t`` (:mod:`trisplit.engine.selection`);
+    within a class ``ln x`` is one number, so the grains that break are the
+    top of the class's heap, found without visiting the others. Strengths
+    are drawn at birth as in the per-grain scheme (one ``u`` per new node,
+    in node order), before the split that makes the node, so the new grain
+    enters its heap with its strength.
+    """
+
+    _heap = True
+
+    def __init__(self, state, rule, rng):
+        self.rule, self.rng = rule, rng
+        if "ln_strength" not in state.extra:
+            state.add_column("ln_strength", np.float64)
+            self._draw(state, 0, state.n_nodes)
+        self.index = ClassIndex(state)
+        ix = self.index
+        _heapify(state.extra["ln_strength"], ix.pool, ix.start, ix.size, ix.slot)
+        self._ops = np.zeros((5, 3), np.int64)
+
+    def _draw(self, state, first, last):
+        if last > first:
+            u = self.rng.random(last - first)
+            with np.errstate(divide="ignore"):
+                state.extra["ln_strength"][first:last] = np.log(-np.log(u))
+
+    def _key(self, state):
+        return state.extra["ln_strength"]
+
+    def _before_split(self, state, n_splits):
+        self._draw(state, state.n_nodes, state.n_nodes + 2 * n_splits)
+
+    def at_stress(self, sigma, n_levels):
+        """The ``ln x[level, C]`` table of the stress ``sigma``."""
+        self.sigma = sigma
+        self.table = np.ascontiguousarray(self.rule.log_table(sigma, n_levels, TABLE_COORD),
+                                          dtype=np.float64)
+
+    def select(self, state):
+        """Node ids whose strength the load reaches: heap tops, then the tail."""
+        ix, key = self.index, state.extra["ln_strength"]
+        n = _reached(self.table, W, key, ix.pool, ix.start, ix.size, self._nokey_i, False)
+        sel = np.empty(n, np.int32)
+        _reached(self.table, W, key, ix.pool, ix.start, ix.size, sel, True)
+        picked = [sel]
+        for k in range(self.table.shape[0]):
+            ids = ix.members(k * W + W - 1)
+            if ids.size:
+                ids = ids.copy()
+                lnx = self.rule.log_load(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+                picked.append(ids[key[ids] <= lnx].astype(np.int32))
+        return np.concatenate(picked) if len(picked) > 1 else sel
+
+    _nokey_i = np.zeros(1, np.int32)
+
+    def done(self, n_split, n_start, stop_fraction):
+        """Rounds until no grain breaks."""
+        return n_split == 0
