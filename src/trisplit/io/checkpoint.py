@@ -21,7 +21,7 @@ Examples
 --------
 >>> import numpy as np, tempfile, pathlib
 >>> from trisplit.engine.specimen import Specimen
->>> from trisplit.engine.grains import Grains
+>>> from trisplit.engine.grains import _MAX_NODES, Grains
 >>> from trisplit.engine.records import Recorder
 >>> rng = np.random.default_rng(4)
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint.npz"
@@ -43,11 +43,12 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.engine.grains import Grains
+from trisplit.engine.grains import _MAX_NODES, Grains
 from trisplit.engine.memory import Budget
 from trisplit.engine.records import Recorder, Snapshot
 from trisplit.engine.specimen import Specimen
 from trisplit.errors import RunDirError
+from trisplit.io import checkpoint_check
 from trisplit.io.files import read_npz, write_npz
 
 __all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER"]
@@ -57,13 +58,19 @@ CHECKPOINT = "checkpoint.npz"
 # a crash or the OOM killer) right after writing this many checkpoints.
 # The resume tests set it; unset or empty, nothing happens.
 ENV_KILL_AFTER = "TRISPLIT_TEST_KILL_AFTER_CHECKPOINT"
-_FORMAT = 1
+_FORMAT = 2
+# format 1 (trisplit 0.2) had no digest; it is read with every other check
+_FORMATS = (1, 2)
 _ROWS = ("increment", "sigma", "grains", "splits", "rounds", "level_splits", "level_counts")
 
 
 def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
-         elapsed: float = 0.0, scene: dict | None = None) -> Path:
-    """Write a checkpoint of a run between increments (atomically)."""
+         elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None) -> Path:
+    """Write a checkpoint of a run between increments (atomically).
+
+    ``meta`` holds a SHA-256 digest of the scene, the run id and every
+    array (:func:`trisplit.io.checkpoint_check.digest`), checked on load.
+    """
     arrays = {f"g_{k}": v for k, v in state.columns().items()}
     arrays["g_level_counts"] = state.level_counts
     arrays["g_level_splits"] = state.level_splits
@@ -79,8 +86,9 @@ def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
     meta = {
         "format": _FORMAT, "next_increment": int(next_increment),
         "rng": rng.bit_generator.state, "elapsed": float(elapsed),
-        "snapshots": snaps, "scene": scene,
+        "snapshots": snaps, "scene": scene, "run_id": run_id,
     }
+    meta["digest"] = checkpoint_check.digest(arrays, meta)
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
     return write_npz(path, arrays, compress=False)
 
@@ -95,33 +103,60 @@ class Checkpoint:
     next_increment: int
     elapsed: float
     scene: dict | None
+    run_id: str | None = None
+
+
+def _read(path: Path, budget: Budget | None) -> tuple[dict, dict]:
+    budget = budget if budget is not None else Budget()
+    limit, why = budget.limit()
+    try:
+        z = read_npz(path, max_bytes=limit)
+        meta = json.loads(z["meta"].item())
+    except MemoryError as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint that fits in "
+                          f"memory ({why}), got {exc}") from None
+    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError,
+            RecursionError) as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a trisplit checkpoint, "
+                          f"got an unreadable file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") not in _FORMATS:
+        got = meta.get("format") if isinstance(meta, dict) else meta
+        raise RunDirError(f"checkpoint {str(path)!r}: expected format {_FORMAT}, got {got!r}")
+    if meta["format"] >= 2 and meta.get("digest") != checkpoint_check.digest(z, meta):
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of this run, got "
+                          f"one whose digest does not match its content (damaged or edited)")
+    return z, meta
 
 
 def load(path, specimen: Specimen, recorder: Recorder | None = None,
          budget: Budget | None = None) -> Checkpoint:
-    """Read a checkpoint written by :func:`save` and rebuild the run from it.
+    """Read a checkpoint written by :func:`save`, check it, and rebuild the run from it.
+
+    Every array is checked before it is used
+    (:func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
+    ranges, the split tree, contact counts, rows, snapshot labels), and the
+    digest of a format-2 checkpoint against its content.
 
     Raises
     ------
     RunDirError
-        The file is missing, truncated or not a trisplit checkpoint.
+        The file is missing, truncated, damaged, crafted, or not a trisplit
+        checkpoint.
     """
     path = Path(path)
-    try:
-        z = read_npz(path)
-        meta = json.loads(z["meta"].item())
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise RunDirError(f"checkpoint {str(path)!r}: expected a trisplit checkpoint, "
-                          f"got an unreadable file ({type(exc).__name__}: {exc})") from None
-    if meta.get("format") != _FORMAT:
-        raise RunDirError(f"checkpoint {str(path)!r}: expected format {_FORMAT}, "
-                          f"got {meta.get('format')!r}")
+    z, meta = _read(path, budget)
+    checkpoint_check.check_arrays(path, z, meta, specimen, _MAX_NODES)
     columns = {k[2:]: v for k, v in z.items()
                if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
     state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
                                 budget)
-    bitgen = getattr(np.random, meta["rng"]["bit_generator"])()
-    bitgen.state = meta["rng"]
+    checkpoint_check.check_contacts(path, state)
+    bitgen = getattr(np.random, meta["rng"]["bit_generator"])()  # one of RNG_NAMES
+    try:
+        bitgen.state = meta["rng"]
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a random generator state, "
+                          f"got {type(exc).__name__}: {exc}") from None
     rec = recorder if recorder is not None else Recorder()
     for k in _ROWS:
         rows = z[f"r_{k}"]
@@ -135,7 +170,7 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
         rec.snapshots.append(Snapshot(sn["label"], sn["increment"], sn["sigma"],
                                       z[f"s{i}_level_counts"], geometry))
     return Checkpoint(state, np.random.Generator(bitgen), rec, int(meta["next_increment"]),
-                      float(meta["elapsed"]), meta.get("scene"))
+                      float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"))
 
 
 class Checkpointer:

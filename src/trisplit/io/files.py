@@ -12,14 +12,19 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
+import stat
+import struct
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "write_json", "write_csv", "write_npz", "read_npz"]
+__all__ = ["atomic_write", "write_json", "write_csv", "write_npz", "read_npz", "read_text",
+           "check_regular"]
 
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 
@@ -89,7 +94,77 @@ def write_npz(path, arrays: dict[str, np.ndarray], compress: bool = True) -> Pat
     return atomic_write(path, buf.getvalue())
 
 
-def read_npz(path) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz``, read without pickles."""
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+def check_regular(path, max_bytes: int | None = None) -> int:
+    """The size of ``path``, which must be a regular file of at most ``max_bytes``.
+
+    Every reader calls this first, so ``/dev/zero``, a FIFO or a directory
+    is refused at once instead of being read until memory runs out.
+
+    Raises
+    ------
+    OSError
+        Missing or unreadable (the caller names the file).
+    ValueError
+        Not a regular file, or larger than ``max_bytes``.
+    """
+    st = os.stat(path)
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError("expected a regular file, got a device, FIFO, socket or directory")
+    if max_bytes is not None and st.st_size > max_bytes:
+        raise ValueError(f"expected at most {max_bytes} bytes, got {st.st_size}")
+    return st.st_size
+
+
+def read_text(path, max_bytes: int = 64 << 20) -> str:
+    """A regular UTF-8 text file of at most ``max_bytes`` (64 MiB by default)."""
+    check_regular(path, max_bytes)
+    with open(path, "rb") as fh:
+        data = fh.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise ValueError(f"expected at most {max_bytes} bytes, got more")
+    return data.decode("utf-8")
+
+
+def read_npz(path, max_bytes: int | None = None) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz``, read without pickles, checked before it is allocated.
+
+    The file must be a regular file; the arrays' declared sizes must agree
+    with the stored sizes and (with ``max_bytes``) fit in it together, so a
+    small crafted file cannot ask for a huge allocation.
+
+    Raises
+    ------
+    OSError
+        Missing or unreadable.
+    ValueError
+        Anything else: not a zip, a truncated or corrupt member, an array
+        header that does not fit its data, an object array, too large.
+    MemoryError
+        The arrays would not fit in ``max_bytes``.
+    """
+    check_regular(path)
+    out = {}
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = [i for i in zf.infolist() if i.filename.endswith(".npy")]
+            total = sum(i.file_size for i in infos)
+            if max_bytes is not None and total > max_bytes:
+                raise MemoryError(f"{total} bytes of arrays, more than {max_bytes}")
+            for info in infos:
+                with zf.open(info) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                              else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = header(fh)
+                    if dtype.hasobject:
+                        raise ValueError(f"{info.filename}: object arrays are not read")
+                    need = math.prod(shape) * dtype.itemsize
+                    if need > info.file_size:
+                        raise ValueError(f"{info.filename}: header asks for {need} bytes, "
+                                         f"{info.file_size} stored")
+                with zf.open(info) as fh:
+                    out[info.filename[:-4]] = np.lib.format.read_array(fh, allow_pickle=False)
+    except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError,
+            struct.error, UnicodeDecodeError, SyntaxError, TypeError, KeyError) as exc:
+        raise ValueError(f"{type(exc).__name__}: {exc}") from None
+    return out
