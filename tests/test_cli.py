@@ -112,7 +112,7 @@ def _one_clean_line(capsys):
     (lambda d: (d / "s.toml").write_text("[output]\ncheckpoint_every = -1\n") and d / "s.toml",
      "output.checkpoint_every: expected an integer >= 0, got -1"),
     (lambda d: (d / "s.toml").write_text("[output]\nmax_memory_gb = 0\n") and d / "s.toml",
-     "output.max_memory_gb: expected a number > 0 (or absent), got 0"),
+     "output.max_memory_gb: expected a number > 0 and <= 1e+09 (or absent), got 0"),
     (lambda d: (d / "s.toml").write_text('[specimen]\n"n\\nx" = 1\n') and d / "s.toml",
      "specimen.n\\nx: unknown key"),
 ])

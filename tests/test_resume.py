@@ -199,7 +199,8 @@ def test_memory_guard_stops_cleanly_and_keeps_files(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "memory: expected the grain state to fit in 0.0005 GB" in err
+    # the state or the records (issue 16.3: both count) reach the cap first
+    assert "memory: expected the " in err and "to fit in 0.0005 GB" in err
     assert "[output] max_memory_gb" in err
     assert not (out / "summary.json").exists()
     stopped = json.loads((out / "stopped.json").read_text())
@@ -217,7 +218,7 @@ def test_memory_budget_from_the_environment(monkeypatch):
     with pytest.raises(CapacityError, match=ENV_MAX_MEMORY):
         Grains(Specimen(5, 5))
     monkeypatch.setenv(ENV_MAX_MEMORY, "lots")
-    with pytest.raises(CapacityError, match="expected a number of GB > 0, got 'lots'"):
+    with pytest.raises(CapacityError, match="expected a number of GB > 0 and <= 1e.09, got 'lots'"):
         Budget()
     monkeypatch.delenv(ENV_MAX_MEMORY)
     assert Budget().limit()[0] > 0  # MemAvailable

@@ -40,13 +40,15 @@ def _overrides(items: list[str]) -> dict:
 
 
 def _cmd_run(args) -> int:
+    from trisplit.engine.memory import Budget
     from trisplit.io.rundir import read_run_scene, resume_run, run_scene
     from trisplit.model.run import n_increments
     from trisplit.model.scene import load_scene
 
     if args.resume is not None:
         given = [name for name, v in (("SCENE", args.scene), ("--set", args.set),
-                                      ("--seed", args.seed), ("--out", args.out))
+                                      ("--seed", args.seed), ("--out", args.out),
+                                      ("--overwrite", args.overwrite or None))
                  if v is not None and v != []]
         if given:
             raise ArgumentError(f"--resume: expected no other scene options (the run's own "
@@ -61,7 +63,10 @@ def _cmd_run(args) -> int:
             msg = str(exc)
             raise RunDirError("--" + msg if msg.startswith("resume ") else msg) from None
         return _report(result, out, args.quiet)
+    if args.out is not None and not args.out.strip():
+        raise ArgumentError("--out: expected a directory, got an empty name")
     scene = load_scene(args.scene, _overrides(args.set), args.seed)
+    Budget(scene.output.max_memory_gb)  # TRISPLIT_MAX_MEMORY_GB read before --out is made
     out = Path(args.out or "trisplit-out")
     if out.exists() and not out.is_dir():
         raise TrisplitError(f"--out {str(out)!r}: expected a directory, got a file")
@@ -74,18 +79,26 @@ def _cmd_run(args) -> int:
         raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, "
                             f"got {exc.strerror}") from None
     show = not args.quiet and sys.stderr.isatty()
-    result = run_scene(scene, out, (Progress(n_increments(scene), show),))
+    try:
+        result = run_scene(scene, out, (Progress(n_increments(scene), show),), args.overwrite)
+    except RunDirError as exc:
+        raise RunDirError(str(exc).replace("overwrite=True", "--overwrite")
+                          .replace("out '", "--out '", 1)) from None
     return _report(result, out, args.quiet)
 
 
 def _report(result, out: Path, quiet: bool) -> int:
     s = result.summary
+    if s.get("voids_ratio_negative_from") is not None:
+        print(f"trisplit: warning: voids ratio e < 0 from increment "
+              f"{s['voids_ratio_negative_from']} (eq. 24 has no floor; summary.json "
+              f"voids_ratio_negative_from)", file=sys.stderr)
     if not quiet:
         print(f"{s['grains']} grains after {s['increments']} increments "
               f"(sigma/sigma0 = {s['sigma']:.4g}, stop: {s['stop_reason']}); "
               f"D = {s['fractal_dimension']:.3f} over levels {s['fractal_levels'][0]}-"
               f"{s['fractal_levels'][1]}, e = {s['voids_ratio']:.4f}, U = {s['uniformity']:.3g}; "
-              f"{result.wall_time:.2f} s -> {out}")
+              f"{result.wall_time:.2f} s loading + {result.write_time:.2f} s writing -> {out}")
     return 0
 
 
@@ -102,5 +115,8 @@ def add_parser(sub) -> None:
                      help="override a scene key (repeatable)")
     p.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the unfinished run in DIR from its last checkpoint")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run already in --out (its files are removed first); "
+                        "without it a directory holding another run is refused")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     p.set_defaults(func=_cmd_run)

@@ -13,6 +13,13 @@ bytes per node, and compared with a budget:
 A step that does not fit raises :class:`~trisplit.errors.CapacityError`
 before anything is allocated, so the run stops with a clear message and
 keeps every file it has written.
+
+The grain state is not all a run holds: the per-increment records and the
+snapshots (:class:`trisplit.engine.records.Recorder`) grow too, a few KB per
+increment and a full copy of the live grains per snapshot with geometry.
+They are counted in :attr:`Budget.held`, and under a cap every growth, of
+the state or of the records, must fit beside what is held. A cap is at most
+:data:`MAX_GB` (1e9 GB); larger or non-finite values are refused.
 """
 
 from __future__ import annotations
@@ -21,10 +28,33 @@ import os
 
 from trisplit.errors import CapacityError
 
-__all__ = ["ENV_MAX_MEMORY", "Budget", "available_bytes"]
+__all__ = ["ENV_MAX_MEMORY", "MAX_GB", "Budget", "available_bytes", "parse_gb"]
 
 ENV_MAX_MEMORY = "TRISPLIT_MAX_MEMORY_GB"
+MAX_GB = 1e9
 _GB = 1e9
+
+
+def parse_gb(raw: str, where: str = ENV_MAX_MEMORY) -> float:
+    """A memory cap in GB from text: a finite number in (0, :data:`MAX_GB`].
+
+    Examples
+    --------
+    >>> parse_gb("0.5")
+    0.5
+    >>> parse_gb("inf")
+    Traceback (most recent call last):
+    ...
+    trisplit.errors.CapacityError: TRISPLIT_MAX_MEMORY_GB: expected a number of GB > 0 and <= 1e+09, got 'inf'
+    """
+    try:
+        gb = float(raw)
+    except ValueError:
+        gb = float("nan")
+    if not 0 < gb <= MAX_GB:  # NaN fails too
+        raise CapacityError(f"{where}: expected a number of GB > 0 and <= {MAX_GB:g}, "
+                            f"got {raw[:80]!r}")
+    return gb
 
 
 def available_bytes() -> int | None:
@@ -58,16 +88,12 @@ class Budget:
     def __init__(self, max_gb: float | None = None):
         self.source = "[output] max_memory_gb"
         if max_gb is None and os.environ.get(ENV_MAX_MEMORY):
-            raw = os.environ[ENV_MAX_MEMORY]
-            try:
-                max_gb = float(raw)
-            except ValueError:
-                raise CapacityError(f"{ENV_MAX_MEMORY}: expected a number of GB > 0, "
-                                    f"got {raw!r}") from None
-            if not max_gb > 0:
-                raise CapacityError(f"{ENV_MAX_MEMORY}: expected a number of GB > 0, got {raw!r}")
+            max_gb = parse_gb(os.environ[ENV_MAX_MEMORY])
             self.source = ENV_MAX_MEMORY
+        elif max_gb is not None:
+            max_gb = parse_gb(repr(max_gb), "output.max_memory_gb")
         self.max_bytes = None if max_gb is None else int(max_gb * _GB)
+        self.held = 0  # bytes held besides the grain state (records, snapshots)
 
     def limit(self) -> tuple[int | None, str]:
         """Bytes the state's arrays may take now, and where that figure comes from."""
@@ -79,6 +105,7 @@ class Budget:
         return avail, f"MemAvailable = {avail / _GB:.3g} GB"
 
     def fits(self, new_bytes: int) -> bool:
-        """Whether arrays of ``new_bytes`` may be allocated."""
+        """Whether arrays of ``new_bytes`` may be allocated (beside :attr:`held`, under a cap)."""
         limit, _ = self.limit()
-        return limit is None or new_bytes <= limit
+        held = self.held if self.max_bytes is not None else 0
+        return limit is None or new_bytes + held <= limit

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trisplit.errors import CapacityError
+
 __all__ = ["Recorder", "Snapshot", "snapshot_label"]
 
 
@@ -52,10 +54,21 @@ def geometry_columns(state) -> dict[str, np.ndarray]:
     }
 
 
-class Recorder:
-    """Keeps the increment rows and snapshots of one run."""
+# Python's own cost of one row beyond its two count arrays (5 list slots and
+# scalars, 2 array headers), measured with sys.getsizeof
+_ROW_OVERHEAD = 5 * (8 + 32) + 2 * 112
 
-    def __init__(self, snapshot_every: int = 35, geometry: bool = False):
+
+class Recorder:
+    """Keeps the increment rows and snapshots of one run.
+
+    With a ``budget`` (:class:`~trisplit.engine.memory.Budget`) every row and
+    snapshot is counted in ``budget.held`` before it is kept, and one that
+    would not fit beside the grain state under a cap raises
+    :class:`~trisplit.errors.CapacityError` (the run's clean stop).
+    """
+
+    def __init__(self, snapshot_every: int = 35, geometry: bool = False, budget=None):
         self.snapshot_every = int(snapshot_every)
         self.geometry = bool(geometry)
         self.increment: list[int] = []
@@ -67,9 +80,44 @@ class Recorder:
         self.level_counts: list[np.ndarray] = []
         self.snapshots: list[Snapshot] = []
         self.reason: str | None = None
+        self.budget = budget
+        self.nbytes = 0
+
+    def _hold(self, state, new: int, what: str) -> None:
+        b = self.budget
+        if b is None:
+            return
+        if b.max_bytes is not None and not b.fits(state.nbytes + new):
+            limit, why = b.limit()
+            raise CapacityError(
+                f"memory: expected the run to fit in {limit / 1e9:.3g} GB ({why}), got "
+                f"{(state.nbytes + b.held + new) / 1e9:.3g} GB with {what} (grain state "
+                f"{state.nbytes / 1e9:.3g} GB, records and snapshots {b.held / 1e9:.3g} GB); "
+                f"snapshot less often ([output] snapshot_every, geometry), take larger steps "
+                f"([loading] dlnsigma) or allow more ([output] max_memory_gb)")
+        b.held += new
+        self.nbytes += new
+
+    def recount(self) -> None:
+        """Count the rows and snapshots held now (after a checkpoint filled them)."""
+        n = sum(_ROW_OVERHEAD + a.nbytes + b.nbytes
+                for a, b in zip(self.level_splits, self.level_counts))
+        n += sum(sn.level_counts.nbytes + sum(v.nbytes for v in (sn.geometry or {}).values())
+                 for sn in self.snapshots)
+        if self.budget is not None:
+            self.budget.held += n - self.nbytes
+        self.nbytes = n
+
+    def release(self) -> None:
+        """Forget the count (the run is over; its records are written, then dropped)."""
+        if self.budget is not None:
+            self.budget.held -= self.nbytes
+        self.nbytes = 0
 
     def on_increment(self, state, row) -> None:
         """Keep the row; a snapshot every ``snapshot_every`` increments."""
+        self._hold(state, _ROW_OVERHEAD + row.level_splits.nbytes + state.level_counts.nbytes,
+                   f"the record of increment {row.increment}")
         self.increment.append(row.increment)
         self.sigma.append(row.sigma)
         self.grains.append(row.grains)
@@ -78,6 +126,11 @@ class Recorder:
         self.level_splits.append(row.level_splits.copy())
         self.level_counts.append(state.level_counts.copy())
         if row.increment % self.snapshot_every == 0:
+            per_grain = sum(np.dtype(t).itemsize for t in (np.int32, np.int64, np.int64, np.int8,
+                                                          np.int8, np.int32, np.int32, np.int32))
+            self._hold(state, state.level_counts.nbytes
+                       + (per_grain * state.n_leaves if self.geometry else 0),
+                       f"snapshot {snapshot_label(len(self.snapshots))}")
             self.snapshots.append(Snapshot(
                 snapshot_label(len(self.snapshots)), row.increment, row.sigma,
                 state.level_counts.copy(),

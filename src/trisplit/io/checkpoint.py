@@ -169,6 +169,7 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
             geometry = {k[len(prefix):]: v for k, v in z.items() if k.startswith(prefix)}
         rec.snapshots.append(Snapshot(sn["label"], sn["increment"], sn["sigma"],
                                       z[f"s{i}_level_counts"], geometry))
+    rec.recount()
     return Checkpoint(state, np.random.Generator(bitgen), rec, int(meta["next_increment"]),
                       float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"))
 
@@ -190,11 +191,15 @@ class Checkpointer:
         Wall time of the run before this session (a resumed run).
     scene : dict, optional
         The scene as run, stored to check a resume against ``scene.toml``.
+    run_id : str, optional
+        The run's id (:func:`trisplit.model.run.run_id`), stored likewise.
     """
 
     def __init__(self, path, rng, recorder: Recorder, every: int = 0, seconds: float = 0.0,
-                 elapsed: float = 0.0, scene: dict | None = None, clock=time.monotonic):
+                 elapsed: float = 0.0, scene: dict | None = None, clock=time.monotonic,
+                 run_id: str | None = None):
         self.path, self.rng, self.recorder = Path(path), rng, recorder
+        self.run_id = run_id
         self.every, self.seconds = int(every), float(seconds)
         self.clock, self.scene = clock, scene
         self.elapsed0 = float(elapsed)
@@ -209,7 +214,7 @@ class Checkpointer:
         by_time = self.seconds > 0 and now - self.last >= self.seconds
         if by_count or by_time:
             save(self.path, state, self.rng, self.recorder, row.increment + 1,
-                 self.elapsed0 + now - self.t0, self.scene)
+                 self.elapsed0 + now - self.t0, self.scene, self.run_id)
             self.last = self.clock()
             self.written += 1
             if self.written == self.kill_after:

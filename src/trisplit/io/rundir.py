@@ -33,6 +33,7 @@ Examples
 >>> import tempfile
 >>> from trisplit.model.run import simulate
 >>> from trisplit.model.scene import Scene
+>>> from trisplit.io.rundir import open_run
 >>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.5}}))
 >>> again = open_run(run.write(tempfile.mkdtemp()))
 >>> again.summary == run.summary, [s.label for s in again.snapshots]
@@ -42,6 +43,7 @@ Examples
 from __future__ import annotations
 
 import csv
+import io
 import json
 import tomllib
 import zipfile
@@ -51,14 +53,13 @@ import numpy as np
 import tomli_w
 
 from trisplit.analysis import measures as analysis
-from trisplit.engine.grains import Grains
 from trisplit.engine.lattice import scale_exponent, vertices
 from trisplit.engine.records import Snapshot
-from trisplit.engine.specimen import Specimen
 from trisplit.errors import RunDirError
 from trisplit.io.checkpoint import CHECKPOINT
-from trisplit.io.files import atomic_write, read_npz, write_csv, write_json, write_npz
-from trisplit.model.run import Run
+from trisplit.io.files import atomic_write, read_npz, read_text, write_csv, write_json, write_npz
+from trisplit.io.ownership import clear_run, run_files
+from trisplit.model.run import Run, run_id
 from trisplit.model.scene import Scene, load_scene
 
 __all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run",  # noqa: F822 - lazy
@@ -70,6 +71,9 @@ SERIES_COLUMNS = ["increment", "sigma", "grains", "splits", "rounds",
                   "new_surface", "voids_ratio", "uniformity"]
 _INT_COLUMNS = ("increment", "grains", "splits", "rounds")
 # the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
+_SUMMARY_KEYS = ("grains", "increments", "stop_reason", "sigma_start", "scene", "level_counts")
+# no file of a run directory is read if larger (a crafted one must not exhaust memory)
+_MAX_FILE = 16 << 30
 GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
 
 
@@ -146,25 +150,32 @@ class RunDir:
     def read_scene_dict(self) -> dict:
         """``scene.toml`` as a plain dict (no check)."""
         try:
-            return tomllib.loads(self.require(self.SCENE).read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise RunDirError(f"{str(self.scene)!r}: expected TOML, got {exc}") from None
+            return tomllib.loads(read_text(self.require(self.SCENE), 1 << 20))
+        except (tomllib.TOMLDecodeError, OSError, ValueError) as exc:
+            raise RunDirError(f"{str(self.scene)!r}: expected a TOML scene, got "
+                              f"{type(exc).__name__}: {exc}") from None
 
     def read_summary(self, hint: str = "") -> dict:
         """``summary.json`` (a finished run)."""
         path = self.require(self.SUMMARY, "a finished trisplit run directory", hint)
         try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
+            summary = json.loads(read_text(path, 64 << 20))
+        except (OSError, ValueError, RecursionError) as exc:
             raise RunDirError(f"{str(path)!r}: expected JSON, got {type(exc).__name__}: "
                               f"{exc}") from None
+        missing = [k for k in _SUMMARY_KEYS if not isinstance(summary, dict) or k not in summary]
+        if missing or not isinstance(summary["scene"], dict):
+            raise RunDirError(f"{str(path)!r}: expected a trisplit summary with "
+                              f"{', '.join(_SUMMARY_KEYS)}, got "
+                              f"{'no ' + ', '.join(missing) if missing else 'a bad scene'}")
+        self.check_run_id(summary.get("run_id"), self.SUMMARY)
+        return summary
 
     def _csv(self, name: str) -> tuple[list[str], list[list[str]]]:
         path = self.require(name)
         try:
-            with open(path, newline="") as fh:
-                rows = list(csv.reader(fh))
-        except OSError as exc:
+            rows = list(csv.reader(io.StringIO(read_text(path, 1 << 30), newline="")))
+        except (OSError, ValueError, csv.Error) as exc:
             raise RunDirError(f"{str(path)!r}: expected a readable CSV, got {exc}") from None
         if not rows:
             raise RunDirError(f"{str(path)!r}: expected a CSV with a header, got an empty file")
@@ -173,10 +184,13 @@ class RunDir:
     def read_series(self) -> dict[str, np.ndarray]:
         """The columns of ``series.csv`` (counts as int64, the rest float64)."""
         head, rows = self._csv(self.SERIES)
+        if head != SERIES_COLUMNS:
+            raise RunDirError(f"{str(self.series)!r}: expected the columns "
+                              f"{', '.join(SERIES_COLUMNS)}, got {', '.join(head)[:200]!r}")
         try:
             return {h: np.array([r[i] for r in rows], dtype=np.float64).astype(
                 np.int64 if h in _INT_COLUMNS else np.float64) for i, h in enumerate(head)}
-        except (ValueError, IndexError) as exc:
+        except (ValueError, IndexError, OverflowError) as exc:
             raise RunDirError(f"{str(self.series)!r}: unreadable records ({exc})") from None
 
     def read_levels(self) -> list[Snapshot]:
@@ -186,32 +200,48 @@ class RunDir:
         try:
             return [Snapshot(r[0], int(r[1]), float(r[2]),
                              np.array([int(r[i]) for i in lev], dtype=np.int64)) for r in rows]
-        except (ValueError, IndexError) as exc:
+        except (ValueError, IndexError, OverflowError) as exc:
             raise RunDirError(f"{str(self.levels)!r}: unreadable records ({exc})") from None
 
     def read_snapshot(self, label: str) -> tuple[int, float, dict[str, np.ndarray]]:
         """``(increment, sigma, columns)`` of ``snapshots/<label>.npz``."""
         path = self.snapshot(label)
         try:
-            z = read_npz(path)
+            z = read_npz(path, _MAX_FILE)
             cols = {k: z[k] for k in GRAIN_COLUMNS}
-            return int(np.asarray(z["increment"]).reshape(-1)[0]), \
+            n = cols["node"].shape
+            if any(c.ndim != 1 or c.shape != n or c.dtype.kind not in "iu"
+                   for c in cols.values()):
+                raise ValueError("columns of unequal length or not integers")
+            out = int(np.asarray(z["increment"]).reshape(-1)[0]), \
                 float(np.asarray(z["sigma"]).reshape(-1)[0]), cols
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        except (OSError, ValueError, KeyError, IndexError, TypeError, MemoryError,
+                zipfile.BadZipFile) as exc:
             raise RunDirError(f"snapshot {label!r} in {str(self.path)!r}: expected an npz "
                               f"with {', '.join(GRAIN_COLUMNS)}; got {type(exc).__name__}: "
                               f"{exc}") from None
+        self.check_run_id(z.get("run_id"), f"{self.SNAPSHOTS}/{label}.npz")
+        return out
 
     def read_grains(self) -> dict[str, np.ndarray]:
         """Every array of ``grains.npz`` (the split tree and ``specimen``)."""
         try:
-            z = read_npz(self.grains)
-            z["specimen"], z["leaves"]  # noqa: B018 - present, or the file is not ours
-            return dict(z)
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+            z = read_npz(self.grains, _MAX_FILE)
+            if z["specimen"].shape != (4,) or z["specimen"].dtype.kind != "i" \
+                    or z["leaves"].ndim != 1:
+                raise ValueError("specimen: expected 4 integers; leaves: node ids")
+            n = z["level"].shape[0]
+            if any(z[k].shape[:1] != (n,) for k in ("rx", "ry", "dirs", "child", "parent",
+                                                     "birth", "cnt")) \
+                    or z["leaves"].size and not (0 <= z["leaves"].min() <= z["leaves"].max() < n):
+                raise ValueError("node columns of unequal length or leaves out of range")
+        except (OSError, ValueError, KeyError, TypeError, MemoryError,
+                zipfile.BadZipFile) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the grain columns (leaves, rx, "
                               f"ry, dirs, level, cnt, parent, birth, specimen), got "
                               f"{type(exc).__name__}: {exc}") from None
+        self.check_run_id(z.pop("run_id", None), self.GRAINS)
+        return z
 
     def final_grains(self) -> dict[str, np.ndarray]:
         """The live grains of ``grains.npz`` as snapshot columns (:data:`GRAIN_COLUMNS`)."""
@@ -241,13 +271,35 @@ class RunDir:
                         np.asarray(cols["level"], dtype=np.int64), S)
 
     # -- writing -----------------------------------------------------------
-    def start(self) -> None:
-        """Make the directory; remove what must not vouch for a new run."""
+    def start(self, overwrite: bool = False) -> None:
+        """Make the directory for a new run; refuse one holding another run unless ``overwrite``.
+
+        With ``overwrite`` what the old run wrote is removed first
+        (:func:`trisplit.io.ownership.clear_run`), so no old file can pass
+        for one of the new run.
+        """
         self.path.mkdir(parents=True, exist_ok=True)
-        for stale in (self.SUMMARY, self.STOPPED, self.CHECKPOINT):
-            # an old summary must not vouch for new, unfinished files, nor an
-            # old checkpoint be resumed into a new run
-            (self.path / stale).unlink(missing_ok=True)
+        held = run_files(self.path)
+        if held and not overwrite:
+            raise RunDirError(f"out {str(self.path)!r}: expected a new or empty run directory, "
+                              f"got one holding another run ({', '.join(held[:3])}"
+                              f"{', ...' if len(held) > 3 else ''}); overwrite=True replaces it")
+        clear_run(self.path)
+
+    def run_id(self) -> str | None:
+        """The id of the run in this directory (from ``scene.toml``), or ``None`` without one."""
+        if "_run_id" not in self.__dict__:
+            self._run_id = run_id(self.read_scene_dict()) if self.scene.is_file() else None
+        return self._run_id
+
+    def check_run_id(self, found, name: str) -> None:
+        """Refuse a file whose stamped run id is not this directory's (absent: an older run)."""
+        found = None if found is None else str(np.asarray(found).reshape(-1)[0]) \
+            if isinstance(found, np.ndarray) else str(found)
+        want = self.run_id()
+        if found is not None and want is not None and found != want:
+            raise RunDirError(f"{str(self.path / name)!r}: expected a file of the run in "
+                              f"scene.toml (run id {want}), got one of another run ({found})")
 
     def clean_partial(self) -> None:
         """Remove temporary files a crash cut short (their final name was never given)."""
@@ -271,6 +323,7 @@ class RunDir:
             [sn.label, sn.increment, sn.sigma, int(sn.level_counts.sum()),
              *sn.level_counts[: deepest + 1]] for sn in snaps))
         d0 = run.scene.material.d0
+        rid = np.array(run_id(run.scene.to_dict()))
         rows = []
         for sn in snaps:
             c = sn.level_counts[: deepest + 1]
@@ -287,12 +340,13 @@ class RunDir:
         for sn in snaps:
             if sn.geometry is not None:
                 write_npz(self.snapshot(sn.label), {**sn.geometry, "increment": np.int64(sn.increment),
-                                                    "sigma": np.float64(sn.sigma)})
+                                                    "sigma": np.float64(sn.sigma), "run_id": rid})
         if run.scene.output.state and run.state is not None:
             sp = run.state.specimen
             write_npz(self.grains, {
                 **run.state.columns(),
                 "specimen": np.array([sp.nx, sp.ny, run.state.S, int(sp.periodic)], dtype=np.int64),
+                "run_id": rid,
             })
         if run.scene.output.figures:
             from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
@@ -320,70 +374,22 @@ def run_dir_file(out: str | Path, name: str, what: str = "a run directory",
     return RunDir(out).require(name, what, hint)
 
 
-def write_run(result: Run, out: str | Path) -> Path:
-    """Write a finished run's files into ``out`` (summary.json last)."""
+def write_run(result: Run, out: str | Path, overwrite: bool = False) -> Path:
+    """Write a finished run's files into ``out`` (summary.json last).
+
+    ``out`` holding another run is refused unless ``overwrite``
+    (:meth:`RunDir.start`).
+    """
     d = RunDir(out)
+    d.start(overwrite)
     d.write_scene(result.scene)
     d.write_results(result)
     d.write_summary(result.summary)
     return d.path
 
 
-def _restore_state(d: RunDir, scene: Scene) -> Grains | None:
-    """The final state from ``grains.npz`` (counts per level rebuilt from the tree)."""
-    if not d.grains.is_file():
-        return None
-    z = d.read_grains()
-    sp = scene.specimen
-    specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-    cols = {k: v for k, v in z.items() if k != "specimen"}
-    size = specimen.max_level + 2
-    level = z["level"].astype(np.int64)
-    live = np.bincount(level[z["leaves"]], minlength=size)
-    split = np.bincount(level[z["child"] >= 0], minlength=size)
-    return Grains.from_columns(specimen, cols, live, split)
-
-
-# summary.json numbers that are NaN in memory and null in strict JSON
-_NUMBERS = ("fractal_dimension", "fractal_intercept", "fractal_r2", "compression_index",
-            "compression_exponent", "spacing_slope", "voids_ratio", "uniformity", "sigma")
-_NAN = float("nan")
-
-
-def open_run(path: str | Path) -> Run:
-    """The finished run in ``path`` as a :class:`~trisplit.model.run.Run`.
-
-    ``summary``, ``series`` (the columns of ``series.csv``), ``levels`` and
-    ``snapshots`` (with their geometry where ``snapshots/`` keeps it) equal
-    those of the run that wrote the directory (an undefined number, ``null``
-    in ``summary.json``, is NaN again as in memory); ``state`` is rebuilt from
-    ``grains.npz``, or ``None`` without it; ``recorder`` is ``None``.
-
-    Raises
-    ------
-    RunDirError
-        ``path`` is not a finished run directory.
-    """
-    d = RunDir(path)
-    summary = {k: _NAN if v is None and k in _NUMBERS else v for k, v in d.read_summary().items()}
-    scene = d.read_scene()
-    series = d.read_series()
-    on_disk = set(d.snapshot_labels())
-    snaps = []
-    for sn in d.read_levels():
-        if sn.label in on_disk:
-            sn.geometry = d.read_snapshot(sn.label)[2]
-        snaps.append(sn)
-    try:
-        wall = float(json.loads((d / d.TIMING).read_text())["wall_time_s"])
-    except (OSError, ValueError, KeyError):
-        wall = 0.0
-    run = Run.from_records(scene, _restore_state(d, scene), summary, series, snaps, wall)
-    run.path = d.path
-    return run
-
-
 _RUNNER = ("run_scene", "resume_run", "read_run_scene")
+_READER = ("open_run",)
 
 
 def __getattr__(name: str):
@@ -393,4 +399,8 @@ def __getattr__(name: str):
         from trisplit.io import runner
 
         return getattr(runner, name)
+    if name in _READER:
+        from trisplit.io import run_reader
+
+        return getattr(run_reader, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,13 +10,15 @@ simulation and finishes it, writing the same bytes as an uninterrupted run
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
-from trisplit.errors import CapacityError, DepthLimitError, RunDirError
+from trisplit.errors import CapacityError, DepthLimitError, RunDirError, TrisplitError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import Checkpointer
+from trisplit.io.ownership import lock
 from trisplit.io.rundir import RunDir
-from trisplit.model.run import Run
+from trisplit.model.run import Run, run_id
 from trisplit.model.scene import Scene
 from trisplit.model.simulation import Simulation
 
@@ -27,17 +29,27 @@ def _execute(sim: Simulation, d: RunDir) -> Run:
     """Step ``sim`` to a stop with checkpoints into ``d``; write the run, or what there is."""
     o = sim.scene.output
     saver = Checkpointer(d.checkpoint, sim.rng, sim.recorder, o.checkpoint_every,
-                         o.checkpoint_seconds, sim.elapsed, sim.scene.to_dict())
+                         o.checkpoint_seconds, sim.elapsed, sim.scene.to_dict(),
+                         run_id=run_id(sim.scene.to_dict()))
     sim.observers.insert(0, saver)
     try:
         result = sim.run()
     except (DepthLimitError, CapacityError) as exc:
         _write_stopped(sim.result("error"), d, exc)
         raise
+    except MemoryError as exc:
+        # numpy or the records could not allocate: the documented clean stop
+        err = CapacityError(f"memory: expected the run to fit, got MemoryError at increment "
+                            f"{sim.increment} ({exc or 'allocation failed'}); set "
+                            f"[output] max_memory_gb or free memory, then --resume")
+        _write_stopped(sim.result("error"), d, err)
+        raise err from None
+    t_write = time.perf_counter()
     d.write_results(result)
     d.write_summary(result.summary)
     d.finish()
     result.path = d.path
+    result.write_time = time.perf_counter() - t_write
     return result
 
 
@@ -51,7 +63,9 @@ def _write_stopped(result: Run, d: RunDir, exc: Exception) -> None:
     """
     info = {"complete": False, "error": type(exc).__name__, "message": str(exc),
             "increments_done": len(result.recorder.increment), "grains": int(result.state.n_leaves),
-            "deepest_level": int(result.state.levels().max()) if result.state.n_leaves else 0}
+            "deepest_level": int(result.state.levels().max()) if result.state.n_leaves else 0,
+            "run_id": run_id(result.scene.to_dict())}
+    result.recorder.release()  # what it holds goes to disk now; free it first
     try:
         d.write_results(result)
     except (MemoryError, OSError):
@@ -59,7 +73,14 @@ def _write_stopped(result: Run, d: RunDir, exc: Exception) -> None:
     d.write_stopped(info)
 
 
-def run_scene(scene: Scene, out: str | Path, observers: tuple = ()) -> Run:
+def write_stopped_before(scene: Scene, d: RunDir, exc: Exception) -> None:
+    """``stopped.json`` for a run refused after its directory was made (nothing ran)."""
+    d.write_stopped({"complete": False, "error": type(exc).__name__, "message": str(exc),
+                     "increments_done": 0, "run_id": run_id(scene.to_dict())})
+
+
+def run_scene(scene: Scene, out: str | Path, observers: tuple = (),
+              overwrite: bool = False) -> Run:
     """Simulate ``scene`` and write its run directory ``out``.
 
     ``scene.toml`` is written first (so the run can be resumed), checkpoints
@@ -67,12 +88,24 @@ def run_scene(scene: Scene, out: str | Path, observers: tuple = ()) -> Run:
     :class:`~trisplit.errors.DepthLimitError` or
     :class:`~trisplit.errors.CapacityError`, the files written so far are
     kept, ``stopped.json`` says why, no ``summary.json`` is written, and the
-    error is raised again.
+    error is raised again. An error found before the first increment (a
+    memory cap from the environment that cannot be read, a specimen too large
+    for it) leaves ``stopped.json`` beside ``scene.toml`` the same way.
+
+    ``out`` holding another run is refused unless ``overwrite``, which
+    removes that run's files first (:meth:`RunDir.start`); the directory is
+    locked while the run writes (:func:`trisplit.io.ownership.lock`).
     """
     d = RunDir(out)
-    d.start()
-    d.write_scene(scene)
-    return _execute(Simulation(scene, observers), d)
+    with lock(d.path):
+        d.start(overwrite)
+        d.write_scene(scene)
+        try:
+            sim = Simulation(scene, observers)
+        except (TrisplitError, MemoryError) as exc:
+            write_stopped_before(scene, d, exc)
+            raise
+        return _execute(sim, d)
 
 
 def read_run_scene(out: str | Path) -> Scene:
@@ -98,6 +131,11 @@ def resume_run(out: str | Path, observers: tuple = ()) -> Run:
     """
     d = RunDir(out)
     scene = read_run_scene(d.path)
+    with lock(d.path):
+        return _resume(d, scene, observers)
+
+
+def _resume(d: RunDir, scene: Scene, observers: tuple) -> Run:
     if d.summary.exists():
         raise RunDirError(f"resume {str(d.path)!r}: expected an unfinished run, got a complete "
                           f"one (summary.json exists)")
@@ -105,7 +143,8 @@ def resume_run(out: str | Path, observers: tuple = ()) -> Run:
     sim = Simulation(scene, observers)
     if d.checkpoint.exists():
         cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget)
-        if cp.scene is not None and cp.scene != scene.to_dict():
+        if (cp.scene is not None and cp.scene != scene.to_dict()) or \
+                cp.run_id not in (None, run_id(scene.to_dict())):
             raise RunDirError(f"resume {str(d.path)!r}: expected checkpoint.npz of the scene in "
                               f"scene.toml, got one of a different scene")
         sim.restore(cp.state, cp.rng, cp.next_increment, cp.elapsed)

@@ -16,7 +16,10 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -31,7 +34,25 @@ from trisplit.engine.numerics import beyond, floor_count
 from trisplit.engine.records import Recorder
 from trisplit.model.scene import Scene
 
-__all__ = ["Run", "RunResult", "simulate", "n_increments"]
+__all__ = ["Run", "RunResult", "simulate", "n_increments", "run_id", "negative_from",
+           "VoidsRatioWarning"]
+
+
+def run_id(scene: dict) -> str:
+    """The id of a run of ``scene`` (a :meth:`Scene.to_dict`): 16 hex digits of its SHA-256.
+
+    Stamped into ``summary.json``, ``stopped.json``, ``grains.npz``,
+    ``snapshots/*.npz`` and checkpoints, so a reader can tell files of
+    another run from this one's. It depends on the scene alone (seed
+    included): the same scene gives the same bytes, id included.
+
+    Examples
+    --------
+    >>> run_id({"seed": 1}) == run_id({"seed": 1}) != run_id({"seed": 2})
+    True
+    """
+    text = json.dumps(scene, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass(eq=False)
@@ -56,6 +77,8 @@ class Run:
     wall_time: float
     path: Path | None = None
     """The run directory this run was read from or last written to (``None``: memory only)."""
+    write_time: float = 0.0
+    """Seconds spent writing the run directory (``trisplit run``), beside ``wall_time``."""
 
     @classmethod
     def from_records(cls, scene: Scene, state: Grains | None, summary: dict, series: dict,
@@ -70,15 +93,17 @@ class Run:
         """The snapshots ``A, B, C, ...`` (:class:`~trisplit.engine.records.Snapshot`)."""
         return self.recorder.snapshots
 
-    def write(self, path: str | Path) -> Path:
+    def write(self, path: str | Path, overwrite: bool = False) -> Path:
         """Write the run directory of ``trisplit run`` into ``path``; return it.
+
+        A ``path`` holding another run is refused unless ``overwrite``.
 
         A convenience over :func:`trisplit.io.rundir.write_run` (imported
         here, lazily: the model layer does not import the io layer).
         """
         from trisplit.io.rundir import write_run
 
-        self.path = write_run(self, path)
+        self.path = write_run(self, path, overwrite)
         return self.path
 
     @cached_property
@@ -143,7 +168,34 @@ class Run:
             "seed": self.scene.seed,
             "scene": self.scene.to_dict(),
             "lattice_scale_exponent": self.state.S,
+            "run_id": run_id(self.scene.to_dict()),
+            "voids_ratio_negative_from": negative_from(s["increment"], s["voids_ratio"]),
         }
+
+
+class VoidsRatioWarning(UserWarning):
+    """The voids ratio of eq. (24) went below 0: the model has left its range."""
+
+
+def negative_from(increments: np.ndarray, e: np.ndarray) -> int | None:
+    """The first increment whose voids ratio is below 0 (eq. 24 has no floor), or ``None``.
+
+    ``summary.json`` keeps it as ``voids_ratio_negative_from``, and a run that
+    gets there warns once (:class:`VoidsRatioWarning`): from that increment on
+    ``e`` and the compression index fitted over it describe no real packing.
+
+    Examples
+    --------
+    >>> negative_from(np.array([1, 2, 3]), np.array([0.2, -0.1, -0.3]))
+    2
+    """
+    below = np.flatnonzero(np.asarray(e) < 0)
+    if not below.size:
+        return None
+    first = int(np.asarray(increments)[below[0]])
+    warnings.warn(f"voids ratio below 0 from increment {first} (eq. 24 has no floor): the "
+                  f"model has left its range there", VoidsRatioWarning, stacklevel=3)
+    return first
 
 
 def n_increments(scene: Scene) -> int:

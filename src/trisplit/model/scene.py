@@ -169,9 +169,9 @@ class OutputKeys:
                                 meaning="increments between checkpoints (0 = only by time)")
     checkpoint_seconds: float = key(60.0, lo=0, unit="s",
                                     meaning="seconds between checkpoints (0 = only by count)")
-    max_memory_gb: float | None = key(None, lo=0, lo_open=True, unit="GB",
-                                      meaning="optional cap on the grain state "
-                                              "(absent: MemAvailable)")
+    max_memory_gb: float | None = key(None, lo=0, hi=1e9, lo_open=True, unit="GB",
+                                      meaning="optional cap on what a run holds: grain state, "
+                                              "records, snapshots (absent: MemAvailable)")
     figures: bool = key(False, meaning="draw Fig. 1, the Fig. 5/6 panels and Fig. 7 "
                                        "into figures/")
 
@@ -200,6 +200,10 @@ def min_size_level(min_size: float) -> int:
     return max(k, 0)
 
 
+# A stress programme longer than this, without loading.max_increments, is refused:
+# it cannot finish (1e9 increments of the 1x1 specimen take days and ~5 TB of records).
+MAX_INCREMENTS = 1e9
+
 # What check_scene refuses, in words (docs/scene.md); keep in step with it.
 CROSS_CHECKS = (
     "`specimen.boundary = \"periodic\"` needs `nx >= 3` and `ny >= 3`.",
@@ -210,6 +214,12 @@ CROSS_CHECKS = (
     "`loading.max_level` is at most the exact lattice depth of the specimen "
     "(113 for 5 x 5).",
     "`mu = 2/9 M (1 + 2 K0) < 1` (the work equation, eq. 20).",
+    "The stress programme `sigma_k = sigma_start (1 + dlnsigma)**k` (eq. 23) must rise in "
+    "float64 (`1 + dlnsigma > 1`), stay finite up to `sigma_max` and reach it within "
+    f"{MAX_INCREMENTS:.0e} increments (or set `loading.max_increments`).",
+    "The voids-ratio arithmetic of eq. (24) must hold in float64: `d0` (in m), "
+    "`d0**2 nx ny`, `sigma0` (in Pa) times the stresses of the run and "
+    "`gamma / ((1 - mu) sigma0 d0)` finite and non-zero.",
     "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
     "recorded in the run's scene.toml.",
 )
@@ -236,6 +246,40 @@ def check_scene(scene: Scene) -> None:
     if scene.material.mu >= 1.0:
         raise SceneError(f"material.M, material.K0: the work equation (20) needs "
                          f"mu = 2/9 M (1 + 2 K0) < 1, got mu = {scene.material.mu:.4g}")
+    _check_arithmetic(scene)
+
+
+def _check_arithmetic(scene: Scene) -> None:
+    """Refuse keys whose float64 arithmetic cannot hold (eqs. 23, 24; issue 16.6)."""
+    from trisplit.engine.breakage import start_stress
+
+    lo, ma, sp = scene.loading, scene.material, scene.specimen
+    step = 1.0 + lo.dlnsigma
+    if not step > 1.0:
+        raise SceneError(f"loading.dlnsigma: expected a step that raises the stress in float64 "
+                         f"(1 + dlnsigma > 1, dlnsigma >= 1e-15), got {lo.dlnsigma!r}")
+    s0 = start_stress(ma.m, lo.start_survival)
+    if not (math.isfinite(s0) and s0 > 0):
+        raise SceneError(f"material.m, loading.start_survival: expected a finite start stress "
+                         f"(eq. 21), got {s0!r}")
+    top = max(lo.sigma_max, s0) * step
+    if not math.isfinite(top) or math.log(top) + math.log(ma.sigma0 * 1e6) > 700:
+        raise SceneError(f"loading.sigma_max, material.sigma0: expected stresses that stay "
+                         f"finite in float64 (sigma_max * sigma0 < 1e300 Pa), got sigma_max = "
+                         f"{lo.sigma_max:g}, sigma0 = {ma.sigma0:g} MPa")
+    n = math.log(max(lo.sigma_max / s0, 1.0)) / math.log(step)
+    if n > MAX_INCREMENTS and lo.max_increments is None:
+        raise SceneError(f"loading.dlnsigma, loading.sigma_max: expected at most "
+                         f"{MAX_INCREMENTS:.0e} increments to reach sigma_max (or "
+                         f"loading.max_increments), got {n:.3g}")
+    d0 = ma.d0 * 1e-3
+    vs = sp.nx * sp.ny * d0 * d0
+    lowest = s0 * ma.sigma0 * 1e6
+    coeff = ma.gamma / ((1.0 - ma.mu) * lowest * vs) * d0 if lowest * vs > 0 else math.inf
+    if not all(0 < v < math.inf for v in (d0, vs, lowest)) or not math.isfinite(coeff):
+        raise SceneError(f"material.d0, material.sigma0: expected sizes and stresses whose "
+                         f"voids-ratio arithmetic (eq. 24) holds in float64, got d0 = "
+                         f"{ma.d0:g} mm, sigma0 = {ma.sigma0:g} MPa")
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,8 @@ class Simulation:
                             budget=Budget(scene.output.max_memory_gb))
         self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
         self.rng = np.random.default_rng(scene.seed)
-        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
+        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
+                                 self.state.budget)
         self.sigma_start = float(self.rule.start_stress(lo.start_survival))
         self.observers = list(observers)
         self.increment = 1
