@@ -17,7 +17,7 @@ from trisplit.cli import compare, export, figures, reproduce, run, sweep, valida
 from trisplit.cli._common import Parser
 from trisplit.errors import TrisplitError
 
-__all__ = ["main", "build_parser", "version"]
+__all__ = ["main", "build_parser", "version", "one_line"]
 
 SUBCOMMANDS = (run, compare, sweep, export, validate, figures, reproduce)
 
@@ -33,6 +33,18 @@ def version() -> str:
         import trisplit
 
         return getattr(trisplit, "__version__", "unknown")
+
+
+def one_line(text: str) -> str:
+    r"""``text`` with every unprintable character escaped: one line, no terminal control.
+
+    Examples
+    --------
+    >>> one_line("a\nb\x1b[31mc")
+    'a\\nb\\x1b[31mc'
+    """
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,16 +71,14 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         return args.func(args)
     except TrisplitError as exc:
-        # one line, whatever a user's key or value held
-        text = str(exc).replace("\r", "\\r").replace("\n", "\\n")
-        print(f"trisplit: error: {text}", file=sys.stderr)
+        print(f"trisplit: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except SystemExit as exc:  # --help prints and asks argparse to exit
         return exc.code if isinstance(exc.code, int) else 0
     except OSError as exc:  # a path the checks above could not foresee (disk full, ...)
         where = f" {str(exc.filename)!r}" if exc.filename else ""
-        print(f"trisplit: error: file{where}: expected a readable and writable path, "
-              f"got {exc.strerror or exc}", file=sys.stderr)
+        print(one_line(f"trisplit: error: file{where}: expected a readable and writable path, "
+                       f"got {exc.strerror or exc}"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("trisplit: interrupted", file=sys.stderr)

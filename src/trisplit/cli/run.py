@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from trisplit.cli._common import ArgumentError, Progress
@@ -40,6 +41,8 @@ def _overrides(items: list[str]) -> dict:
 
 
 def _cmd_run(args) -> int:
+    # the summary line says it once (VoidsRatioWarning); not twice
+    warnings.filterwarnings("ignore", message="voids ratio below 0")
     from trisplit.engine.memory import Budget
     from trisplit.io.rundir import read_run_scene, resume_run, run_scene
     from trisplit.model.run import n_increments

@@ -358,16 +358,9 @@ def _merge(base: dict, over: dict) -> dict:
             out[k].update(v)
         else:
             out[k] = v
-    for section in list(out):
-        if isinstance(out[section], dict):
-            out[section] = {k: v for k, v in out[section].items() if v is not None
-                            or _is_optional(section, k)}
+    # a None left in place is checked like any value: it clears an optional key
+    # and is refused for any other (it never resets a key to its default)
     return out
-
-
-def _is_optional(section: str, name: str) -> bool:
-    klass = SECTIONS.get(section)
-    return klass is not None and any(k.name == name and k.optional for k in keys_of(klass))
 
 
 _NO_ARG = object()

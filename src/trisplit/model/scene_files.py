@@ -18,6 +18,8 @@ Examples
 
 from __future__ import annotations
 
+import os
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -27,6 +29,10 @@ from trisplit.errors import SceneError
 
 __all__ = ["BUILTIN_SCENES", "builtin_scenes", "default_scene_path", "find_scene", "parse_set",
            "read_toml"]
+
+
+# A scene or sweep file is a few hundred bytes; larger ones are refused before reading
+MAX_TOML_BYTES = 1 << 20
 
 
 def _scenes_dir():
@@ -75,8 +81,20 @@ def read_toml(path: Path, what: str, error=SceneError) -> dict:
     """Parse a TOML file; every way it can fail becomes one ``error`` naming ``what``."""
     name = f"{what} {str(path)!r}"
     try:
+        st = os.stat(path)
+        if stat.S_ISDIR(st.st_mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"{name}: expected a TOML file, got a device, FIFO or socket")
+        if st.st_size > MAX_TOML_BYTES:
+            raise error(f"{name}: expected a TOML file of at most {MAX_TOML_BYTES} bytes, "
+                        f"got {st.st_size}")
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            data = fh.read(MAX_TOML_BYTES + 1)
+        if len(data) > MAX_TOML_BYTES:
+            raise error(f"{name}: expected a TOML file of at most {MAX_TOML_BYTES} bytes, "
+                        f"got more")
+        return tomllib.loads(data.decode("utf-8"))
     except FileNotFoundError:
         raise error(f"{name}: expected an existing TOML file, got no such file") from None
     except IsADirectoryError:
@@ -87,18 +105,24 @@ def read_toml(path: Path, what: str, error=SceneError) -> dict:
         raise error(f"{name}: malformed TOML: {exc}") from None
     except UnicodeDecodeError:
         raise error(f"{name}: expected UTF-8 TOML text, got undecodable bytes") from None
+    except RecursionError:
+        raise error(f"{name}: malformed TOML: nested too deeply") from None
     except OSError as exc:
         raise error(f"{name}: expected a readable file, got {exc.strerror}") from None
 
 
 def parse_set(items: dict | list[str] | tuple[str, ...]) -> dict:
-    """Overrides as a nested dict of scene values.
+    r"""Overrides as a nested dict of scene values.
 
     ``items`` is a list of ``"section.key=value"`` (or ``"seed=N"``) strings, or
     a dict ``{"section.key": value}`` (nested ``{"section": {"key": value}}``
     works too). In a string, a value that is not valid TOML is taken as a
     string, so ``specimen.pattern=alternating`` needs no quotes; ``none``
-    (or ``None`` in a dict) clears an optional key.
+    (or ``None`` in a dict) clears an optional key, and is refused for a key
+    that is not optional (it does not reset a key to its default: leave the
+    key out for that). One item is one key: a line break or other control
+    character in an item is refused, so ``$'material.m=5\nseed=3'`` cannot
+    hide a second key.
     """
     out: dict[str, Any] = {}
     if isinstance(items, dict):
@@ -115,14 +139,18 @@ def parse_set(items: dict | list[str] | tuple[str, ...]) -> dict:
     for item in items:
         if not isinstance(item, str) or "=" not in item:
             raise SceneError(f"set {item!r}: expected section.key=value, got no '='")
+        if any(not c.isprintable() for c in item):
+            raise SceneError(f"set {item!r}: expected one section.key=value per item, got a "
+                             f"line break or control character")
         path, raw = item.split("=", 1)
         raw = raw.strip()
         if raw.lower() == "none":
             value = None
         else:
             try:
-                value = tomllib.loads(f"v = {raw}")["v"]
-            except tomllib.TOMLDecodeError:
+                parsed = tomllib.loads(f"v = {raw}")
+                value = parsed["v"] if list(parsed) == ["v"] else raw
+            except (tomllib.TOMLDecodeError, RecursionError):
                 value = raw
         _put(out, item, path, value)
     return out

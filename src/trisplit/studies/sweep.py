@@ -37,6 +37,7 @@ import io
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -46,7 +47,7 @@ import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.errors import TrisplitError
-from trisplit.io.files import atomic_write, write_json
+from trisplit.io.files import atomic_write, read_text, write_json
 from trisplit.model.scene import Scene
 from trisplit.studies.sweep_file import COLUMNS, Run, Sweep, SweepError, load_sweep
 
@@ -56,20 +57,42 @@ __all__ = ["SweepError", "Sweep", "Run", "SweepResult", "load_sweep", "run_sweep
 _FLUSH_SECONDS = 1.0
 
 
+def _shared_scene(scene: dict, share_gb: float | None) -> dict:
+    """``scene`` with the worker's share of the sweep's memory as its cap, if it has none."""
+    from trisplit.engine.memory import ENV_MAX_MEMORY
+
+    out = scene.get("output", {})
+    if share_gb is None or out.get("max_memory_gb") is not None or os.environ.get(ENV_MAX_MEMORY):
+        return scene
+    return {**scene, "output": {**out, "max_memory_gb": share_gb}}
+
+
 def _run_task(scene: dict, meta: dict) -> dict:
-    """Run one scene on a worker and return its table row."""
+    """Run one scene on a worker and return its table row.
+
+    Every exception becomes the row's ``error`` (the sweep goes on); a
+    :class:`~trisplit.errors.CapacityError` under a cap the sweep set (its
+    share of the machine's memory) is marked transient, to be retried.
+    """
     from trisplit.model.run import simulate
 
+    meta = dict(meta)
+    share = meta.pop("share_gb", None)
     row = {**meta}
     t0 = time.perf_counter()
     try:
-        result = simulate(Scene.from_dict(scene, meta.get("name", "scene")))
-    except TrisplitError as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e < 0 is in the table (e); not a worker's log
+            result = simulate(Scene.from_dict(_shared_scene(scene, share), meta.get("name", "scene")))
+            s = result.summary
+    except Exception as exc:  # noqa: BLE001 - one bad row must not end the sweep (issue 16.7)
         row.update({c: "" for c in COLUMNS if c not in ("set",)})
-        row.update(error=f"{type(exc).__name__}: {exc}", wall_time_s=time.perf_counter() - t0)
+        kind = type(exc).__name__ if isinstance(exc, TrisplitError) else \
+            f"unexpected {type(exc).__name__}"
+        row.update(error=f"{kind}: {str(exc)[:500]}", wall_time_s=time.perf_counter() - t0)
+        if isinstance(exc, MemoryError) and not (scene.get("output", {}).get("max_memory_gb")):
+            row["_transient"] = True
         return row
-    with np.errstate(divide="ignore", invalid="ignore"):  # a NaN D is a table entry, not news
-        s = result.summary
     series = result.series
     lam, lo, hi = analysis.compression_fit(series["sigma"], series["voids_ratio"])
     row.update({
@@ -91,12 +114,32 @@ def _cell(value) -> str:
 
 
 def read_table(path: str | Path) -> list[dict[str, str]]:
-    """Rows of a ``results.csv`` as dicts of strings (empty list if absent)."""
+    """Rows of a ``results.csv`` as dicts of strings (empty list if absent).
+
+    Only whole rows are returned: a row with fewer or more fields than the
+    header, or a last line cut short (no final newline), is left out, so a
+    resumed sweep runs it again (issue 16.7).
+
+    Raises
+    ------
+    SweepError
+        The file is not a readable CSV table (binary, too large, no header).
+    """
     path = Path(path)
     if not path.exists():
         return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    try:
+        text = read_text(path, 1 << 30)
+        if text and not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]  # the cut-short last row
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except (OSError, ValueError, csv.Error) as exc:
+        raise SweepError(f"{str(path)!r}: expected a results table (CSV), got "
+                         f"{type(exc).__name__}: {str(exc)[:200]}") from None
+    if not rows:
+        return []
+    head = rows[0]
+    return [dict(zip(head, r)) for r in rows[1:] if len(r) == len(head)]
 
 
 class _Table:
@@ -109,7 +152,7 @@ class _Table:
         self.rows: dict[str, dict] = {}
         self.dirty = False
         self.last = 0.0
-        existing = read_table(self.csv)
+        existing = [r for r in read_table(self.csv) if r.get("run_id")]
         if existing and list(existing[0]) != columns:
             raise SweepError(f"{self.csv}: expected columns {columns}, got {list(existing[0])}; "
                              f"this directory holds a different sweep (pass another out directory)")
@@ -225,8 +268,12 @@ def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = 
     manifest = sweep.manifest()
     old = out / "sweep.json"
     if old.exists():
-        previous = json.loads(old.read_text())
-        if previous.get("base_scene") != manifest["base_scene"]:
+        try:
+            previous = json.loads(read_text(old, 64 << 20))
+        except (OSError, ValueError, RecursionError) as exc:
+            raise SweepError(f"{str(old)!r}: expected the sweep.json of a sweep, got "
+                             f"{type(exc).__name__}: {str(exc)[:200]}") from None
+        if not isinstance(previous, dict) or previous.get("base_scene") != manifest["base_scene"]:
             raise SweepError(f"{old}: expected the base scene of this sweep, got a different "
                              f"one (pass another out directory)")
     runs = sweep.runs()
@@ -241,7 +288,7 @@ def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = 
     elif client is None:
         with connect(address, n_workers) as own:
             counts = _execute(own, sweep, todo, table, skipped, len(runs), progress,
-                              on_result, max_resubmits)
+                              on_result, max_resubmits, local=True)
     else:
         counts = _execute(client, sweep, todo, table, skipped, len(runs), progress,
                           on_result, max_resubmits)
@@ -252,7 +299,22 @@ def run_sweep(sweep: Sweep, out: str | Path, client=None, address: str | None = 
     return SweepResult(out, table.csv, len(runs), skipped, ran, resubmitted, wall, workers)
 
 
-def _execute(client, sweep, todo, table, skipped, total, progress, on_result, max_resubmits):
+def _memory_share(workers: int) -> float | None:
+    """Each worker's share (GB) of the memory free now, so that together they fit (16.3).
+
+    Only for workers on this machine (a local cluster); ``None`` when the
+    memory is unknown or a cap is set in the environment.
+    """
+    from trisplit.engine.memory import ENV_MAX_MEMORY, available_bytes
+
+    avail = available_bytes()
+    if avail is None or os.environ.get(ENV_MAX_MEMORY) or workers < 1:
+        return None
+    return max(avail / workers / 1e9, 1e-3)
+
+
+def _execute(client, sweep, todo, table, skipped, total, progress, on_result, max_resubmits,
+             local=False):
     from dask.distributed import as_completed
     from distributed import KilledWorker
 
@@ -264,9 +326,13 @@ def _execute(client, sweep, todo, table, skipped, total, progress, on_result, ma
         bar = tqdm(total=total, initial=skipped, unit="run", desc=f"sweep {sweep.name}",
                    dynamic_ncols=True)
 
+    share = _memory_share(workers) if local else None
+
     def submit(run: Run, attempt: int):
         meta = {"run_id": run.run_id, **run.values, "seed": run.seed,
-                "set": " ".join(run.set_args), "name": sweep.base_name}
+                "set": " ".join(run.set_args), "name": sweep.base_name,
+                # a retry is judged against the memory free then, not the share
+                "share_gb": share if attempt == 0 else None}
         key = run.key if attempt == 0 else f"{run.key}-resubmit{attempt}"
         return client.submit(_run_task, run.scene, meta, key=key)
 
@@ -284,20 +350,22 @@ def _execute(client, sweep, todo, table, skipped, total, progress, on_result, ma
         for fut in queue:
             run = by_key.pop(fut.key)
             pending.pop(fut.key, None)
+            n = attempts.get(run.run_id, 0)
             if fut.status == "error":
                 exc = fut.exception()
-                n = attempts.get(run.run_id, 0)
-                if isinstance(exc, KilledWorker) and n < max_resubmits:
-                    attempts[run.run_id] = n + 1
-                    resubmitted += 1
-                    again = submit(run, n + 1)
-                    by_key[again.key] = run
-                    pending[again.key] = again
-                    queue.add(again)
-                    continue
-                raise SweepError(f"run {run.run_id} ({' '.join(run.set_args)} seed={run.seed}) "
-                                 f"failed on a worker: {type(exc).__name__}: {exc}") from exc
-            row = fut.result()
+                row = {"run_id": run.run_id, **run.values, "seed": run.seed,
+                       "set": " ".join(run.set_args), "_transient": isinstance(exc, KilledWorker),
+                       "error": f"failed on a worker: {type(exc).__name__}: {str(exc)[:300]}"}
+            else:
+                row = fut.result()
+            if row.pop("_transient", False) and n < max_resubmits:
+                attempts[run.run_id] = n + 1
+                resubmitted += 1
+                again = submit(run, n + 1)
+                by_key[again.key] = run
+                pending[again.key] = again
+                queue.add(again)
+                continue
             row.pop("name", None)
             fut.release()
             table.add(row)
