@@ -1,0 +1,83 @@
+"""Helpers of the untrusted-input tests (issue 16): runs to damage, the one-line check."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.cli.main import main
+from trisplit.io import checkpoint, checkpoint_check
+from trisplit.io.files import read_npz, write_npz
+from trisplit.io.rundir import run_scene
+from trisplit.model.scene import Scene
+
+CRASH_AT = 12
+SCENE = {"seed": 4, "loading": {"sigma_max": 1.6},
+         "output": {"checkpoint_every": 1, "checkpoint_seconds": 0, "snapshot_every": 5}}
+
+
+class Crash(Exception):
+    pass
+
+
+class CrashAt:
+    """Observer raising after increment ``n`` (a crash between increments)."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def on_increment(self, state, row):
+        if row.increment == self.n:
+            raise Crash
+
+    def on_end(self, state, reason):
+        pass
+
+
+def crashed_run(where: Path, scene: dict = SCENE, at: int = CRASH_AT) -> Path:
+    """An unfinished run directory with a checkpoint after increment ``at``."""
+    try:
+        run_scene(Scene.from_dict(scene), where, (CrashAt(at),))
+    except Crash:
+        pass
+    return where
+
+
+def finished_run(where: Path, **output) -> Path:
+    """A finished small run (snapshots with geometry, grains.npz)."""
+    assert main(["run", "--out", str(where), "--quiet", "--set", "loading.sigma_max=1.4",
+                 "--set", "output.snapshot_every=10",
+                 *[a for k, v in output.items() for a in ("--set", f"output.{k}={v}")]]) == 0
+    return where
+
+
+def copy_run(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def checkpoint_parts(d: Path) -> tuple[dict, dict]:
+    z = read_npz(d / checkpoint.CHECKPOINT)
+    return z, json.loads(z["meta"].item())
+
+
+def write_checkpoint(d: Path, z: dict, meta: dict, redigest: bool = True) -> None:
+    """Write a (crafted) checkpoint; with ``redigest`` its digest is made to match."""
+    z = {k: v for k, v in z.items() if k != "meta"}
+    if redigest:
+        meta["digest"] = checkpoint_check.digest(z, meta)
+    write_npz(d / checkpoint.CHECKPOINT, {**z, "meta": np.array(json.dumps(meta))},
+              compress=False)
+
+
+def one_line_exit_2(capsys, argv: list[str]) -> str:
+    """Run the CLI in-process; assert exit 2 and exactly one clean line on stderr."""
+    code = main(argv)
+    out = capsys.readouterr()
+    assert code == 2, (code, out.err[-2000:])
+    assert out.err.count("\n") == 1 and out.err.startswith("trisplit: error: "), out.err
+    assert "Traceback" not in out.err and all(c.isprintable() for c in out.err[:-1])
+    return out.err
