@@ -249,3 +249,17 @@ def test_palmer_sanderson_resume_gives_the_same_summary(tmp_path, crash_at):
         run_scene(scene, cut, (_CrashAt(crash_at),))
     resume_run(cut)
     assert _outputs(cut) == _outputs(ref)
+
+
+@pytest.mark.parametrize("kill_after", [1, 6, 17])
+def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, kill_after):
+    # issue 16.2, its exact case: resumed ended with 56 grains, uninterrupted with 53
+    args = ["--seed", "2", "--set", "breakage.rule=palmer-sanderson", "--set", "breakage.p=0.1",
+            "--set", "loading.max_increments=40", "--set", "output.checkpoint_every=1",
+            "--set", "output.checkpoint_seconds=0", "--quiet"]
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", "--out", str(ref), *args]) == 0
+    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 0
+    assert _tree(cut) == _tree(ref)

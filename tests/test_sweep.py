@@ -274,3 +274,73 @@ def test_a_directory_of_another_sweep_is_refused(tmp_path, client):
                                      "renamed.toml"))
     with pytest.raises(SweepError, match="expected columns"):
         run_sweep(renamed, out, client=client)
+
+
+# -- issue 16.7: a bad row records its error; damaged tables and sweep files ---------
+
+def test_an_unexpected_error_in_a_row_is_its_error(monkeypatch):
+    from trisplit.model import run as run_module
+    from trisplit.studies import sweep as sweep_module
+
+    def boom(scene, observers=()):
+        raise OverflowError("(34, 'Numerical result out of range')")
+
+    monkeypatch.setattr(run_module, "simulate", boom)
+    row = sweep_module._run_task({"seed": 1}, {"run_id": "x", "seed": 1, "set": ""})
+    assert row["error"].startswith("unexpected OverflowError") and row["grains"] == ""
+    assert "_transient" not in row
+
+
+def test_a_memory_error_under_the_sweeps_share_is_transient(monkeypatch):
+    from trisplit.studies import sweep as sweep_module
+
+    monkeypatch.delenv("TRISPLIT_MAX_MEMORY_GB", raising=False)
+    row = sweep_module._run_task({"seed": 1, "specimen": {"nx": 200, "ny": 200}},
+                                 {"run_id": "x", "seed": 1, "set": "", "share_gb": 1e-4})
+    assert row["error"].startswith("CapacityError") and row["_transient"]
+    # a cap the scene sets itself is not transient: it would fail again
+    row = sweep_module._run_task({"seed": 1, "output": {"max_memory_gb": 1e-4},
+                                  "specimen": {"nx": 200, "ny": 200}},
+                                 {"run_id": "x", "seed": 1, "set": ""})
+    assert row["error"].startswith("CapacityError") and "_transient" not in row
+
+
+def test_workers_share_the_memory(monkeypatch):
+    from trisplit.studies import sweep as sweep_module
+
+    monkeypatch.delenv("TRISPLIT_MAX_MEMORY_GB", raising=False)
+    monkeypatch.setattr("trisplit.engine.memory.available_bytes", lambda: 8e9)
+    assert sweep_module._memory_share(4) == pytest.approx(2.0)
+    scene = sweep_module._shared_scene({"seed": 1}, 2.0)
+    assert scene["output"]["max_memory_gb"] == 2.0
+    own = {"seed": 1, "output": {"max_memory_gb": 0.5}}
+    assert sweep_module._shared_scene(own, 2.0) == own
+
+
+def test_a_truncated_last_row_is_run_again(tmp_path, client):
+    sw = load_sweep(_sweep_file(tmp_path, SMALL.replace("[1, 2, 3]", "[1, 2]")))
+    out = tmp_path / "out"
+    run_sweep(sw, out, client=client)
+    rows = read_table(out / "results.csv")
+    text = (out / "results.csv").read_text()
+    (out / "results.csv").write_text(text[: len(text) - 40])  # cut inside the last row
+    assert len(read_table(out / "results.csv")) == len(rows) - 1
+    again = run_sweep(sw, out, client=client)
+    assert (again.ran, again.skipped) == (1, 3)
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]  # noqa: E731
+    assert strip(read_table(out / "results.csv")) == strip(rows)
+
+
+@pytest.mark.parametrize(("name", "data", "words"), [
+    ("sweep.json", b"{broken", "expected the sweep.json of a sweep"),
+    ("sweep.json", b"[1, 2]", "different"),
+    ("results.csv", bytes(range(256)) * 8, "expected a results table"),
+])
+def test_a_damaged_sweep_directory_is_one_line(tmp_path, capsys, name, data, words):
+    path = _sweep_file(tmp_path, SMALL.replace("[1, 2, 3]", "[1]"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).write_bytes(data)
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "Traceback" not in err
