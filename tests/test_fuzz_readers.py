@@ -1,0 +1,381 @@
+"""Fuzz every reader of untrusted input (issue 16): scene TOML, --set, checkpoints,
+run directory files, sweep files and tables.
+
+The promise each test keeps: one line and exit 2 (or the library's
+:class:`~trisplit.errors.TrisplitError`), or a correct result; never a
+traceback, a signal, a hang, a file outside the output directory, or memory
+past the guard. Bounded: ``derandomize`` (the same examples every run) and
+few examples each, so the module adds about a minute; set
+``TRISPLIT_FUZZ_EXAMPLES`` to search harder.
+
+CLI cases run in-process through :func:`trisplit.cli.main.main`; a watchdog
+(:func:`faulthandler.dump_traceback_later`) ends the test process if one
+example hangs, and the crash-prone checkpoint cases also run in subprocesses
+(a segfault would be a signal there, not a dead test runner).
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from untrusted import checkpoint_parts, crashed_run, finished_run, write_checkpoint
+
+from trisplit.cli.main import main
+from trisplit.errors import TrisplitError
+from trisplit.io import checkpoint
+from trisplit.io.rundir import open_run
+from trisplit.model.scene import SECTIONS, Scene, load_scene, scene_keys
+from trisplit.studies.sweep import load_sweep, read_table
+
+N = int(os.environ.get("TRISPLIT_FUZZ_EXAMPLES", "0")) or None
+FUZZ = settings(max_examples=N or 25, deadline=None, derandomize=N is None,
+                suppress_health_check=list(HealthCheck), database=None)
+# a run the fuzzer starts is bounded in increments, grains and memory
+BOUNDED = ["--set", "loading.max_increments=2", "--set", "loading.max_grains=3000",
+           "--set", "output.max_memory_gb=0.2", "--set", "output.checkpoint_seconds=0",
+           "--set", "output.figures=false", "--quiet"]
+
+
+@pytest.fixture(autouse=True)
+def watchdog():
+    """A hung example ends the test process with a traceback instead of hanging CI."""
+    faulthandler.dump_traceback_later(300, exit=True)
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    root = tmp_path_factory.mktemp("fuzz")
+    return {"crashed": crashed_run(root / "crashed"), "finished": finished_run(root / "finished"),
+            "root": root}
+
+
+def _tree(root: Path) -> set[str]:
+    return {str(p.relative_to(root)) for p in root.rglob("*")}
+
+
+def _cli(argv, capsys, allowed=(0, 2)) -> tuple[int, str]:
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code in allowed, (argv, code, err[-3000:])
+    assert "Traceback" not in err
+    if code == 2:
+        assert err.count("\n") == 1 and err.startswith("trisplit: error: "), err
+        assert all(c.isprintable() for c in err[:-1]), err
+    return code, err
+
+
+class _Box:
+    """A fresh working directory per example, to see every file an example writes."""
+
+    n = 0
+
+    def __init__(self, root: Path):
+        _Box.n += 1
+        self.root = root / f"ex{_Box.n}"
+        self.work = self.root / "cwd"
+        self.work.mkdir(parents=True)
+        self.out = self.root / "out"
+
+    def outside(self) -> set[str]:
+        """Files the example wrote outside ``out`` (and outside its inputs)."""
+        return {p for p in _tree(self.root) if not p.startswith(("out", "in", "cwd"))} | \
+            {p for p in _tree(self.work)}
+
+
+# -- scene TOML and --set ----------------------------------------------------------
+
+_NUMBERS = st.one_of(st.integers(-2**70, 2**70), st.floats(allow_nan=True, allow_infinity=True),
+                     st.sampled_from([0, 1, -1, 1e-300, 1e300, 1e308, 2**63, 0.5, 3]))
+_VALUES = st.one_of(_NUMBERS, st.booleans(), st.text(max_size=12),
+                    st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=4),
+                                                                         st.integers(), max_size=2))
+_KEY_NAMES = st.one_of(
+    st.sampled_from([f"{sec}.{k.name}" for sec, ks in scene_keys().items() if sec
+                     for k in ks]),
+    st.text(max_size=10).map(lambda s: f"material.{s}"), st.just("seed"),
+    st.text(alphabet=st.characters(codec="utf-8"), max_size=10))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if v != v else ("inf" if v == float("inf") else
+                                     "-inf" if v == -float("inf") else repr(v))
+    return json.dumps(v) if not isinstance(v, dict) else \
+        "{" + ", ".join(f"{json.dumps(k)} = {x}" for k, x in v.items()) + "}"
+
+
+@FUZZ
+@given(st.dictionaries(_KEY_NAMES, _VALUES, max_size=6))
+def test_scene_dicts(data):
+    nested: dict = {}
+    for name, value in data.items():
+        sec, _, key = name.partition(".")
+        if key:
+            if not isinstance(nested.setdefault(sec, {}), dict):
+                continue
+            nested[sec][key] = value
+        else:
+            nested[sec] = value
+    try:
+        scene = Scene.from_dict(nested)
+    except TrisplitError:
+        return
+    assert Scene.from_dict(scene.to_dict()) == scene  # a valid scene round-trips
+
+
+@FUZZ
+@given(st.dictionaries(_KEY_NAMES, _VALUES, max_size=5), st.binary(max_size=30))
+def test_scene_files_on_the_cli(base, capsys, data, junk):
+    box = _Box(base["root"])
+    lines = [f"{json.dumps(k) if '.' not in k else k} = {_toml_value(v)}"
+             for k, v in data.items()]
+    src = box.root / "in.toml"
+    src.write_bytes("\n".join(lines).encode() + (junk if len(junk) % 3 == 0 else b""))
+    code, _ = _cli(["run", str(src), "--out", str(box.out), *BOUNDED], capsys)
+    assert not box.outside()
+    if code == 0:
+        assert (box.out / "summary.json").exists()
+    elif box.out.exists() and (box.out / "scene.toml").exists():
+        # refused after the directory was made: it says why
+        assert (box.out / "stopped.json").exists() or (box.out / "summary.json").exists()
+
+
+@FUZZ
+@given(st.text(max_size=40), st.lists(st.sampled_from(
+    ["material.m=none", "seed=-1", "loading.sigma_max=1e308", "output.max_memory_gb=inf",
+     "specimen.nx=1000000", "breakage.rule=sammis", "loading.scheme=quenched",
+     "material.d0=1e-200", "loading.dlnsigma=1e-17"]), max_size=2))
+def test_set_items(base, capsys, item, known):
+    box = _Box(base["root"])
+    try:
+        load_scene(None, [item, *known])
+    except TrisplitError:
+        pass
+    _cli(["run", "--out", str(box.out), "--set", item, *[a for k in known for a in ("--set", k)],
+          *BOUNDED], capsys)
+    assert not box.outside()
+
+
+# -- checkpoints ---------------------------------------------------------------------
+
+_ARRAY_MUTATIONS = st.sampled_from(["set", "negate", "shrink", "grow", "dtype", "nan", "huge"])
+
+
+def _mutate(a: np.ndarray, how: str, pos: int, value: int) -> np.ndarray:
+    a = np.array(a)
+    if a.size == 0 or how == "grow":
+        return np.concatenate([a.reshape(-1), np.zeros(3, a.dtype)]).astype(a.dtype)
+    flat = a.reshape(-1)
+    i = pos % flat.size
+    if how == "set":
+        flat[i] = np.array(value).astype(a.dtype) if a.dtype.kind != "U" else str(value)
+    elif how == "negate" and a.dtype.kind in "if":
+        flat[i] = -flat[i] - 1
+    elif how == "shrink":
+        return a[: max(a.shape[0] // 2, 0)] if a.ndim else a
+    elif how == "dtype" and a.dtype.kind in "iuf":
+        return a.astype(np.float32 if a.dtype.kind != "f" else np.int64)
+    elif how == "nan" and a.dtype.kind == "f":
+        flat[i] = np.nan
+    elif how == "huge" and a.dtype.kind in "iu":
+        flat[i] = np.iinfo(a.dtype).max
+    return a
+
+
+@FUZZ
+@given(st.data())
+def test_crafted_checkpoints(base, capsys, data):
+    box = _Box(base["root"])
+    d = box.out
+    shutil.copytree(base["crashed"], d)
+    z, meta = checkpoint_parts(d)
+    names = sorted(k for k in z if k != "meta")
+    for _ in range(data.draw(st.integers(1, 3))):
+        if data.draw(st.booleans()):
+            name = data.draw(st.sampled_from(names))
+            z[name] = _mutate(z[name], data.draw(_ARRAY_MUTATIONS), data.draw(st.integers(0, 10**6)),
+                              data.draw(st.integers(-2**40, 2**40)))
+        else:
+            key = data.draw(st.sampled_from(["next_increment", "elapsed", "snapshots", "rng",
+                                             "scene", "format", "run_id"]))
+            meta[key] = data.draw(st.one_of(_VALUES, st.just([{"label": "../x", "increment": 5,
+                                                                "sigma": 1.0,
+                                                                "geometry": True}])))
+    write_checkpoint(d, z, meta, redigest=data.draw(st.booleans()))
+    os.chdir(box.work)
+    try:
+        _cli(["run", "--resume", str(d), "--quiet"], capsys)
+    finally:
+        os.chdir(base["root"])
+    assert not box.outside()
+
+
+@settings(FUZZ, max_examples=N or 15)
+@given(st.lists(st.integers(0, 10**9), min_size=1, max_size=8))
+def test_bit_flipped_checkpoints(base, capsys, flips):
+    box = _Box(base["root"])
+    shutil.copytree(base["crashed"], box.out)
+    path = box.out / checkpoint.CHECKPOINT
+    raw = bytearray(path.read_bytes())
+    for f in flips:
+        raw[f % len(raw)] ^= 1 << (f % 8)
+    path.write_bytes(bytes(raw))
+    code, _ = _cli(["run", "--resume", str(box.out), "--quiet"], capsys)
+    if code == 0:  # a flip that changed nothing the run depends on (zip padding, names)
+        ref = json.loads((base["root"] / "ref-summary.json").read_text()) \
+            if (base["root"] / "ref-summary.json").exists() else None
+        got = json.loads((box.out / "summary.json").read_text())
+        if ref is not None:
+            assert got == ref
+
+
+@pytest.fixture(scope="module", autouse=True)
+def reference_summary(base):
+    """The summary an undamaged resume gives (what a harmless bit flip must give too)."""
+    d = base["root"] / "ref"
+    shutil.copytree(base["crashed"], d)
+    assert main(["run", "--resume", str(d), "--quiet"]) == 0
+    shutil.copy(d / "summary.json", base["root"] / "ref-summary.json")
+
+
+def test_crafted_checkpoints_in_subprocesses_give_no_signal_and_bounded_memory(base, tmp_path):
+    rng = np.random.default_rng(16)
+    for i in range(3):
+        d = tmp_path / f"r{i}"
+        shutil.copytree(base["crashed"], d)
+        z, meta = checkpoint_parts(d)
+        for name in rng.choice(sorted(k for k in z if k.startswith("g_")), 2):
+            z[name] = _mutate(z[name], str(rng.choice(["set", "huge", "negate"])),
+                              int(rng.integers(10**6)), int(rng.integers(-99, 99)))
+        write_checkpoint(d, z, meta)
+        proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "run", "--resume",
+                               str(d), "--quiet"], capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+        assert proc.returncode in (0, 2) and "Traceback" not in proc.stderr, proc.stderr
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+    assert peak < 2e9, f"a child reached {peak / 1e9:.2f} GB"
+
+
+# -- run directory files ---------------------------------------------------------------
+
+_RUN_FILES = ["summary.json", "series.csv", "levels.csv", "scene.toml", "snapshots/A.npz",
+              "snapshots/B.npz", "grains.npz", "timing.json"]
+
+
+@FUZZ
+@given(st.sampled_from(_RUN_FILES), st.sampled_from(["bytes", "truncate", "flip", "swap"]),
+       st.binary(max_size=200), st.integers(0, 10**9))
+def test_damaged_run_directories(base, capsys, name, how, junk, pos):
+    box = _Box(base["root"])
+    d = box.out
+    shutil.copytree(base["finished"], d)
+    path = d / name
+    raw = path.read_bytes()
+    if how == "bytes":
+        new = junk
+    elif how == "truncate":
+        new = raw[: pos % max(len(raw), 1)]
+    elif how == "flip":
+        b = bytearray(raw)
+        b[pos % len(b)] ^= 1 << (pos % 8)
+        new = bytes(b)
+    else:  # a file of the same name but other content type
+        new = (d / _RUN_FILES[pos % len(_RUN_FILES)]).read_bytes()
+    path.write_bytes(new)
+    try:
+        open_run(d)
+    except TrisplitError:
+        pass
+    for argv in (["export", str(d), "--format", "svg", "--at", "all", "--out",
+                  str(d / "export" / "x.svg"), "--quiet"], ["validate", str(d)]):
+        os.chdir(box.work)
+        try:
+            _cli(argv, capsys, allowed=(0, 1, 2) if argv[0] == "validate" else (0, 2))
+        finally:
+            os.chdir(base["root"])
+    assert not box.outside()
+
+
+def test_run_directory_files_that_are_not_files(base, capsys, tmp_path):
+    d = tmp_path / "run"
+    shutil.copytree(base["finished"], d)
+    (d / "summary.json").unlink()
+    os.mkfifo(d / "summary.json")  # reading it would block forever
+    _cli(["validate", str(d)], capsys, allowed=(2,))
+    (d / "summary.json").unlink()
+    (d / "summary.json").symlink_to("/dev/zero")
+    _cli(["export", str(d), "--format", "svg", "--out", str(tmp_path / "x.svg")], capsys,
+         allowed=(2,))
+
+
+# -- sweep files and tables --------------------------------------------------------------
+
+_SWEEP_KEYS = st.sampled_from(["scene", "seeds", "axes", "set", "description", "extra"])
+
+
+@FUZZ
+@given(st.dictionaries(_SWEEP_KEYS, st.one_of(
+    _VALUES, st.dictionaries(_KEY_NAMES, st.one_of(_VALUES, st.lists(_NUMBERS, max_size=3),
+                                                   st.fixed_dictionaries(
+                                                       {"start": _NUMBERS, "stop": _NUMBERS,
+                                                        "num": _NUMBERS})), max_size=3)),
+    max_size=5))
+def test_sweep_files(base, data):
+    box = _Box(base["root"])
+    path = box.root / "in.toml"
+    lines, tables = [], []
+    for k, v in data.items():
+        if isinstance(v, dict) and k in ("axes", "set"):
+            tables.append(f"[{k}]\n" + "\n".join(f"{json.dumps(a)} = {_toml_value(b)}"
+                                                 if not isinstance(b, dict) else
+                                                 f"{json.dumps(a)} = {_toml_value(b)}"
+                                                 for a, b in v.items()))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    text = "\n".join(lines + tables)
+    try:
+        tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, ValueError):
+        assume(False)
+    path.write_text(text)
+    try:
+        sweep = load_sweep(path)
+    except TrisplitError:
+        return
+    except RecursionError:  # pragma: no cover - a failure: it must be one line
+        raise
+    runs = sweep.runs()
+    assert len({r.run_id for r in runs}) == len(runs)
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=400), st.lists(st.lists(st.text(max_size=8), max_size=6),
+                                                    max_size=5)))
+def test_results_tables(base, rows):
+    box = _Box(base["root"])
+    path = box.root / "results.csv"
+    if isinstance(rows, bytes):
+        path.write_bytes(rows)
+    else:
+        path.write_text("\n".join(",".join(r) for r in rows))
+    try:
+        table = read_table(path)
+    except TrisplitError:
+        return
+    assert all(isinstance(r, dict) and None not in r.values() for r in table)
