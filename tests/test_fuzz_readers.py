@@ -30,14 +30,14 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from untrusted import checkpoint_parts, crashed_run, finished_run, write_checkpoint
 
 from trisplit.cli.main import main
 from trisplit.errors import TrisplitError
 from trisplit.io import checkpoint
 from trisplit.io.rundir import open_run
-from trisplit.model.scene import SECTIONS, Scene, load_scene, scene_keys
+from trisplit.model.scene import Scene, load_scene, scene_keys
 from trisplit.studies.sweep import load_sweep, read_table
+from untrusted import checkpoint_parts, crashed_run, finished_run, write_checkpoint
 
 N = int(os.environ.get("TRISPLIT_FUZZ_EXAMPLES", "0")) or None
 FUZZ = settings(max_examples=N or 25, deadline=None, derandomize=N is None,

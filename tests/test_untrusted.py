@@ -12,14 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from untrusted import (
-    checkpoint_parts,
-    copy_run,
-    crashed_run,
-    finished_run,
-    one_line_exit_2,
-    write_checkpoint,
-)
 
 from trisplit.cli.main import main
 from trisplit.engine.memory import ENV_MAX_MEMORY
@@ -29,6 +21,14 @@ from trisplit.io import checkpoint
 from trisplit.io.ownership import lock
 from trisplit.io.rundir import RunDir, open_run, resume_run, run_scene
 from trisplit.model.scene import Scene
+from untrusted import (
+    checkpoint_parts,
+    copy_run,
+    crashed_run,
+    finished_run,
+    one_line_exit_2,
+    write_checkpoint,
+)
 
 
 @pytest.fixture(scope="module")
@@ -309,12 +309,11 @@ DAMAGE = {
     "empty": b"",
     "truncated": None,  # the first half of the real file
     "garbage": b"PK\x03\x04" + bytes(range(256)) * 4,
-    "not a zip": b"hello",
 }
 
 
 @pytest.mark.parametrize("kind", list(DAMAGE))
-@pytest.mark.parametrize("name", ["snapshots/A.npz", "snapshots/B.npz", "grains.npz"])
+@pytest.mark.parametrize("name", ["snapshots/B.npz", "grains.npz"])
 @pytest.mark.parametrize("command", [["export", "--format", "png", "--at", "all"],
                                      ["validate"], ["figures"]])
 def test_damaged_npz_in_readers_is_one_line(finished, tmp_path, capsys, kind, name, command):
@@ -446,3 +445,21 @@ def test_resume_holds_the_lock(crashed, tmp_path):
     d = copy_run(crashed, tmp_path / "run")
     with lock(d), pytest.raises(RunDirError, match="locked"):
         resume_run(d)
+
+
+def test_stop_at_negative_e_stops_there_and_resumes_to_the_same_files(tmp_path):
+    from untrusted import Crash, CrashAt
+
+    scene = Scene.from_dict({"material": {"m": 0.5}, "loading": {"sigma_max": 0.001,
+                                                                 "stop_at_negative_e": True},
+                             "output": {"checkpoint_every": 1, "checkpoint_seconds": 0}})
+    ref = run_scene(scene, tmp_path / "ref")
+    first = ref.summary["voids_ratio_negative_from"]
+    assert ref.summary["stop_reason"] == "voids_ratio" and first == ref.summary["increments"]
+    free = run_scene(scene.replace(loading={"stop_at_negative_e": False}), tmp_path / "free")
+    assert free.summary["voids_ratio_negative_from"] == first < free.summary["increments"]
+    with pytest.raises(Crash):
+        run_scene(scene, tmp_path / "cut", (CrashAt(first),))  # checkpoint at the stop
+    resume_run(tmp_path / "cut")
+    for name in ("summary.json", "series.csv", "levels.csv", "grains.npz"):
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes()

@@ -8,6 +8,9 @@
 With no ``--scheduler`` (and no dask ``scheduler-address`` config or
 ``DASK_SCHEDULER_ADDRESS``) a local cluster of one worker process per core
 is started inside the process. dask is imported only when a sweep runs.
+
+``--scheduler`` is trusted: Dask unpickles what the scheduler and workers
+send (docs/guarantees.md), so connect only to a cluster you control.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ def add_parser(sub) -> None:
                    help="sweep directory (default ./trisplit-sweep-<sweep file name>)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler, e.g. tcp://host:8786 (default: dask config "
-                        "scheduler-address, else a local cluster)")
+                        "scheduler-address, else a local cluster); trusted: Dask unpickles "
+                        "what it sends, so connect only to a cluster you control")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--plot", default=None, metavar="DIR",

@@ -20,6 +20,11 @@ The run directory holds (DESIGN.md, product contract):
   error (depth or memory limit): the partial files are kept.
 * ``figures/``: Fig. 1, the Fig. 5/6 panels and the Fig. 7 array (PNG and
   SVG), if ``[output] figures``; ``export/``: what ``trisplit export`` writes.
+* ``.trisplit.lock``: held while a run writes (:mod:`trisplit.io.ownership`).
+
+One directory holds one run: a new run refuses a directory holding another
+unless asked to overwrite it, and the files carry the run id
+(:func:`trisplit.model.run.run_id`) that readers check.
 
 :func:`write_run` writes a :class:`~trisplit.model.run.Run`;
 :func:`open_run` reads one back with the same ``summary``, ``series``,

@@ -115,6 +115,8 @@ class LoadingKeys:
                                  meaning="optional stop: at this many grains")
     max_increments: int | None = key(None, lo=1, unit="increments",
                                      meaning="optional stop: after this many increments")
+    stop_at_negative_e: bool = key(False, meaning="optional stop: after the first increment "
+                                                  "whose voids ratio (eq. 24) is below 0")
     max_level: int | None = key(None, lo=1, hi=127,
                                 meaning="optional comminution limit: grains at this level no "
                                         "longer split (<= the lattice depth)")

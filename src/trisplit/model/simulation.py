@@ -17,6 +17,7 @@ of their own), so a simulation restored from a checkpoint
 Examples
 --------
 >>> from trisplit.model.scene import Scene
+from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 >>> sim = Simulation(Scene.from_dict({"loading": {"sigma_max": 1.0}}))
 >>> row = sim.step()
 >>> row.increment, sim.increment, sim.stopped
@@ -42,6 +43,7 @@ from trisplit.engine.rules import make_rule
 from trisplit.engine.specimen import Specimen
 from trisplit.model.run import Run
 from trisplit.model.scene import Scene
+from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 
 __all__ = ["Simulation"]
 
@@ -87,6 +89,8 @@ class Simulation:
         self.reason: str | None = None
         self.elapsed = 0.0
         self._scheme = None
+        # [loading] stop_at_negative_e (trisplit.model.voids_stop): an internal observer
+        self._e_stop = VoidsRatioStop(scene) if lo.stop_at_negative_e else None
 
     @property
     def stopped(self) -> bool:
@@ -105,6 +109,8 @@ class Simulation:
                                f"at increment {self.increment}")
         self.state, self.rng = state, rng
         self.increment, self.elapsed = int(next_increment), float(elapsed)
+        if self._e_stop is not None:
+            self._e_stop.replay(self.recorder)
 
     def step(self) -> Increment | None:
         """Run one stress increment; its row, or ``None`` if the run has stopped.
@@ -127,6 +133,8 @@ class Simulation:
             # the quenched scheme draws the strengths of a fresh state here
             self._scheme = make_scheme(self.state, self.rule, lo, self.rng)
             reason = stopped_before(self.state, lo, self.increment)
+            if reason is None and self._e_stop is not None and self._e_stop.hit:
+                reason = STOP_REASON  # a restored run that had reached it
             if reason is not None:
                 self._end(reason)
                 return None
@@ -135,6 +143,9 @@ class Simulation:
         if row is not None:
             for obs in (self.recorder, *self.observers):
                 obs.on_increment(self.state, row)
+            if self._e_stop is not None:
+                self._e_stop.on_increment(self.state, row)
+                reason = reason or (STOP_REASON if self._e_stop.hit else None)
         self.increment += 1
         if reason is not None:
             self._end(reason)
