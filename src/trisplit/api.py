@@ -46,7 +46,7 @@ def export(run: Run | str | Path, out: str | Path | None = None, format: str | N
 
     Parameters
     ----------
-    run : Run or path
+    run : trisplit.model.run.Run or path
         A run with a directory, or a run directory.
     out : path, optional
         Output file; its extension picks the format unless ``format`` is given

@@ -79,6 +79,16 @@ def write_stopped_before(scene: Scene, d: RunDir, exc: Exception) -> None:
                      "increments_done": 0, "run_id": run_id(scene.to_dict())})
 
 
+def _same_scene(saved: dict | None, scene: Scene) -> bool:
+    """Whether a checkpoint's scene is ``scene`` (keys added since it was written at their defaults)."""
+    if saved is None:
+        return True
+    try:
+        return Scene.from_dict(saved, scene.name).to_dict() == scene.to_dict()
+    except TrisplitError:
+        return False
+
+
 def run_scene(scene: Scene, out: str | Path, observers: tuple = (),
               overwrite: bool = False) -> Run:
     """Simulate ``scene`` and write its run directory ``out``.
@@ -143,8 +153,7 @@ def _resume(d: RunDir, scene: Scene, observers: tuple) -> Run:
     sim = Simulation(scene, observers)
     if d.checkpoint.exists():
         cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget)
-        if (cp.scene is not None and cp.scene != scene.to_dict()) or \
-                cp.run_id not in (None, run_id(scene.to_dict())):
+        if not _same_scene(cp.scene, scene) or cp.run_id not in (None, d.run_id()):
             raise RunDirError(f"resume {str(d.path)!r}: expected checkpoint.npz of the scene in "
                               f"scene.toml, got one of a different scene")
         sim.restore(cp.state, cp.rng, cp.next_increment, cp.elapsed)
