@@ -33,7 +33,8 @@ VALID = {
                  "d0": [0.5, 2.0], "gamma": [0, 50.0], "M": [0, 1.0], "K0": [0, 0.6], "e0": [0, 0.7]},
     "loading": {"start_survival": [0.5, 0.98], "dlnsigma": [0.01, 0.05], "stop_fraction": [0, 0.02, 0.5],
                 "sigma_max": [0.3, 0.8, 1.2], "max_grains": [1, 60, 500], "max_increments": [1, 30],
-                "max_level": [1, 4, 12], "min_size": [0.2, 1.0], "scheme": ["paper", "quenched"]},
+                "max_level": [1, 4, 12], "min_size": [0.2, 1.0], "scheme": ["paper", "quenched"],
+                "stop_at_negative_e": [False, True]},
     "output": {"snapshot_every": [1, 35], "geometry": [True, False], "state": [True, False],
                "checkpoint_every": [0, 3], "checkpoint_seconds": [0, 0.001, 60.0],
                "max_memory_gb": [0.05, 0.2], "figures": [False]},  # figures: tests/test_figures.py

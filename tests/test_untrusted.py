@@ -463,3 +463,9 @@ def test_stop_at_negative_e_stops_there_and_resumes_to_the_same_files(tmp_path):
     resume_run(tmp_path / "cut")
     for name in ("summary.json", "series.csv", "levels.csv", "grains.npz"):
         assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes()
+
+
+@pytest.mark.parametrize("label", ["../../summary", "/etc/passwd", "A/../B", "a", ""])
+def test_a_snapshot_label_is_never_a_path(finished, tmp_path, label):
+    with pytest.raises(RunDirError, match="expected a label"):
+        RunDir(finished).read_snapshot(label)

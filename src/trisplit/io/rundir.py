@@ -129,7 +129,11 @@ class RunDir:
     export = property(lambda self: self.path / self.EXPORT)
 
     def snapshot(self, label: str) -> Path:
-        """``snapshots/<label>.npz``."""
+        """``snapshots/<label>.npz``; a label is ``A .. Z, AA, ...`` (never a path)."""
+        if not (isinstance(label, str) and 0 < len(label) <= 8 and label.isascii()
+                and label.isalpha() and label.isupper()):
+            raise RunDirError(f"snapshot {str(label)[:40]!r}: expected a label A, B, ..., "
+                              f"Z, AA, ... (letters only)")
         return self.path / self.SNAPSHOTS / f"{label}.npz"
 
     def snapshot_labels(self) -> list[str]:
