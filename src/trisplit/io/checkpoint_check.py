@@ -185,10 +185,14 @@ def _rows(z: dict, meta: dict, n_levels: int, leaves: np.ndarray, counts: np.nda
     _need(all(r.shape == (m,) for r in rows.values()), "r_*: expected rows of equal length")
     for k in ("level_splits", "level_counts"):
         a = _array(z, f"r_{k}", np.int64, 2)
-        _need(a.shape == (m, n_levels) and (a >= 0).all(),
+        _need((a.shape == (m, n_levels) or (m == 0 and a.shape == (0, 0))) and (a >= 0).all(),
               f"r_{k}: expected ({m}, {n_levels}) counts >= 0")
     inc, sig = rows["increment"], rows["sigma"]
     nxt = meta["next_increment"]
+    if m == 0:  # saved before the first increment (the library allows it)
+        _need(nxt == 1 and leaves.size == counts.sum() == counts[0] and not meta["snapshots"],
+              "r_increment: expected rows, or a state before its first increment")
+        return
     _need(m >= 1 and inc[0] >= 1 and (np.diff(inc) > 0).all() and int(inc[-1]) == nxt - 1,
           f"r_increment: expected increasing increments ending at next_increment - 1 = "
           f"{nxt - 1}")

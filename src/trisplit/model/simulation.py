@@ -17,7 +17,6 @@ of their own), so a simulation restored from a checkpoint
 Examples
 --------
 >>> from trisplit.model.scene import Scene
-from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 >>> sim = Simulation(Scene.from_dict({"loading": {"sigma_max": 1.0}}))
 >>> row = sim.step()
 >>> row.increment, sim.increment, sim.stopped
