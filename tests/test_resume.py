@@ -199,7 +199,8 @@ def test_memory_guard_stops_cleanly_and_keeps_files(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "memory: expected the grain state to fit in 0.0005 GB" in err
+    # the state or the records (issue 16.3: both count) reach the cap first
+    assert "memory: expected the " in err and "to fit in 0.0005 GB" in err
     assert "[output] max_memory_gb" in err
     assert not (out / "summary.json").exists()
     stopped = json.loads((out / "stopped.json").read_text())
@@ -217,7 +218,7 @@ def test_memory_budget_from_the_environment(monkeypatch):
     with pytest.raises(CapacityError, match=ENV_MAX_MEMORY):
         Grains(Specimen(5, 5))
     monkeypatch.setenv(ENV_MAX_MEMORY, "lots")
-    with pytest.raises(CapacityError, match="expected a number of GB > 0, got 'lots'"):
+    with pytest.raises(CapacityError, match="expected a number of GB > 0 and <= 1e.09, got 'lots'"):
         Budget()
     monkeypatch.delenv(ENV_MAX_MEMORY)
     assert Budget().limit()[0] > 0  # MemAvailable
@@ -248,3 +249,17 @@ def test_palmer_sanderson_resume_gives_the_same_summary(tmp_path, crash_at):
         run_scene(scene, cut, (_CrashAt(crash_at),))
     resume_run(cut)
     assert _outputs(cut) == _outputs(ref)
+
+
+@pytest.mark.parametrize("kill_after", [1, 6, 17])
+def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, kill_after):
+    # issue 16.2, its exact case: resumed ended with 56 grains, uninterrupted with 53
+    args = ["--seed", "2", "--set", "breakage.rule=palmer-sanderson", "--set", "breakage.p=0.1",
+            "--set", "loading.max_increments=40", "--set", "output.checkpoint_every=1",
+            "--set", "output.checkpoint_seconds=0", "--quiet"]
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", "--out", str(ref), *args]) == 0
+    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 0
+    assert _tree(cut) == _tree(ref)

@@ -42,6 +42,7 @@ from trisplit.engine.rules import make_rule
 from trisplit.engine.specimen import Specimen
 from trisplit.model.run import Run
 from trisplit.model.scene import Scene
+from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 
 __all__ = ["Simulation"]
 
@@ -79,13 +80,16 @@ class Simulation:
                             budget=Budget(scene.output.max_memory_gb))
         self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
         self.rng = np.random.default_rng(scene.seed)
-        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
+        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
+                                 self.state.budget)
         self.sigma_start = float(self.rule.start_stress(lo.start_survival))
         self.observers = list(observers)
         self.increment = 1
         self.reason: str | None = None
         self.elapsed = 0.0
         self._scheme = None
+        # [loading] stop_at_negative_e (trisplit.model.voids_stop): an internal observer
+        self._e_stop = VoidsRatioStop(scene) if lo.stop_at_negative_e else None
 
     @property
     def stopped(self) -> bool:
@@ -104,6 +108,8 @@ class Simulation:
                                f"at increment {self.increment}")
         self.state, self.rng = state, rng
         self.increment, self.elapsed = int(next_increment), float(elapsed)
+        if self._e_stop is not None:
+            self._e_stop.replay(self.recorder)
 
     def step(self) -> Increment | None:
         """Run one stress increment; its row, or ``None`` if the run has stopped.
@@ -126,6 +132,8 @@ class Simulation:
             # the quenched scheme draws the strengths of a fresh state here
             self._scheme = make_scheme(self.state, self.rule, lo, self.rng)
             reason = stopped_before(self.state, lo, self.increment)
+            if reason is None and self._e_stop is not None and self._e_stop.hit:
+                reason = STOP_REASON  # a restored run that had reached it
             if reason is not None:
                 self._end(reason)
                 return None
@@ -134,6 +142,9 @@ class Simulation:
         if row is not None:
             for obs in (self.recorder, *self.observers):
                 obs.on_increment(self.state, row)
+            if self._e_stop is not None:
+                self._e_stop.on_increment(self.state, row)
+                reason = reason or (STOP_REASON if self._e_stop.hit else None)
         self.increment += 1
         if reason is not None:
             self._end(reason)
