@@ -244,12 +244,38 @@ def test_a_bad_cap_in_the_environment_is_one_line_before_out(tmp_path, capsys, m
 
 # -- 16.4: one run per directory ------------------------------------------------------
 
-def test_a_directory_holding_another_run_is_refused(finished, tmp_path, capsys):
+def test_the_library_refuses_a_directory_holding_another_run(finished, tmp_path):
+    from trisplit.io.runner import run_scene
+    from trisplit.model.scene import load_scene
+
     d = copy_run(finished, tmp_path / "run")
     before = {p: p.read_bytes() for p in d.rglob("*") if p.is_file()}
-    err = one_line_exit_2(capsys, ["run", "--out", str(d), "--set", "loading.sigma_max=1.2"])
-    assert "--overwrite" in err and "holding another run" in err
+    with pytest.raises(RunDirError, match="holding another run.*overwrite=True"):
+        run_scene(load_scene(set={"loading.sigma_max": 1.2}), d)
     assert {p: p.read_bytes() for p in d.rglob("*") if p.is_file()} == before
+
+
+def test_the_cli_replaces_a_finished_run_as_0_1_did_and_says_so(finished, tmp_path, capsys):
+    d = copy_run(finished, tmp_path / "run")
+    (d / "export").mkdir()
+    (d / "export" / "old.png").write_bytes(b"x")
+    assert main(["run", "--out", str(d), "--set", "loading.sigma_max=1.2"]) == 0
+    assert "replacing the run in" in capsys.readouterr().err
+    assert not (d / "export").exists()
+    assert open_run(d).summary["sigma"] <= 1.2
+
+
+def test_the_cli_keeps_an_unfinished_run_unless_overwrite(finished, tmp_path, capsys):
+    d = copy_run(finished, tmp_path / "run")
+    (d / "summary.json").unlink()
+    (d / "checkpoint.npz").write_bytes(b"a resumable run's checkpoint")
+    before = {p: p.read_bytes() for p in d.rglob("*") if p.is_file()}
+    err = one_line_exit_2(capsys, ["run", "--out", str(d), "--set", "loading.sigma_max=1.2"])
+    assert "--overwrite" in err and "unfinished run that --resume can continue" in err
+    assert {p: p.read_bytes() for p in d.rglob("*") if p.is_file()} == before
+    assert main(["run", "--out", str(d), "--overwrite", "--quiet", "--set",
+                 "loading.sigma_max=1.2"]) == 0
+    assert not (d / "checkpoint.npz").exists() and (d / "summary.json").is_file()
 
 
 def test_overwrite_removes_what_the_old_run_wrote(finished, tmp_path):

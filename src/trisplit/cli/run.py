@@ -81,13 +81,39 @@ def _cmd_run(args) -> int:
     except OSError as exc:
         raise TrisplitError(f"--out {str(out)!r}: expected a writable directory, "
                             f"got {exc.strerror}") from None
+    overwrite = _may_replace(out, args.overwrite, args.quiet)
     show = not args.quiet and sys.stderr.isatty()
     try:
-        result = run_scene(scene, out, (Progress(n_increments(scene), show),), args.overwrite)
+        result = run_scene(scene, out, (Progress(n_increments(scene), show),), overwrite)
     except RunDirError as exc:
         raise RunDirError(str(exc).replace("overwrite=True", "--overwrite")
                           .replace("out '", "--out '", 1)) from None
     return _report(result, out, args.quiet)
+
+
+def _may_replace(out: Path, overwrite: bool, quiet: bool) -> bool:
+    """Whether ``trisplit run`` may replace the run already in ``out``.
+
+    As in 0.1, running again into a directory replaces the run there (its
+    files are removed first, so none of them can pass for the new run's;
+    a note says so). Only an unfinished run, one ``--resume`` could still
+    continue (a checkpoint and no summary), is kept unless ``--overwrite``.
+    """
+    from trisplit.io.ownership import run_files
+    from trisplit.io.rundir import RunDir
+
+    held = run_files(out)
+    if not held or overwrite:
+        return overwrite
+    d = RunDir(out)
+    if d.checkpoint.is_file() and not d.summary.is_file():
+        raise RunDirError(f"--out {str(out)!r}: expected a new or finished run directory, got an "
+                          f"unfinished run that --resume can continue (checkpoint.npz); "
+                          f"--overwrite replaces it")
+    if not quiet:
+        print(f"trisplit: replacing the run in {str(out)!r} (its files are removed first)",
+              file=sys.stderr)
+    return True
 
 
 def _report(result, out: Path, quiet: bool) -> int:
@@ -119,7 +145,7 @@ def add_parser(sub) -> None:
     p.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the unfinished run in DIR from its last checkpoint")
     p.add_argument("--overwrite", action="store_true",
-                   help="replace the run already in --out (its files are removed first); "
-                        "without it a directory holding another run is refused")
+                   help="replace even an unfinished run in --out (one --resume could continue); "
+                        "a finished run there is always replaced, its files removed first")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary line")
     p.set_defaults(func=_cmd_run)
