@@ -1,0 +1,174 @@
+"""The state of a 3D run: every tetrahedron ever made, as numpy columns, plus contact lists.
+
+Nodes of the split tree are ``0 .. n_nodes-1``; the initial grains are
+nodes ``0 .. 6 nx ny nz - 1`` (:mod:`trisplit.engine3d.specimen3`) and the two
+children of a split are appended together. ``leaves[:n_leaves]`` lists the
+live grains in draw order (a split puts its first child in the parent's
+slot and appends the second), as in the 2D :class:`~trisplit.engine.grains.Grains`,
+whose interface the loop and the selection kernels use (``leaves``,
+``level``, ``cnt``, ``level_counts``, ``extra``, ``add_column``).
+
+Columns (bytes per node): ``V`` 4 x 3 int64 vertices (96), ``level`` int8,
+``child, parent, birth`` int32, ``cnt`` 3 x int32, ``head`` int64: 129
+bytes per node; the contact pool holds two entries (``nxt, oth, free``, 24
+bytes each) per contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trisplit.engine.memory import Budget
+from trisplit.engine3d.contacts3 import build_contacts
+from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.errors import CapacityError
+
+__all__ = ["Grains3", "BYTES_PER_NODE3"]
+
+_NODE = {"level": np.int8, "child": np.int32, "parent": np.int32, "birth": np.int32,
+         "head": np.int64}
+BYTES_PER_NODE3 = 96 + 12 + sum(np.dtype(t).itemsize for t in _NODE.values())
+_BYTES_PER_ENTRY = 24
+_MAX_NODES = np.iinfo(np.int32).max - 2
+
+
+class Grains3:
+    """Columns of the 3D split tree, the live-grain list and the contact lists.
+
+    Examples
+    --------
+    >>> g = Grains3(Specimen3(2, 2, 2))
+    >>> g.n_leaves, sorted(set(g.coordination().tolist()))
+    (48, [4])
+    """
+
+    dim = 3
+
+    def __init__(self, specimen: Specimen3, capacity: int | None = None,
+                 budget: Budget | None = None):
+        self.specimen = specimen
+        self.S = specimen.S
+        self.budget = budget if budget is not None else Budget()
+        self.extra: dict[str, np.ndarray] = {}
+        self.increment, self.round = 1, 0
+        n0 = specimen.n_grains
+        cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))
+        self._check(2 * cap, 8 * cap)
+        self._alloc(2 * cap)
+        self.leaves = np.empty(cap, np.int32)
+        self.V[:n0] = specimen.roots()
+        self.level[:n0] = 0
+        self.child[:n0] = -1
+        self.parent[:n0] = -1
+        self.birth[:n0] = 0
+        self.head[:n0] = -1
+        self.leaves[:n0] = np.arange(n0, dtype=np.int32)
+        self.n_nodes = self.n_leaves = n0
+        self._alloc_pool(max(64, 16 * cap))
+        build_contacts(self)
+        self.level_counts = np.zeros(specimen.max_level + 2, np.int64)
+        self.level_counts[0] = n0
+        self.level_splits = np.zeros_like(self.level_counts)
+
+    # -- storage ---------------------------------------------------------
+    def _alloc(self, n: int) -> None:
+        self.V = np.empty((n, 4, 3), np.int64)
+        self.cnt = np.zeros((n, 3), np.int32)
+        for name, dtype in _NODE.items():
+            setattr(self, name, np.empty(n, dtype))
+
+    def _alloc_pool(self, n: int) -> None:
+        self.nxt = np.empty(n, np.int64)
+        self.oth = np.empty(n, np.int64)
+        self.free = np.empty(n, np.int64)
+        self.ptr = np.zeros(2, np.int64)  # next unused entry, entries on the free stack
+
+    @property
+    def node_capacity(self) -> int:
+        """Nodes the columns hold before they must grow."""
+        return self.V.shape[0]
+
+    def _check(self, nodes: int, entries: int) -> None:
+        need = nodes * (BYTES_PER_NODE3 + sum(a.dtype.itemsize for a in self.extra.values())) \
+            + entries * _BYTES_PER_ENTRY + nodes * 2
+        if not self.budget.fits(need):
+            limit, why = self.budget.limit()
+            raise CapacityError(
+                f"memory: expected the 3D grain state to fit in {limit / 1e9:.3g} GB ({why}), "
+                f"got a projected {need / 1e9:.3g} GB for {nodes} tree nodes; stop earlier "
+                f"([loading] max_grains or sigma_max) or allow more ([output] max_memory_gb)")
+
+    def reserve(self, n_splits: int, n_entries: int) -> None:
+        """Room for ``n_splits`` more splits taking up to ``n_entries`` new list entries."""
+        need_nodes = self.n_nodes + 2 * n_splits
+        if need_nodes > _MAX_NODES:
+            raise CapacityError(f"a run can hold at most {_MAX_NODES // 2} grains (int32 "
+                                f"node ids); this round would make {self.n_leaves + n_splits}")
+        need_entries = int(self.ptr[0]) + n_entries  # ignoring the free stack: an upper bound
+        if need_nodes > self.node_capacity:
+            new = max(need_nodes, int(self.node_capacity * 1.5))
+            self._check(new, max(need_entries, self.nxt.shape[0]))
+            n = self.n_nodes
+            for name in ("V", "cnt", *_NODE):
+                old = getattr(self, name)
+                grown = np.empty((new, *old.shape[1:]), old.dtype)
+                grown[:n] = old[:n]
+                setattr(self, name, grown)
+            for name, old in self.extra.items():
+                grown = np.empty(new, old.dtype)
+                grown[:n] = old[:n]
+                self.extra[name] = grown
+        if self.n_leaves + n_splits > self.leaves.shape[0]:
+            grown = np.empty(max(self.n_leaves + n_splits, int(self.leaves.shape[0] * 1.5)),
+                             np.int32)
+            grown[: self.n_leaves] = self.leaves[: self.n_leaves]
+            self.leaves = grown
+        if need_entries > self.nxt.shape[0]:
+            new = max(need_entries, int(self.nxt.shape[0] * 1.5))
+            self._check(self.node_capacity, new)
+            used = int(self.ptr[0])
+            for name in ("nxt", "oth", "free"):
+                old = getattr(self, name)
+                grown = np.empty(new, old.dtype)
+                grown[:used] = old[:used]
+                setattr(self, name, grown)
+
+    def add_column(self, name: str, dtype) -> np.ndarray:
+        """A per-node column only some schemes need (quenched strengths)."""
+        self.extra[name] = np.empty(self.node_capacity, dtype=dtype)
+        return self.extra[name]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the state's arrays (capacity included)."""
+        names = ("V", "cnt", *_NODE, "leaves", "nxt", "oth", "free")
+        return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
+
+    # -- views of the live grains ---------------------------------------
+    def leaf_ids(self) -> np.ndarray:
+        """Node ids of the live grains, in draw order."""
+        return self.leaves[: self.n_leaves]
+
+    def levels(self) -> np.ndarray:
+        """Level ``k`` of each live grain."""
+        return self.level[self.leaf_ids()]
+
+    def coordination(self) -> np.ndarray:
+        """``C`` of each live grain: grain neighbours plus walls."""
+        return self.cnt[self.leaf_ids()].sum(axis=1)
+
+    def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """Exact lattice vertices of grains ``ids`` (default: live), ``(n, 4, 3)`` int64."""
+        ids = self.leaf_ids() if ids is None else np.asarray(ids)
+        return self.V[ids]
+
+    def vertices_float(self, d0: float = 1.0, ids: np.ndarray | None = None) -> np.ndarray:
+        """Vertices in length units (``d0`` per cube side)."""
+        return self.vertices(ids).astype(np.float64) * (d0 / float(1 << self.S))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The live grains' columns (what ``grains.npz`` and snapshots keep in 3D)."""
+        ids = self.leaf_ids()
+        return {"node": ids.copy(), "vertices": self.V[ids], "level": self.level[ids],
+                "coordination": self.coordination().astype(np.int32),
+                "parent": self.parent[ids], "birth": self.birth[ids]}

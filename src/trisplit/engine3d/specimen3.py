@@ -1,0 +1,88 @@
+"""The initial 3D array: ``nx x ny x nz`` cubes of side ``d0``, six Kuhn tetrahedra each.
+
+Cube ``(i, j, l)`` spans ``[i, i+1] x [j, j+1] x [l, l+1]`` in units of
+``d0`` (``2**S`` lattice units, :mod:`trisplit.engine3d.lattice3`); its six
+tetrahedra are grains ``6 c .. 6 c + 5`` with ``c = (l ny + j) nx + i``,
+all cut around the main diagonal ``(0,0,0) -> (1,1,1)`` of the cube, so the
+tetrahedra form a conforming mesh: every interior face is shared whole by
+two grains and every grain starts with ``C = 4``.
+
+The boundary is six walls, contact bodies ``-1 .. -6`` (``x = 0``,
+``x = nx``, ``y = 0``, ``y = ny``, ``z = 0``, ``z = nz``). A periodic
+specimen is not available in 3D (the scene says so).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trisplit.engine3d.lattice3 import kuhn_cube, max_level3, scale_exponent3
+from trisplit.errors import SceneError
+
+__all__ = ["Specimen3", "WALLS3"]
+
+WALLS3 = {-1: "x=0", -2: "x=max", -3: "y=0", -4: "y=max", -5: "z=0", -6: "z=max"}
+
+
+@dataclass(frozen=True)
+class Specimen3:
+    """Geometry of the initial 3D array; coordinates are lattice integers.
+
+    Examples
+    --------
+    >>> s = Specimen3(2, 1, 1)
+    >>> s.n_grains, s.S, s.max_level, s.box.tolist()
+    (12, 28, 84, [536870912, 268435456, 268435456])
+    """
+
+    nx: int = 3
+    ny: int = 3
+    nz: int = 3
+    boundary: str = "walls"
+
+    def __post_init__(self):
+        for name in ("nx", "ny", "nz"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or v < 1:
+                raise SceneError(f"specimen.{name}: expected an integer >= 1, got {v!r}")
+        if self.boundary != "walls":
+            raise SceneError(f"specimen.boundary: expected 'walls' when dim = 3 (periodic "
+                             f"3D specimens are not implemented), got {self.boundary!r}")
+
+    @property
+    def S(self) -> int:
+        """Lattice units per cube side: ``2**S``."""
+        return scale_exponent3(self.nx, self.ny, self.nz)
+
+    @property
+    def max_level(self) -> int:
+        """Deepest level the lattice holds (:func:`~trisplit.engine3d.lattice3.max_level3`)."""
+        return max_level3(self.S)
+
+    @property
+    def n_grains(self) -> int:
+        """Tetrahedra of the initial array, ``6 nx ny nz``."""
+        return 6 * self.nx * self.ny * self.nz
+
+    @property
+    def n_cubes(self) -> int:
+        """Cubes of the initial array; the solid volume is ``n_cubes d0**3``."""
+        return self.nx * self.ny * self.nz
+
+    @property
+    def box(self) -> np.ndarray:
+        """Upper corner of the specimen in lattice units (the lower one is the origin)."""
+        return np.array([self.nx, self.ny, self.nz], np.int64) << self.S
+
+    def roots(self) -> np.ndarray:
+        """Vertices of the initial grains, ``(6 nx ny nz, 4, 3)`` int64."""
+        side = 1 << self.S
+        out = np.empty((self.n_grains, 4, 3), np.int64)
+        for l in range(self.nz):
+            for j in range(self.ny):
+                for i in range(self.nx):
+                    c = (l * self.ny + j) * self.nx + i
+                    out[6 * c: 6 * c + 6] = kuhn_cube((i * side, j * side, l * side), side)
+        return out
