@@ -261,6 +261,10 @@ class RunDir:
 
     def write_results(self, run: Run) -> None:
         """Every file of ``run`` but ``scene.toml`` and ``summary.json``."""
+        if getattr(run, "dim", 2) == 3:  # tetrahedra: trisplit.io.rundir3
+            from trisplit.io.rundir3 import write_results3
+
+            return write_results3(self, run)
         s = run.series
         write_csv(self.series, SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
         snaps = run.snapshots

@@ -74,6 +74,10 @@ class SpecimenKeys:
     boundary: str = key("walls", choices=BOUNDARIES,
                         meaning="four walls, or periodic (the array tiles the plane; "
                                 "needs nx, ny >= 3)")
+    dim: int = key(2, lo=2, hi=3, meaning="2: triangles (the paper); 3: cubes of six Kuhn "
+                                          "tetrahedra (trisplit.engine3d, docs/3d.md)")
+    nz: int = key(1, lo=1, unit="cubes", meaning="cubes along z when dim = 3 (nx, ny count "
+                                                  "cubes too)")
 
 
 @dataclass(frozen=True)
@@ -212,6 +216,8 @@ CROSS_CHECKS = (
     "`mu = 2/9 M (1 + 2 K0) < 1` (the work equation, eq. 20).",
     "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
     "recorded in the run's scene.toml.",
+    "`specimen.dim = 3` needs `boundary = \"walls\"`, `pattern = \"alike\"`, rule `paper` or "
+    "`weibull`, and `loading.max_level` at most the 3D lattice depth (75 for 10 x 10 x 10).",
 )
 
 
@@ -221,6 +227,10 @@ def check_scene(scene: Scene) -> None:
     A failure raises a :class:`SceneError` naming the keys.
     """
     sp, lo = scene.specimen, scene.loading
+    if sp.dim == 3:
+        from trisplit.engine3d.scene3 import check_scene3
+
+        return check_scene3(scene)
     check_periodic(sp.nx, sp.ny, sp.boundary)
     rule = scene.breakage.rule
     if rule in _rules.SELECTING_RULES and lo.scheme != "paper":
@@ -294,6 +304,8 @@ class Scene:
         for table in SECTIONS:
             values = dataclasses.asdict(getattr(self, table))
             out[table] = {k: v for k, v in values.items() if v is not None}
+        if self.specimen.dim == 2:  # 2D scenes' dicts (and summary.json) as before dim existed
+            del out["specimen"]["dim"], out["specimen"]["nz"]
         return out
 
     def replace(self, **sections) -> Scene:

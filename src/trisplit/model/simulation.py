@@ -74,12 +74,18 @@ class Simulation:
     def __init__(self, scene: Scene, observers=()):
         sp, lo = scene.specimen, scene.loading
         self.scene = scene
-        specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-        self.state = Grains(specimen, capacity=lo.max_grains,
-                            budget=Budget(scene.output.max_memory_gb))
-        self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
+        self._run_increment, self._run_class = run_increment, Run
+        if sp.dim == 3:  # tetrahedra: trisplit.engine3d (docs/3d.md)
+            from trisplit.model.simulation3 import setup3
+
+            setup3(self, scene)
+        else:
+            specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
+            self.state = Grains(specimen, capacity=lo.max_grains,
+                                budget=Budget(scene.output.max_memory_gb))
+            self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
+            self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
         self.rng = np.random.default_rng(scene.seed)
-        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry)
         self.sigma_start = float(self.rule.start_stress(lo.start_survival))
         self.observers = list(observers)
         self.increment = 1
@@ -129,8 +135,8 @@ class Simulation:
             if reason is not None:
                 self._end(reason)
                 return None
-        row, reason = run_increment(self.state, self._scheme, lo, self.increment,
-                                    self.sigma_start)
+        row, reason = self._run_increment(self.state, self._scheme, lo, self.increment,
+                                          self.sigma_start)
         if row is not None:
             for obs in (self.recorder, *self.observers):
                 obs.on_increment(self.state, row)
@@ -152,5 +158,5 @@ class Simulation:
 
     def result(self, reason: str | None = None) -> Run:
         """The run as it stands (``reason`` overrides :attr:`reason`, e.g. ``"error"``)."""
-        return Run(self.scene, self.state, self.recorder, reason or self.reason or "running",
-                   self.sigma_start, self.elapsed)
+        return self._run_class(self.scene, self.state, self.recorder,
+                               reason or self.reason or "running", self.sigma_start, self.elapsed)

@@ -1,0 +1,41 @@
+"""The scene checks that hold when ``[specimen] dim = 3`` (called by ``check_scene``)."""
+
+from __future__ import annotations
+
+from trisplit.engine3d.lattice3 import max_level3, scale_exponent3
+from trisplit.errors import SceneError
+
+__all__ = ["check_scene3"]
+
+
+def check_scene3(scene) -> None:
+    """Refuse what the 3D engine does not do, naming the key.
+
+    Examples
+    --------
+    >>> from trisplit.model.scene import Scene
+    >>> Scene.from_dict({"specimen": {"dim": 3, "nz": 2}}).specimen.nz
+    2
+    >>> Scene.from_dict({"specimen": {"dim": 3, "boundary": "periodic", "nx": 3, "ny": 3}})
+    Traceback (most recent call last):
+    ...
+    trisplit.errors.SceneError: specimen.boundary: expected 'walls' when dim = 3 (periodic 3D specimens are not implemented), got 'periodic'
+    """
+    sp, lo = scene.specimen, scene.loading
+    if sp.boundary != "walls":
+        raise SceneError(f"specimen.boundary: expected 'walls' when dim = 3 (periodic 3D "
+                         f"specimens are not implemented), got {sp.boundary!r}")
+    if sp.pattern != "alike":
+        raise SceneError(f"specimen.pattern: expected 'alike' when dim = 3 (every cube is cut "
+                         f"around the same diagonal), got {sp.pattern!r}")
+    if scene.breakage.rule not in ("paper", "weibull"):
+        raise SceneError(f"breakage.rule: expected 'paper' or 'weibull' when dim = 3, got "
+                         f"{scene.breakage.rule!r}")
+    deepest = max_level3(scale_exponent3(sp.nx, sp.ny, sp.nz))
+    if lo.max_level is not None and lo.max_level > deepest:
+        raise SceneError(f"loading.max_level: expected an integer <= {deepest} (the exact 3D "
+                         f"lattice depth of a {sp.nx} x {sp.ny} x {sp.nz} specimen), "
+                         f"got {lo.max_level}")
+    if scene.material.mu >= 1.0:
+        raise SceneError(f"material.M, material.K0: the work equation (20) needs "
+                         f"mu = 2/9 M (1 + 2 K0) < 1, got mu = {scene.material.mu:.4g}")

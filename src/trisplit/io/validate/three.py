@@ -1,0 +1,240 @@
+"""Independent checks of a 3D state: exact volumes, tiling, shapes and face contacts.
+
+Nothing here uses the split tree, the kept contact lists or the engine's
+face test (:mod:`trisplit.engine3d.contacts3`): grains come in as exact
+integer vertices ``(n, 4, 3)`` and everything is recomputed with Python
+integers and fractions.
+
+* **volumes**: six times each volume (an exact determinant) is
+  ``(2**S)**3 / 2**level`` and they sum to the box's volume;
+* **shapes**: the sorted squared edges of a level-``k`` grain are those of
+  the similarity class ``k mod 3`` at the scale of its Kuhn cube;
+* **tiling**: faces are grouped by the plane they lie in (the normal
+  reduced by its gcd, with a canonical sign, and the offset); within a
+  plane, every pair of triangles whose boxes overlap is clipped exactly
+  (Sutherland-Hodgman in rationals) and the overlap area measured. A face's
+  overlaps with faces of grains on the *same* side must be 0; with grains on
+  the *other* side they must sum to the face's area (0 on the specimen's
+  boundary), and the faces on each wall must cover it. Together these say
+  the tetrahedra's oriented boundaries cancel inside the box, i.e. they tile
+  it without overlap;
+* **contacts**: two grains touch iff an opposite-side overlap has positive
+  area; a face on a boundary plane touches that wall; ``C`` is the number
+  of distinct bodies. The kept pairs and ``C`` must equal these.
+
+Examples
+--------
+>>> from trisplit.engine3d.grains3 import Grains3
+>>> from trisplit.engine3d.specimen3 import Specimen3
+>>> check_state3(Grains3(Specimen3(2, 1, 1))).ok
+True
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from fractions import Fraction
+
+import numpy as np
+
+from trisplit.io.validate.geometry import Report
+
+__all__ = ["faces_by_plane", "overlap_area", "recompute_contacts", "check_tetrahedra",
+           "check_state3"]
+
+# the three similarity classes: sorted squared edges in units of (side/2)**2, by level mod 3
+_CLASSES = {0: (4, 4, 4, 8, 8, 12), 1: (3, 3, 3, 4, 4, 8), 2: (1, 2, 2, 3, 3, 4)}
+_FACES = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))
+
+
+def _det6(v) -> int:
+    a, b, c = ([v[i][j] - v[0][j] for j in range(3)] for i in (1, 2, 3))
+    return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+def faces_by_plane(verts: np.ndarray):
+    """Every face keyed by its plane.
+
+    Returns ``(groups, tri2, side)``: ``groups`` maps ``(n0, n1, n2, offset)``
+    to the face indices in it (face ``4 g + f`` is the face of grain ``g``
+    without vertex ``f``), ``tri2`` the faces projected to 2D (Python int
+    tuples), ``side`` +1/-1 as the grain lies on the normal's side or not.
+    """
+    verts = np.asarray(verts, np.int64)
+    tri = verts[:, _FACES, :].reshape(-1, 3, 3)              # (4n, 3, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    g = np.gcd.reduce(np.abs(n), axis=1)
+    n = n // g[:, None]
+    first = np.argmax(n != 0, axis=1)
+    sign = np.sign(n[np.arange(n.shape[0]), first])
+    n = n * sign[:, None]
+    off = np.einsum("ij,ij->i", n, tri[:, 0])
+    opp = verts[:, [0, 1, 2, 3], :].reshape(-1, 3)            # vertex f of grain g is not on face 4g+f
+    side = np.sign(np.einsum("ij,ij->i", n, opp) - off)
+    tri2 = []
+    for i in range(tri.shape[0]):
+        axes = [a for a in range(3) if a != first[i]]
+        tri2.append(tuple((int(p[axes[0]]), int(p[axes[1]])) for p in tri[i]))
+    groups = defaultdict(list)
+    for i, key in enumerate(map(tuple, np.column_stack([n, off]).tolist())):
+        groups[key].append(i)
+    return groups, tri2, side
+
+
+def _area2(poly) -> Fraction:
+    s = Fraction(0)
+    for i in range(len(poly)):
+        (x0, y0), (x1, y1) = poly[i], poly[(i + 1) % len(poly)]
+        s += x0 * y1 - x1 * y0
+    return abs(s)
+
+
+def overlap_area(t1, t2) -> Fraction:
+    """Twice the area of the intersection of two 2D triangles, exact (Sutherland-Hodgman)."""
+    clip = list(t2)
+    o = (clip[1][0] - clip[0][0]) * (clip[2][1] - clip[0][1]) \
+        - (clip[1][1] - clip[0][1]) * (clip[2][0] - clip[0][0])
+    if o < 0:
+        clip.reverse()
+    poly = [(Fraction(x), Fraction(y)) for x, y in t1]
+    for i in range(3):
+        (ax, ay), (bx, by) = clip[i], clip[(i + 1) % 3]
+        inside = [(bx - ax) * (py - ay) - (by - ay) * (px - ax) for px, py in poly]
+        out = []
+        for j in range(len(poly)):
+            p, q = poly[j], poly[(j + 1) % len(poly)]
+            sp, sq = inside[j], inside[(j + 1) % len(poly)]
+            if sp >= 0:
+                out.append(p)
+            if (sp > 0 and sq < 0) or (sp < 0 and sq > 0):
+                t = sp / (sp - sq)
+                out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+        poly = out
+        if len(poly) < 3:
+            return Fraction(0)
+    return _area2(poly)
+
+
+def _candidates(ids, tri2):
+    """Pairs of faces in one plane whose bounding boxes overlap with positive area."""
+    box = np.array([[min(p[0] for p in tri2[i]), max(p[0] for p in tri2[i]),
+                     min(p[1] for p in tri2[i]), max(p[1] for p in tri2[i])] for i in ids],
+                   dtype=np.int64)
+    order = np.argsort(box[:, 0], kind="stable")
+    box = box[order]
+    ids = np.asarray(ids)[order]
+    for a in range(len(ids)):
+        hi = np.searchsorted(box[:, 0], box[a, 1], side="left")
+        b = np.arange(a + 1, hi)
+        b = b[(box[b, 1] > box[a, 0]) & (box[b, 2] < box[a, 3]) & (box[b, 3] > box[a, 2])]
+        for j in b:
+            yield int(ids[a]), int(ids[j])
+
+
+def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
+    """Contacts from the geometry alone.
+
+    Returns ``(pairs, bodies, faults)``: grain index pairs ``(i, j)``,
+    ``i < j``, touching over positive area; per grain the set of bodies it
+    touches (grain indices and walls ``-1 .. -6``); and the tiling faults
+    (``same_side`` overlaps, faces not ``covered``, walls not covered).
+    """
+    groups, tri2, side = faces_by_plane(verts)
+    n_faces = len(tri2)
+    area = [_area2(t) for t in tri2]
+    opp = [Fraction(0)] * n_faces
+    faults = defaultdict(list)
+    pairs = set()
+    bodies = [set() for _ in range(n_faces // 4)]
+    X, Y, Z = (int(b) for b in box)
+    walls = {(1, 0, 0, 0): -1, (1, 0, 0, X): -2, (0, 1, 0, 0): -3, (0, 1, 0, Y): -4,
+             (0, 0, 1, 0): -5, (0, 0, 1, Z): -6}
+    wall_area = {-1: 2 * Y * Z, -2: 2 * Y * Z, -3: 2 * X * Z, -4: 2 * X * Z,
+                 -5: 2 * X * Y, -6: 2 * X * Y}
+    for key, ids in groups.items():
+        wall = walls.get(key)
+        if wall is not None:
+            covered = sum(area[i] for i in ids)
+            if covered != wall_area[wall]:
+                faults["walls"].append(f"wall {wall}: faces cover {covered} of {wall_area[wall]}")
+            for i in ids:
+                bodies[i // 4].add(wall)
+        for i, j in _candidates(ids, tri2):
+            gi, gj = i // 4, j // 4
+            if gi == gj:
+                continue
+            ov = overlap_area(tri2[i], tri2[j])
+            if ov == 0:
+                continue
+            if side[i] == side[j]:
+                faults["same_side"].append((gi, gj))
+                continue
+            opp[i] += ov
+            opp[j] += ov
+            pairs.add((min(gi, gj), max(gi, gj)))
+            bodies[gi].add(gj)
+            bodies[gj].add(gi)
+        for i in ids:
+            want = 0 if wall is not None else area[i]
+            if opp[i] != want:
+                faults["covered"].append((i // 4, i % 4))
+    return pairs, bodies, faults
+
+
+def check_tetrahedra(verts: np.ndarray, levels, S: int, box, coordination=None,
+                     kept_pairs=None) -> Report:
+    """All checks of the module docstring on exact vertices; ``kept_pairs`` index ``verts``."""
+    report = Report()
+    vl = np.asarray(verts, np.int64).tolist()
+    levels = np.asarray(levels).tolist()
+    X, Y, Z = (int(b) for b in box)
+    vol = [_det6(v) for v in vl]
+    bad = [i for i, (v, k) in enumerate(zip(vol, levels)) if abs(v) << k != (1 << (3 * S))]
+    report.add("volumes", f"{len(bad)} grains with 6 V != (2**S)**3 / 2**level (first {bad[:3]})"
+               if bad else None)
+    total = sum(abs(v) for v in vol)
+    report.add("volume_sum", None if total == 6 * X * Y * Z else
+               f"expected six times the volumes to sum to the box's {6 * X * Y * Z}, got {total}")
+    arr = np.asarray(verts, np.int64)
+    inside = (arr >= 0).all() and (arr <= np.array([X, Y, Z])).all()
+    report.add("inside", None if inside else "a vertex lies outside the specimen")
+    wrong = []
+    for i, (v, k) in enumerate(zip(vl, levels)):
+        e = sorted(sum((v[a][c] - v[b][c]) ** 2 for c in range(3))
+                   for a in range(4) for b in range(a + 1, 4))
+        unit = (1 << (S - k // 3)) ** 2 // 4
+        if e != [c * unit for c in _CLASSES[k % 3]]:
+            wrong.append(i)
+    report.add("shapes", f"{len(wrong)} grains not in their similarity class (first {wrong[:3]})"
+               if wrong else None)
+    pairs, bodies, faults = recompute_contacts(verts, box)
+    for name in ("same_side", "covered", "walls"):
+        f = faults.get(name, [])
+        report.add(f"tiling_{name}", f"{len(f)} faults, first {f[:2]}" if f else None)
+    if kept_pairs is not None:
+        kept = {(int(a), int(b)) for a, b in np.asarray(kept_pairs).reshape(-1, 2)}
+        miss, extra = pairs - kept, kept - pairs
+        report.add("contacts", None if not miss and not extra else
+                   f"kept pairs differ from the geometry: {len(miss)} missing (first "
+                   f"{sorted(miss)[:2]}), {len(extra)} extra (first {sorted(extra)[:2]})")
+    if coordination is not None:
+        c = np.asarray(coordination)
+        geo = np.array([len(b) for b in bodies])
+        diff = np.flatnonzero(c != geo)
+        report.add("coordination", f"{diff.size} grains with C != recomputed (first "
+                   f"{diff[:3].tolist()})" if diff.size else None)
+    return report
+
+
+def check_state3(state) -> Report:
+    """Every check on a :class:`~trisplit.engine3d.grains3.Grains3`, contacts included."""
+    from trisplit.engine3d.contacts3 import contact_pairs
+
+    ids = state.leaf_ids()
+    where = np.full(state.n_nodes, -1, np.int64)
+    where[ids] = np.arange(ids.size)
+    kept = where[contact_pairs(state)]
+    kept = np.sort(kept, axis=1)
+    return check_tetrahedra(state.vertices(), state.levels(), state.S, state.specimen.box,
+                            state.coordination(), kept)
