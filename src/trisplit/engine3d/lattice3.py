@@ -58,7 +58,7 @@ COORD_BITS = 29
 EDGE_CLASSES = {0: (4, 4, 4, 8, 8, 12), 1: (3, 3, 3, 4, 4, 8), 2: (1, 2, 2, 3, 3, 4)}
 
 # area of the new face made by a split at level k, in (d0 * 2**-(k//3))**2
-_NEW_FACE = (np.sqrt(2.0) / 8.0, np.sqrt(2.0) / 8.0, 1.0 / 8.0)
+_NEW_FACE = (np.sqrt(2.0) / 4.0, np.sqrt(2.0) / 8.0, 1.0 / 8.0)
 
 
 def scale_exponent3(nx: int, ny: int, nz: int) -> int:
@@ -157,7 +157,7 @@ def sizes3(n_levels: int, d0: float = 1.0) -> np.ndarray:
 def new_face_area(levels, d0: float = 1.0) -> np.ndarray:
     """Area of the face a split at ``levels`` makes (one side), in ``d0**2`` units.
 
-    ``sqrt(2)/8, sqrt(2)/8, 1/8`` times the squared Kuhn side
+    ``sqrt(2)/4, sqrt(2)/8, 1/8`` times the squared Kuhn side
     ``(d0 2**-(k//3))**2`` for ``k mod 3 = 0, 1, 2``; checked against the
     exact geometry in the tests.
     """

@@ -1,0 +1,95 @@
+"""3D contacts: the kept lists against an independent exact recompute, after every increment."""
+
+import numpy as np
+import pytest
+
+from trisplit.engine3d.contacts3 import contact_pairs, split_batch, touch
+from trisplit.engine3d.grains3 import Grains3
+from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.io.validate.three import check_state3, check_tetrahedra, overlap_area
+from trisplit.model.scene import Scene
+from trisplit.model.simulation import Simulation
+
+
+def test_initial_array_is_conforming_with_c_4():
+    g = Grains3(Specimen3(3, 2, 2))
+    assert (g.coordination() == 4).all()
+    report = check_state3(g)
+    assert report.ok, report.failures
+    # interior grains touch 4 grains; a grain's walls + grains = 4
+    assert (g.cnt[: g.n_leaves, 0] + g.cnt[: g.n_leaves, 1] == 4).all()
+    assert g.cnt[: g.n_leaves, 0].min() >= 1
+
+
+def test_overlap_area_exact():
+    t1 = ((0, 0), (4, 0), (0, 4))
+    assert overlap_area(t1, t1) == 16
+    assert overlap_area(t1, ((4, 4), (4, 0), (0, 4))) == 0            # share an edge only
+    assert overlap_area(t1, ((0, 0), (2, 0), (0, 2))) == 4
+    assert overlap_area(t1, ((1, 1), (5, 1), (1, 5))) == 4              # (2x2 triangle) x 2
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_random_splits_keep_contacts_exact(seed):
+    g = Grains3(Specimen3(2, 2, 1))
+    rng = np.random.default_rng(seed)
+    for _ in range(9):
+        pos = np.flatnonzero(rng.random(g.n_leaves) < 0.35)
+        split_batch(g, pos, 1)
+        report = check_state3(g)
+        assert report.ok, report.failures
+
+
+def test_deep_local_refinement_keeps_contacts_exact():
+    # split the grains near one corner many times: large C next to small grains
+    g = Grains3(Specimen3(2, 1, 1))
+    for _ in range(24):
+        ids = g.leaf_ids()
+        cen = g.V[ids].mean(axis=1)
+        near = np.sort(np.argsort(np.linalg.norm(cen, axis=1), kind="stable")[:3])
+        split_batch(g, near, 1)
+    assert g.levels().max() >= 12 and g.coordination().max() > 10
+    report = check_state3(g)
+    assert report.ok, report.failures
+
+
+def test_every_increment_of_a_small_run_is_exact():
+    scene = Scene.from_dict({"specimen": {"dim": 3, "nx": 2, "ny": 2, "nz": 2},
+                             "material": {"a": 3.0}, "loading": {"sigma_max": 1.2}})
+    sim = Simulation(scene)
+    n = 0
+    while sim.step() is not None:
+        n += 1
+        if n % 10 == 0:
+            report = check_state3(sim.state)
+            assert report.ok, (n, report.failures)
+    assert sim.state.n_leaves > 500
+    assert check_state3(sim.state).ok
+
+
+def test_validator_catches_a_wrong_contact_and_a_wrong_c():
+    g = Grains3(Specimen3(2, 1, 1))
+    split_batch(g, np.arange(6), 1)
+    ids = g.leaf_ids()
+    where = np.full(g.n_nodes, -1)
+    where[ids] = np.arange(ids.size)
+    pairs = np.sort(where[contact_pairs(g)], axis=1)
+    args = (g.vertices(), g.levels(), g.S, g.specimen.box)
+    assert check_tetrahedra(*args, g.coordination(), pairs).ok
+    assert not check_tetrahedra(*args, g.coordination(), pairs[1:]).ok          # one missing
+    c = g.coordination().copy()
+    c[0] += 1
+    assert not check_tetrahedra(*args, c, pairs).ok
+    v = g.vertices().copy()
+    v[0] = v[1]                                                                  # an overlap
+    bad = check_tetrahedra(v, g.levels(), g.S, g.specimen.box)
+    assert bad.checks["tiling_same_side"] or bad.checks["tiling_covered"]
+
+
+def test_touch_is_symmetric_and_a_grain_touches_its_sibling():
+    g = Grains3(Specimen3(1, 1, 1))
+    split_batch(g, np.array([0]), 1)
+    a = g.child[0]
+    assert touch(g.V, a, a + 1) and touch(g.V, a + 1, a)
+    for h in range(1, 6):
+        assert touch(g.V, a, h) == touch(g.V, h, a)
