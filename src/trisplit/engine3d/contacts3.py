@@ -53,16 +53,35 @@ def _plane(V, g, f):
     nx = ay * bz - az * by
     ny = az * bx - ax * bz
     nz = ax * by - ay * bx
-    m = max(abs(nx), abs(ny), abs(nz))
-    nx //= m
-    ny //= m
-    nz //= m
+    # the nine normal directions have components 0 or +-m: keep the signs
+    nx = (nx > 0) - (nx < 0)
+    ny = (ny > 0) - (ny < 0)
+    nz = (nz > 0) - (nz < 0)
     if nx < 0 or (nx == 0 and (ny < 0 or (ny == 0 and nz < 0))):
         nx, ny, nz = -nx, -ny, -nz
     code = (nx + 1) * 9 + (ny + 1) * 3 + (nz + 1)
     off = nx * V[g, i0, 0] + ny * V[g, i0, 1] + nz * V[g, i0, 2]
     drop = 0 if nx != 0 else (1 if ny != 0 else 2)
     return code, off, drop
+
+
+@_jit
+def _set_planes(V, g, pcode, poff):
+    """Cache the planes of ``g``'s four faces."""
+    for f in range(4):
+        code, off, drop = _plane(V, g, f)
+        pcode[g, f] = code
+        poff[g, f] = off
+
+
+@_jit
+def _drop_of(code):
+    """Axis dropped in the projection of a face with normal ``code``: its first non-zero one."""
+    if code // 9 != 1:
+        return 0
+    if (code // 3) % 3 != 1:
+        return 1
+    return 2
 
 
 @_jit
@@ -99,13 +118,14 @@ def _separated(P, Q, T):
 
 
 @_jit
-def _touch(V, a, b, P, Q):
+def _touch(V, pcode, poff, a, b, P, Q):
     for fa in range(4):
-        ca, oa, da = _plane(V, a, fa)
+        ca = pcode[a, fa]
+        oa = poff[a, fa]
         for fb in range(4):
-            cb, ob, db = _plane(V, b, fb)
-            if ca != cb or oa != ob:
+            if ca != pcode[b, fb] or oa != poff[b, fb]:
                 continue
+            da = _drop_of(ca)
             _tri2(V, a, fa, da, P)
             _tri2(V, b, fb, da, Q)
             if not _separated(P, Q, P) and not _separated(P, Q, Q):
@@ -118,24 +138,33 @@ def touch(V, a, b):
     """Whether grains ``a`` and ``b`` share a face region of positive area."""
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
-    return _touch(V, a, b, P, Q)
+    pcode = np.empty((2, 4), np.int8)
+    poff = np.empty((2, 4), np.int64)
+    W = np.empty((2, 4, 3), np.int64)
+    W[0] = V[a]
+    W[1] = V[b]
+    _set_planes(W, 0, pcode, poff)
+    _set_planes(W, 1, pcode, poff)
+    return _touch(W, pcode, poff, 0, 1, P, Q)
 
 
 @_jit
-def _walls(V, g, box):
+def _walls(pcode, poff, g, box):
     """Walls touched by ``g``: faces in the planes ``x = 0, x = X, ...`` (ids -1 .. -6)."""
     n = 0
     for f in range(4):
-        code, off, drop = _plane(V, g, f)
+        code = pcode[g, f]
         # axis normals: (1,0,0) -> 22, (0,1,0) -> 16, (0,0,1) -> 14
         if code == 22 or code == 16 or code == 14:
-            if off == 0 or off == box[drop]:
+            off = poff[g, f]
+            if off == 0 or off == box[_drop_of(code)]:
                 n += 1
     return n
 
 
 @_jit
 def _push(head, nxt, oth, ptr, free, g, h):
+    """Add ``h`` to ``g``'s list; the new entry."""
     if ptr[1] > 0:
         ptr[1] -= 1
         e = free[ptr[1]]
@@ -145,18 +174,29 @@ def _push(head, nxt, oth, ptr, free, g, h):
     oth[e] = h
     nxt[e] = head[g]
     head[g] = e
+    return e
 
 
 @_jit
-def _build(V, n0, nx, ny, nz, head, nxt, oth, ptr, free, cnt, box):
+def _link(head, nxt, oth, twin, ptr, free, g, h):
+    """Add the contact ``g - h`` to both lists, each entry the other's twin."""
+    e = _push(head, nxt, oth, ptr, free, g, h)
+    f = _push(head, nxt, oth, ptr, free, h, g)
+    twin[e] = f
+    twin[f] = e
+
+
+@_jit
+def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff, box):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
+    for g in range(n0):
+        _set_planes(V, g, pcode, poff)
     for g in range(n0):
         c = g // 6
         i = c % nx
         j = (c // nx) % ny
         k = c // (nx * ny)
-        ng = 0
         for dk in range(-1, 2):
             for dj in range(-1, 2):
                 for di in range(-1, 2):
@@ -165,34 +205,26 @@ def _build(V, n0, nx, ny, nz, head, nxt, oth, ptr, free, cnt, box):
                         continue
                     c2 = (kk * ny + jj) * nx + ii
                     for h in range(6 * c2, 6 * c2 + 6):
-                        if h != g and _touch(V, g, h, P, Q):
-                            _push(head, nxt, oth, ptr, free, g, h)
-                            ng += 1
-        cnt[g, 0] = ng
-        cnt[g, 1] = _walls(V, g, box)
+                        if h > g and _touch(V, pcode, poff, g, h, P, Q):
+                            _link(head, nxt, oth, twin, ptr, free, g, h)
+                            cnt[g, 0] += 1
+                            cnt[h, 0] += 1
+        cnt[g, 1] = _walls(pcode, poff, g, box)
         cnt[g, 2] = 0
 
 
 def build_contacts(state) -> None:
-    """Fill the contact lists and ``cnt`` of a fresh state's initial grains."""
+    """Fill the contact lists, planes and ``cnt`` of a fresh state's initial grains."""
     sp = state.specimen
+    state.cnt[: sp.n_grains] = 0
     _build(state.V, sp.n_grains, sp.nx, sp.ny, sp.nz, state.head, state.nxt, state.oth,
-           state.ptr, state.free, state.cnt, sp.box)
-
-
-@_jit
-def _replace(head, nxt, oth, h, old, new):
-    e = head[h]
-    while e >= 0:
-        if oth[e] == old:
-            oth[e] = new
-            return
-        e = nxt[e]
+           state.twin, state.ptr, state.free, state.cnt, state.pcode, state.poff, sp.box)
 
 
 @_jit
 def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
-                 cnt, head, nxt, oth, ptr, free, box, level_counts, level_splits):
+                 cnt, pcode, poff, head, nxt, oth, twin, ptr, free, box, level_counts,
+                 level_splits):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     for s in range(pos.shape[0]):
@@ -219,27 +251,32 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
             birth[x] = increment
             head[x] = -1
             cnt[x, 2] = 0
+            _set_planes(V, x, pcode, poff)
         child[g] = a
-        _push(head, nxt, oth, ptr, free, a, b)
-        _push(head, nxt, oth, ptr, free, b, a)
+        _link(head, nxt, oth, twin, ptr, free, a, b)
         na = 1
         nb_ = 1
         e = head[g]
         while e >= 0:
             h = oth[e]
-            ta = _touch(V, a, h, P, Q)
-            tb = _touch(V, b, h, P, Q)
+            r = twin[e]  # h's entry for g
+            ta = _touch(V, pcode, poff, a, h, P, Q)
+            tb = _touch(V, pcode, poff, b, h, P, Q)
             if ta:
-                _replace(head, nxt, oth, h, g, a)
-                _push(head, nxt, oth, ptr, free, a, h)
+                oth[r] = a
+                f = _push(head, nxt, oth, ptr, free, a, h)
+                twin[f] = r
+                twin[r] = f
                 na += 1
                 if tb:
-                    _push(head, nxt, oth, ptr, free, h, b)
+                    _link(head, nxt, oth, twin, ptr, free, b, h)
                     cnt[h, 0] += 1
+                    nb_ += 1
             else:
-                _replace(head, nxt, oth, h, g, b)
-            if tb:
-                _push(head, nxt, oth, ptr, free, b, h)
+                oth[r] = b
+                f = _push(head, nxt, oth, ptr, free, b, h)
+                twin[f] = r
+                twin[r] = f
                 nb_ += 1
             nxt_e = nxt[e]
             free[ptr[1]] = e
@@ -248,8 +285,8 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
         head[g] = -1
         cnt[a, 0] = na
         cnt[b, 0] = nb_
-        cnt[a, 1] = _walls(V, a, box)
-        cnt[b, 1] = _walls(V, b, box)
+        cnt[a, 1] = _walls(pcode, poff, a, box)
+        cnt[b, 1] = _walls(pcode, poff, b, box)
         leaves[pos[s]] = a
         leaves[n_leaves] = b
         n_leaves += 1
@@ -273,8 +310,9 @@ def split_batch(state, pos: np.ndarray, increment: int) -> None:
     state.reserve(pos.size, entries_needed(state, pos))
     state.n_leaves, state.n_nodes = _split_batch(
         pos, state.leaves, state.n_leaves, state.n_nodes, increment, state.V, state.level,
-        state.child, state.parent, state.birth, state.cnt, state.head, state.nxt, state.oth,
-        state.ptr, state.free, state.specimen.box, state.level_counts, state.level_splits)
+        state.child, state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
+        state.nxt, state.oth, state.twin, state.ptr, state.free, state.specimen.box,
+        state.level_counts, state.level_splits)
 
 
 @_jit

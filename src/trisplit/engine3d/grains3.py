@@ -9,8 +9,9 @@ whose interface the loop and the selection kernels use (``leaves``,
 ``level``, ``cnt``, ``level_counts``, ``extra``, ``add_column``).
 
 Columns (bytes per node): ``V`` 4 x 3 int64 vertices (96), ``level`` int8,
-``child, parent, birth`` int32, ``cnt`` 3 x int32, ``head`` int64: 129
-bytes per node; the contact pool holds two entries (``nxt, oth, free``, 24
+``child, parent, birth`` int32, ``cnt`` 3 x int32, ``head`` int64, the
+cached face planes ``pcode`` 4 x int8 and ``poff`` 4 x int64: 165 bytes per
+node; the contact pool holds two entries (``nxt, oth, twin, free``, 32
 bytes each) per contact.
 """
 
@@ -27,8 +28,8 @@ __all__ = ["Grains3", "BYTES_PER_NODE3"]
 
 _NODE = {"level": np.int8, "child": np.int32, "parent": np.int32, "birth": np.int32,
          "head": np.int64}
-BYTES_PER_NODE3 = 96 + 12 + sum(np.dtype(t).itemsize for t in _NODE.values())
-_BYTES_PER_ENTRY = 24
+BYTES_PER_NODE3 = 96 + 12 + 36 + sum(np.dtype(t).itemsize for t in _NODE.values())
+_BYTES_PER_ENTRY = 32
 _MAX_NODES = np.iinfo(np.int32).max - 2
 
 
@@ -74,12 +75,15 @@ class Grains3:
     def _alloc(self, n: int) -> None:
         self.V = np.empty((n, 4, 3), np.int64)
         self.cnt = np.zeros((n, 3), np.int32)
+        self.pcode = np.empty((n, 4), np.int8)   # face planes, cached (contacts3)
+        self.poff = np.empty((n, 4), np.int64)
         for name, dtype in _NODE.items():
             setattr(self, name, np.empty(n, dtype))
 
     def _alloc_pool(self, n: int) -> None:
         self.nxt = np.empty(n, np.int64)
         self.oth = np.empty(n, np.int64)
+        self.twin = np.empty(n, np.int64)
         self.free = np.empty(n, np.int64)
         self.ptr = np.zeros(2, np.int64)  # next unused entry, entries on the free stack
 
@@ -109,7 +113,7 @@ class Grains3:
             new = max(need_nodes, int(self.node_capacity * 1.5))
             self._check(new, max(need_entries, self.nxt.shape[0]))
             n = self.n_nodes
-            for name in ("V", "cnt", *_NODE):
+            for name in ("V", "cnt", "pcode", "poff", *_NODE):
                 old = getattr(self, name)
                 grown = np.empty((new, *old.shape[1:]), old.dtype)
                 grown[:n] = old[:n]
@@ -127,7 +131,7 @@ class Grains3:
             new = max(need_entries, int(self.nxt.shape[0] * 1.5))
             self._check(self.node_capacity, new)
             used = int(self.ptr[0])
-            for name in ("nxt", "oth", "free"):
+            for name in ("nxt", "oth", "twin", "free"):
                 old = getattr(self, name)
                 grown = np.empty(new, old.dtype)
                 grown[:used] = old[:used]
@@ -141,7 +145,7 @@ class Grains3:
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        names = ("V", "cnt", *_NODE, "leaves", "nxt", "oth", "free")
+        names = ("V", "cnt", "pcode", "poff", *_NODE, "leaves", "nxt", "oth", "twin", "free")
         return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
 
     # -- views of the live grains ---------------------------------------
