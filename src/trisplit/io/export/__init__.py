@@ -93,6 +93,10 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     RunDirError
         If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
+    from trisplit.io.export.vtu3d import export3d, is_3d
+
+    if is_3d(run_dir):  # tetrahedra: VTK_TETRA cells (trisplit.io.export.vtu3d)
+        return export3d(run_dir, fmt, at, out)
     spec = get_format(fmt, out)
     check_at(at)
     box = check_roi(roi)

@@ -107,8 +107,13 @@ def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
     counts per level.
     """
     from trisplit.io.export._load import load_frames
+    from trisplit.io.export.vtu3d import is_3d
     from trisplit.io.rundir import RunDir
 
+    if is_3d(run_dir):  # tetrahedra (trisplit.io.validate.three)
+        from trisplit.io.validate.three import validate_run3
+
+        return validate_run3(run_dir, at)
     out: dict[str, Report] = {}
     summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
@@ -140,6 +145,11 @@ def validate_vtu(path) -> Report:
         report.add("readable VTU", f"{type(exc).__name__}: {exc}".strip()[:200])
         return report
     report.add("readable VTU", None)
+    if any(b.type == "tetra" for b in mesh.cells):  # a 3D run's (trisplit.io.validate.three)
+        from trisplit.io.validate.three import validate_vtu3
+
+        report.checks.update(validate_vtu3(mesh).checks)
+        return report
     tri = [b.data for b in mesh.cells if b.type == "triangle"]
     other = sorted({b.type for b in mesh.cells if b.type != "triangle"})
     names = set(mesh.cell_data)

@@ -238,3 +238,52 @@ def check_state3(state) -> Report:
     kept = np.sort(kept, axis=1)
     return check_tetrahedra(state.vertices(), state.levels(), state.S, state.specimen.box,
                             state.coordination(), kept)
+
+
+def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
+    """Check every frame of a 3D run directory (``at`` as in ``trisplit export``).
+
+    Contacts are checked through ``C`` (the recorded coordination against the
+    recomputed one); the final state also against ``summary.json``.
+    """
+    from trisplit.io.export.vtu3d import load_frames3
+    from trisplit.io.rundir import RunDir
+
+    d = RunDir(run_dir)
+    summary, scene = d.read_summary(), d.read_scene_dict()
+    sp = scene["specimen"]
+    S = int(summary["lattice_scale_exponent"])
+    box = np.array([sp["nx"], sp["ny"], sp.get("nz", 1)], np.int64) << S
+    out = {}
+    for f in load_frames3(run_dir, at):
+        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"])
+        if f.label == "last":
+            have = np.bincount(np.asarray(f.cells["level"], np.int64)).tolist()
+            same = len(f.vertices) == summary["grains"] and have == summary["level_counts"]
+            rep.add("grains match summary.json", None if same else
+                    f"{len(f.vertices)} grains, per level {have}; summary.json: "
+                    f"{summary['grains']}, {summary['level_counts']}")
+        out[f"{f.label} (increment {f.increment}, {len(f.vertices)} grains)"] = rep
+    return out
+
+
+def validate_vtu3(mesh) -> Report:
+    """Check a 3D ``.vtu`` (a meshio mesh of tetra cells written by ``trisplit export``)."""
+    report = Report()
+    tets = np.concatenate([b.data for b in mesh.cells if b.type == "tetra"])
+    fd = {k: np.asarray(v).reshape(-1)[0].item() for k, v in mesh.field_data.items()}
+    need = ("d0_mm", "nx", "ny", "nz", "S")
+    missing = [k for k in need if k not in fd]
+    if missing:
+        report.add("3D field data", f"missing {missing}")
+        return report
+    S, d0 = int(fd["S"]), float(fd["d0_mm"])
+    lattice = np.asarray(mesh.points, np.float64) * (float(1 << S) / d0)
+    snapped = np.rint(lattice).astype(np.int64)
+    report.add("points on the lattice", None if np.array_equal(snapped, lattice) else
+               "points are not on the exact lattice (written deeper than float64 holds?)")
+    cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
+    box = np.array([fd["nx"], fd["ny"], fd["nz"]], np.int64) << S
+    sub = check_tetrahedra(snapped[tets], cells["level"], S, box, cells["coordination"])
+    report.checks.update(sub.checks)
+    return report

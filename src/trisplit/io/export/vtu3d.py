@@ -1,0 +1,159 @@
+"""ParaView output of a 3D run: VTK_TETRA cells, one ``.vtu`` per frame and a ``.pvd``.
+
+The 3D counterpart of :mod:`trisplit.io.export.vtu`, with the same cell
+data names (:data:`~trisplit.io.export.CELL_FIELDS`): ``size_mm`` is
+``d0 2**(-k/3)`` (:mod:`trisplit.engine3d.lattice3`) and
+``failure_probability`` is eq. (13) with ``w = 3``. Points are in mm,
+merged on the exact lattice coordinates (neighbouring tetrahedra share
+points); a frame is a snapshot with geometry or the final state
+(``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``.
+``trisplit export`` and :func:`trisplit.export` come here for a 3D run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import meshio
+import numpy as np
+
+from trisplit.engine.loading import stress_at
+from trisplit.engine3d.lattice3 import sizes3
+from trisplit.engine3d.rules3 import PaperRule3
+from trisplit.errors import ExportError, RunDirError
+from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT
+from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
+from trisplit.io.files import read_npz
+from trisplit.io.rundir import RunDir
+
+__all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d"]
+
+_DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
+           "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
+           "failure_probability": np.float64}
+
+
+@dataclass
+class Frame3:
+    """The grains of one moment of a 3D run: exact vertices and cell data."""
+
+    label: str
+    increment: int
+    sigma: float
+    vertices: np.ndarray   # (n, 4, 3) lattice integers
+    S: int
+    fields: dict
+    cells: dict
+
+
+def is_3d(run_dir) -> bool:
+    """Whether ``run_dir``'s scene has ``[specimen] dim = 3``."""
+    try:
+        return int(RunDir(run_dir).read_scene_dict().get("specimen", {}).get("dim", 2)) == 3
+    except (RunDirError, OSError, ValueError):
+        return False
+
+
+def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
+    mat, lo = scene["material"], scene.get("loading", {})
+    level = np.asarray(cols["level"], np.int64)
+    C = np.asarray(cols["coordination"], np.int64)
+    a = 0.0 if scene.get("breakage", {}).get("rule", "paper") == "weibull" else float(mat["a"])
+    rule = PaperRule3(float(mat["m"]), a, lo.get("max_level"))
+    birth = np.asarray(cols["birth"], np.int64)
+    s0, dl = float(summary["sigma_start"]), float(lo.get("dlnsigma", 0.01))
+    cells = {
+        "grain_id": np.asarray(cols["node"], np.int64), "level": level,
+        "size_mm": sizes3(int(level.max()) + 1 if level.size else 1, float(mat["d0"]))[level],
+        "coordination": C, "parent_id": np.asarray(cols["parent"], np.int64),
+        "birth_stress": np.where(birth > 0, stress_at(np.maximum(birth, 1), s0, dl), 0.0),
+        "failure_probability": rule.probability(level, C, sigma),
+    }
+    sp = scene["specimen"]
+    S = int(summary["lattice_scale_exponent"])
+    fields = {"TimeValue": float(sigma), "sigma": float(sigma),
+              "sigma_MPa": float(sigma * mat["sigma0"]), "increment": int(increment),
+              "d0_mm": float(mat["d0"]), "m": float(mat["m"]), "a": a, "nx": int(sp["nx"]),
+              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)), "periodic": 0, "dim": 3, "S": S,
+              "max_level": -1 if rule.max_level is None else int(rule.max_level)}
+    return Frame3(label, int(increment), float(sigma), np.asarray(cols["vertices"], np.int64),
+                  S, fields, cells)
+
+
+def load_frames3(run_dir, at: str = "all") -> list[Frame3]:
+    """Frames of a 3D run: snapshot labels, ``"last"``, ``"all"`` or a comma list."""
+    d = RunDir(run_dir)
+    scene, summary = d.read_scene_dict(), d.read_summary("; run the scene into it first")
+    labels = d.snapshot_labels()
+
+    def snap(label):
+        z = read_npz(d.snapshot(label))
+        return _frame(label, int(z["increment"].ravel()[0]), float(z["sigma"].ravel()[0]), z,
+                      scene, summary)
+
+    def last():
+        if not d.grains.exists():
+            if not labels:
+                raise RunDirError(f"{str(d.path)!r}: expected grains.npz or a snapshot with "
+                                  f"geometry, got neither")
+            return snap(labels[-1])
+        return _frame("last", summary["increments"], summary["sigma"], read_npz(d.grains),
+                      scene, summary)
+
+    frames = []
+    for w in [w.strip() for w in str(at).split(",") if w.strip()]:
+        if w == "all":
+            frames += [snap(lab) for lab in labels]
+            if d.grains.exists():
+                f = last()
+                if not frames or f.increment > frames[-1].increment:
+                    frames.append(f)
+        elif w == "last":
+            frames.append(last())
+        elif w in labels:
+            frames.append(snap(w))
+        else:
+            raise RunDirError(f"--at {w!r}: expected a snapshot with geometry in {str(d.path)!r} "
+                              f"(one of {', '.join(labels + ['last', 'all'])}), got none by that name")
+    if not frames:
+        raise RunDirError(f"--at {at!r}: expected at least one frame, got none")
+    return frames
+
+
+def frame_mesh3(frame: Frame3) -> meshio.Mesh:
+    """A meshio tetra mesh (VTK_TETRA) of one frame, points in mm, shared on the lattice."""
+    pts, inv = np.unique(frame.vertices.reshape(-1, 3), axis=0, return_inverse=True)
+    tets = inv.reshape(-1, 4).astype(np.int64)
+    # VTK_TETRA wants 3 on the side of (0, 1, 2) its normal points to: positive volume
+    d = (pts[tets[:, 1:]] - pts[tets[:, :1]]).astype(np.float64)
+    neg = np.linalg.det(d) < 0
+    tets[neg, 1], tets[neg, 2] = tets[neg, 2], tets[neg, 1].copy()
+    scale = frame.fields["d0_mm"] / float(1 << frame.S)
+    cell_data = {n: [np.asarray(frame.cells[n], dtype=_DTYPES[n])] for n in CELL_FIELDS}
+    return meshio.Mesh(pts.astype(np.float64) * scale, [("tetra", tets)], cell_data=cell_data)
+
+
+def write_frames3(frames: list[Frame3], out) -> list[Path]:
+    """One ``.vtu`` (``out`` ends in ``.vtu``, one frame) or ``<stem>_<label>.vtu`` + ``.pvd``."""
+    out = Path(out)
+    comment = (f"trisplit 3D frame: points in {LENGTH_UNIT}, VTK_TETRA cells, stresses as "
+               f"sigma/sigma0")
+    if out.suffix.lower() == ".vtu" and len(frames) == 1:
+        return [write_mesh_vtu(frame_mesh3(frames[0]), frames[0].fields, out, comment)]
+    pvd = out.with_suffix(".pvd")
+    written = [write_mesh_vtu(frame_mesh3(f), f.fields, pvd.with_name(f"{pvd.stem}_{f.label}.vtu"),
+                              comment) for f in frames]
+    written.append(write_pvd([(f.sigma, p.name) for f, p in zip(frames, written)], pvd))
+    return written
+
+
+def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None, **ignored) -> list[Path]:
+    """Export a 3D run (VTU/PVD only); other formats are 2D and refused by name."""
+    if fmt not in (None, "vtu") or (out is not None and Path(out).suffix.lower() not in (".vtu", ".pvd")):
+        raise ExportError(f"fmt={fmt or Path(out).suffix!r}: expected vtu (.vtu/.pvd) for a 3D "
+                          f"run; the other formats draw 2D grains")
+    frames = load_frames3(run_dir, at or "all")
+    target = Path(out) if out is not None else Path(run_dir) / "export" / "crushing.pvd"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return write_frames3(frames, target)
