@@ -71,11 +71,23 @@ def one(args) -> dict:
     }
 
 
-def run_all(seeds: int, workers: int, grid: dict) -> list[dict]:
+def run_all(seeds: int, workers: int, grid: dict, cache: Path) -> list[dict]:
+    """Every run of the grid; finished runs are kept in ``cache`` (JSON lines) and reused."""
+    done = {}
+    if cache.exists():
+        for line in cache.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["m"], r["a"], r["seed"])] = r
     jobs = [(m, a, seed) for m, alist in grid.items() for a in alist for seed in range(1, seeds + 1)]
-    jobs.sort(key=lambda j: j[1])  # small a (the slow ones) first
-    with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(one, jobs))
+    todo = sorted((j for j in jobs if j not in done), key=lambda j: j[1])  # slow small a first
+    with ProcessPoolExecutor(workers) as pool, cache.open("a") as log:
+        for n, r in enumerate(pool.map(one, todo), 1):
+            done[(r["m"], r["a"], r["seed"])] = r
+            log.write(json.dumps(r) + "\n")
+            log.flush()
+            print(f"{n}/{len(todo)} m={r['m']:g} a={r['a']:g} seed={r['seed']} "
+                  f"{r['grains']} grains {r['wall_s']:.1f} s", flush=True)
+    return [done[j] for j in jobs]
 
 
 def _stat(rows, key):
@@ -206,7 +218,8 @@ def main(argv=None) -> int:
         rows = json.loads(data.read_text())["runs"]
     else:
         seeds = 3 if args.quick else args.seeds
-        rows = run_all(seeds, args.workers, QUICK if args.quick else GRID)
+        rows = run_all(seeds, args.workers, QUICK if args.quick else GRID,
+                       out / "reproduction_3d.cache.jsonl")
         atomic_write(data, json.dumps({"size": SIZE, "max_grains": MAX_GRAINS, "runs": rows},
                                       indent=1).encode())
     seeds_used = max(r["seed"] for r in rows)
