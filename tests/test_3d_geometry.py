@@ -5,14 +5,22 @@ import itertools
 import numpy as np
 import pytest
 
+from trisplit.engine.loading import Loading, make_scheme
 from trisplit.engine3d.contacts3 import split_batch
 from trisplit.engine3d.grains3 import Grains3
-from trisplit.engine3d.lattice3 import (EDGE_CLASSES, bisect, kuhn_cube, max_level3,
-                                        new_face_area, scale_exponent3, sizes3, volume6)
+from trisplit.engine3d.lattice3 import (
+    EDGE_CLASSES,
+    bisect,
+    kuhn_cube,
+    max_level3,
+    new_face_area,
+    scale_exponent3,
+    sizes3,
+    volume6,
+)
 from trisplit.engine3d.loading3 import run_increment3
 from trisplit.engine3d.rules3 import PaperRule3
 from trisplit.engine3d.specimen3 import Specimen3
-from trisplit.engine.loading import Loading, make_scheme
 from trisplit.errors import DepthLimitError, SceneError
 
 

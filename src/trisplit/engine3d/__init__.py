@@ -6,5 +6,7 @@ the bisection, sizes and face areas), :mod:`~trisplit.engine3d.specimen3`
 (face contacts kept locally at each split, numba), :mod:`~trisplit.engine3d.grains3`
 (the state's columns), :mod:`~trisplit.engine3d.rules3` (eq. 13 with ``w = 3``),
 :mod:`~trisplit.engine3d.loading3` (the loop of section 3) and
-:mod:`~trisplit.engine3d.measures3` (D, U, surface and the 3D work equation).
+:mod:`trisplit.analysis.measures3` (D, U, surface and the 3D work equation).
 """
+
+__all__: list[str] = []

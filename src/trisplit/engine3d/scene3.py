@@ -9,17 +9,17 @@ __all__ = ["check_scene3"]
 
 
 def check_scene3(scene) -> None:
-    """Refuse what the 3D engine does not do, naming the key.
+    """Refuse what the 3D engine does not do, naming the key (``boundary = "periodic"`` too).
 
     Examples
     --------
     >>> from trisplit.model.scene import Scene
     >>> Scene.from_dict({"specimen": {"dim": 3, "nz": 2}}).specimen.nz
     2
-    >>> Scene.from_dict({"specimen": {"dim": 3, "boundary": "periodic", "nx": 3, "ny": 3}})
+    >>> Scene.from_dict({"specimen": {"dim": 3, "pattern": "alternating"}})
     Traceback (most recent call last):
     ...
-    trisplit.errors.SceneError: specimen.boundary: expected 'walls' when dim = 3 (periodic 3D specimens are not implemented), got 'periodic'
+    trisplit.errors.SceneError: specimen.pattern: expected 'alike' when dim = 3 (every ...
     """
     sp, lo = scene.specimen, scene.loading
     if sp.boundary != "walls":

@@ -80,9 +80,9 @@ class Specimen3:
         """Vertices of the initial grains, ``(6 nx ny nz, 4, 3)`` int64."""
         side = 1 << self.S
         out = np.empty((self.n_grains, 4, 3), np.int64)
-        for l in range(self.nz):
+        for k in range(self.nz):
             for j in range(self.ny):
                 for i in range(self.nx):
-                    c = (l * self.ny + j) * self.nx + i
-                    out[6 * c: 6 * c + 6] = kuhn_cube((i * side, j * side, l * side), side)
+                    c = (k * self.ny + j) * self.nx + i
+                    out[6 * c: 6 * c + 6] = kuhn_cube((i * side, j * side, k * side), side)
         return out
