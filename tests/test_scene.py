@@ -72,7 +72,8 @@ def _other_value(k):
 
 
 def test_the_schema_is_the_dataclasses():
-    assert [k.name for k in scene_keys()["specimen"]] == ["nx", "ny", "pattern", "boundary"]
+    assert [k.name for k in scene_keys()["specimen"]] == ["nx", "ny", "pattern", "boundary",
+                                                           "dim", "nz"]
     assert SpecimenKeys().nx == 5 and MaterialKeys().sigma0 == 50.0 and OutputKeys().figures is False
     assert LoadingKeys().max_grains is None and BreakageKeys().rule == "paper"
     units = {_dotted(s, k): k.unit for s, k in ALL}

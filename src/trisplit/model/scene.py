@@ -304,8 +304,9 @@ class Scene:
         for table in SECTIONS:
             values = dataclasses.asdict(getattr(self, table))
             out[table] = {k: v for k, v in values.items() if v is not None}
-        if self.specimen.dim == 2:  # 2D scenes' dicts (and summary.json) as before dim existed
-            del out["specimen"]["dim"], out["specimen"]["nz"]
+        sp = out["specimen"]
+        if sp["dim"] == 2 and sp["nz"] == 1:  # 2D dicts (summary.json) as before dim existed
+            del sp["dim"], sp["nz"]
         return out
 
     def replace(self, **sections) -> Scene:
