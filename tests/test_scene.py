@@ -82,8 +82,10 @@ def test_the_schema_is_the_dataclasses():
     assert all(k.meaning for _, k in ALL)
     # defaults of the dataclasses are the defaults of a scene built from nothing
     empty = Scene.from_dict({}).to_dict()
+    # a 2D scene's dict leaves out specimen.dim and nz at their defaults (same bytes as before)
+    assert "dim" not in empty["specimen"] and "nz" not in empty["specimen"]
     for section, k in ALL:
-        if section and k.default is not None:
+        if section and k.default is not None and k.name not in ("dim", "nz"):
             assert empty[section][k.name] == k.default
 
 
