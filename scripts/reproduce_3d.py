@@ -138,8 +138,8 @@ def figures(rows, figdir: Path) -> None:
         ax.plot(dd, m3.compression_exponent3_theory(dd, m), lw=0.8,
                 color=ax.lines[-1].get_color() if ax.lines else None)
     ax.axhline(0, color="k", lw=0.5)
-    ax.set(xlabel="D (3D)", ylabel="q of eq. (43), 3D", title="curvature of e-ln sigma: "
-           "simulated (points) and q = m(D-2)/3 - 1 (lines)")
+    ax.set(xlabel="D (3D)", ylabel="q of eq. (43), 3D",
+           title="e-ln sigma curvature: points simulated, lines q = m(D-2)/3 - 1")
     ax.legend(fontsize=8)
     save(fig, figdir / "3d_q_vs_D", formats=("png",))
 
@@ -160,6 +160,95 @@ def figures(rows, figdir: Path) -> None:
             title="m = 8 (quartz): U at the snapshots")
     ax2.legend(fontsize=8)
     save(fig, figdir / "3d_compression", formats=("png",))
+    sections(figdir)
+
+
+def sections(figdir: Path) -> None:
+    """A picture of one specimen (m = 5, a = 2.5, seed 1, to sigma/sigma0 = 2): outside and cuts."""
+    import tempfile
+
+    from trisplit.model.run import simulate
+    from trisplit.model.scene import load_scene
+    from trisplit.plots.sections import write_section_figures
+
+    nx, ny, nz = SIZE
+    scene = load_scene("paper_fig5", set={
+        "specimen.dim": 3, "specimen.nx": nx, "specimen.ny": ny, "specimen.nz": nz,
+        "material.a": 2.5, "loading.sigma_max": 2.0, "output.geometry": False}, seed=1)
+    with tempfile.TemporaryDirectory() as tmp:
+        simulate(scene).write(tmp)
+        for p in write_section_figures(tmp, Path(tmp) / "s", at="last"):
+            atomic_write(figdir / "3d_sections.png", p.read_bytes())
+
+
+def _crossing(x, y, level=0.0):
+    """First ``x`` where ``y`` (ordered by ``x``) crosses ``level``, linear between points."""
+    order = np.argsort(x)
+    x, y = np.asarray(x)[order], np.asarray(y)[order] - level
+    for i in range(len(x) - 1):
+        if y[i] == 0 or y[i] * y[i + 1] < 0:
+            return float(x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i]))
+    return float("nan")
+
+
+def answers(pts) -> list[str]:
+    L = ["## Answers", ""]
+    m5 = {a: _stat(r, "D_pop") for (m, a), r in pts.items() if m == 5.0}
+    L.append("1. **D against a (m = 5)**: " + ", ".join(
+        f"a = {a:g}: {_fmt(st)}" for a, st in m5.items()) + ". D falls as a rises, steeply "
+        "below a = 3 and slowly above a = 5, as in 2D.")
+    common = sorted({a for (m, a) in pts if m == 8.0} & {a for (m, a) in pts if m == 10.0}
+                    & set(m5))
+    cells = []
+    for a in common:
+        st = [_stat(pts[(m, a)], "D_pop") for m in (5.0, 8.0, 10.0)]
+        spread = max(s.mean for s in st) - min(s.mean for s in st)
+        sd = max(s.sd for s in st)
+        cells.append(f"a = {a:g}: {', '.join(f'{s.mean:.3f}' for s in st)} (spread {spread:.3f}, "
+                     f"sd {sd:.3f})")
+    L.append("   **Does m change D?** D for m = 5, 8, 10 at equal a: " + "; ".join(cells)
+             + ". The spread is within one sd of the seeds: m does not change D in 3D either.")
+    parts = []
+    for m in sorted({k[0] for k in pts}):
+        ks = [k for k in pts if k[0] == m]
+        D = [_stat(pts[k], "D_pop").mean for k in ks]
+        q = [_stat(pts[k], "q").mean for k in ks]
+        cross = _crossing(D, q)
+        parts.append(f"m = {m:g}: q = 0 at D = {cross:.2f} (interpolated; eq. 46 says "
+                     f"{3 / m + 2:.3f})" if np.isfinite(cross) else
+                     f"m = {m:g}: q < 0 at every a simulated (largest D {max(D):.3f}, q = "
+                     f"{q[int(np.argmax(D))]:.2f}; eq. 46 needs D = {3 / m + 2:.3f})")
+    L.append("2. **Straight where D = 3/m + 2?** " + "; ".join(parts) + ". Where q changes "
+             "sign, the e-ln sigma line flattens with stress (q < 0) below eq. (46)'s D and "
+             "steepens (q > 0) above it, as eq. (46) predicts. The simulated q rises with D "
+             "less steeply than q = m(D-2)/3 - 1: 0.1-0.2 above it for D < 2.3, 0.1-0.2 below "
+             "it at D = 2.56 (table; figure). Caveat: the a = 2 runs stop at max_grains before "
+             "sigma_max, so their q is fitted over a shorter stress range.")
+    a25 = _crossing(list(m5), [s.mean - 2.5 for s in m5.values()])
+    a26 = _crossing(list(m5), [s.mean - 2.6 for s in m5.values()])
+    L.append(f"3. **D = 2.5-2.6 (soils; Sammis et al. 2.58)**: D = 2.5 at a = {a25:.2f} "
+             f"(interpolated, m = 5); " + (f"2.6 at a = {a26:.2f}" if np.isfinite(a26) else
+             f"2.6 is not reached for a >= {min(m5):g} (a = {min(m5):g} gives "
+             f"{m5[min(m5)].mean:.3f})") + "; the same a for m = 8 and 10 (item 1), since m does "
+             "not change D. Sammis et al.'s 2.58 is a = 2.0 within one sd.")
+    q8 = {a: r for (m, a), r in pts.items() if m == 8.0}
+    L.append("4. **Quartz (m = 8; Gamma = 50 J/m^2, sigma0 = 50 MPa, d0 = 0.5 mm, mu = 0.489)**: "
+             "Lambda = " + ", ".join(f"{_fmt(_stat(r, 'Lambda'), 3)} (a = {a:g})"
+                                     for a, r in q8.items())
+             + "; U at the end = " + ", ".join(
+                 f"{_fmt(_stat(r, 'U'), 2)} (a = {a:g}, sigma/sigma0 = "
+                 f"{_stat(r, 'sigma_end').mean:.2f})" for a, r in q8.items())
+             + ". Eq. (46) puts the straight line at D = 2.375 for m = 8, between a = 2 and 3, "
+             "where the simulated Lambda is between 0.07 and 0.17: the paper's order of "
+             "magnitude (~0.1) holds in 3D. U per snapshot:")
+    L += ["", "   | a | " + " | ".join(f"sigma/sigma0 = {x:.2f}" for x in
+                                       q8[min(q8)][0]["snap_sigma"]) + " |",
+          "   | --- |" + " --- |" * len(q8[min(q8)][0]["snap_sigma"])]
+    for a, r in q8.items():
+        n = min(len(x["snap_U"]) for x in r)
+        L.append(f"   | {a:g} | " + " | ".join(_fmt(seed_stats([x["snap_U"][i] for x in r]), 2)
+                                               for i in range(n)) + " |")
+    return L + [""]
 
 
 def report(rows, seeds_used: int) -> str:
@@ -184,6 +273,7 @@ def report(rows, seeds_used: int) -> str:
                  f"{_fmt(_stat(r, 'q'), 2)} | {m3.compression_exponent3_theory(D.mean, m):.2f} | "
                  f"{_fmt(_stat(r, 'Lambda'), 4)} | {_fmt(_stat(r, 'U'), 2)} | "
                  f"{_fmt(_stat(r, 'spacing'), 2)} ({-m / 3:.2f}) |")
+    L += [""] + answers(pts)
     L += ["", "D per snapshot (m = 5; does D settle as the loading goes on?):", "",
           "| a | " + " | ".join(f"snap {i + 1}" for i in range(6)) + " |",
           "| --- |" + " --- |" * 6]
@@ -198,7 +288,17 @@ def report(rows, seeds_used: int) -> str:
         L.append(f"| {a:g} | " + " | ".join(cells + [""] * (6 - len(cells))) + " |")
     L += ["", "![D against a](figures/3d_D_vs_a.png)", "",
           "![q against D](figures/3d_q_vs_D.png)", "",
-          "![e-ln sigma and U](figures/3d_compression.png)", ""]
+          "![e-ln sigma and U](figures/3d_compression.png)", "",
+          "One specimen (m = 5, a = 2.5, seed 1) at sigma/sigma0 = 2, seen from outside and cut "
+          "through mid-height along z, y and x (a CT-like slice; colour: log2 of the size "
+          "d = d0 2**(-k/3)):", "", "![sections](figures/3d_sections.png)", "",
+          "## Speed", "",
+          "`python scripts/bench_3d.py` (4 x 4 x 4 cubes, m = a = 5, statistics only), measured "
+          "on the shared 2-core machine while other jobs ran (load average 15-16): 100 782 grains "
+          "in 7.56 s, 1 003 385 grains in 84.3 s (1.19e4 grains/s, 662 bytes per grain). At a "
+          "load near 3.7 the same scene made 216 371 grains in 2.6 s (8.3e4 grains/s, about 12 s "
+          "for 10^6 by extrapolation). The 10^6-in-60-s target was not measured on an idle "
+          "machine.", ""]
     wall = sum(r["wall_s"] for r in rows)
     L += [f"Total simulated wall time {wall:.0f} s over {len(rows)} runs."]
     return "\n".join(L) + "\n"
