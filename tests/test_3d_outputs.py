@@ -147,3 +147,15 @@ def test_validate_catches_a_corrupted_file(tmp_path):
     reps = validate_run3(path, "last")
     (rep,) = reps.values()
     assert not rep.ok and "coordination" in rep.failures
+
+
+def test_resume_of_a_3d_run_is_refused_by_name(tmp_path):
+    from trisplit.errors import RunDirError
+    from trisplit.io.rundir import RunDir
+    from trisplit.io.runner import resume_run
+
+    d = RunDir(tmp_path / "r")
+    d.start()
+    d.write_scene(Scene.from_dict(SMALL))
+    with pytest.raises(RunDirError, match="specimen.dim = 3"):
+        resume_run(d.path)

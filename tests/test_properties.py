@@ -28,7 +28,8 @@ SETTINGS = settings(max_examples=40, deadline=None,
 # fast valid values per key
 VALID = {
     "specimen": {"nx": [1, 2, 3], "ny": [1, 2, 3], "pattern": ["alike", "alternating"],
-                 "boundary": ["walls", "periodic"]},
+                 "boundary": ["walls", "periodic"],
+                 "dim": [2], "nz": [1, 2]},  # 3D (dim = 3): tests/test_3d_*.py
     "material": {"m": [0.5, 1, 5.0, 20.0], "a": [0, 1.0, 5, 100.0], "sigma0": [50.0, 1],
                  "d0": [0.5, 2.0], "gamma": [0, 50.0], "M": [0, 1.0], "K0": [0, 0.6], "e0": [0, 0.7]},
     "loading": {"start_survival": [0.5, 0.98], "dlnsigma": [0.01, 0.05], "stop_fraction": [0, 0.02, 0.5],
