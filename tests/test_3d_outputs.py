@@ -132,6 +132,9 @@ def test_cli_run_export_validate(tmp_path):
     assert np.allclose(vol, d0 ** 3 / 6 * 2.0 ** -level.astype(float), rtol=1e-9)
     # another format is refused by name
     assert main(["export", str(out), "--format", "png"]) == 2
+    # figures of a 3D run: the outside view and plane cuts
+    assert main(["figures", str(out)]) == 0
+    assert (out / "figures" / "sections_last.png").stat().st_size > 10_000
 
 
 def test_validate_catches_a_corrupted_file(tmp_path):

@@ -54,6 +54,10 @@ def write_results3(d: RunDir, run) -> None:
         sp = run.state.specimen
         write_npz(d.grains, {**run.state.columns(), "dim": np.int64(3),
                              "specimen": np.array([sp.nx, sp.ny, sp.nz, run.state.S], np.int64)})
+    if run.scene.output.figures:
+        from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
+
+        write_run_figures(d.path)
 
 
 def write_run3(run, out: str | Path) -> Path:

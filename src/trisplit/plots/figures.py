@@ -125,8 +125,14 @@ def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
     ``out`` defaults to ``<run_dir>/figures``. ``array`` is skipped when the
     run kept no geometry. Returns the files written.
     """
-    rec = read_run(run_dir)
     out = Path(out) if out is not None else Path(run_dir) / "figures"
+    from trisplit.io.export.vtu3d import is_3d
+
+    if is_3d(run_dir):  # tetrahedra: outside view and plane cuts (trisplit.plots.sections)
+        from trisplit.plots.sections import write_section_figures
+
+        return write_section_figures(run_dir, out / "sections", "all", formats)
+    rec = read_run(run_dir)
     sp, mat = rec.scene.get("specimen", {}), rec.scene.get("material", {})
     d0 = float(mat.get("d0", 0.5))
     written = []

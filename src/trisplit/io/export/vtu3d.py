@@ -20,12 +20,13 @@ import numpy as np
 
 from trisplit.engine.loading import stress_at
 from trisplit.engine3d.lattice3 import sizes3
-from trisplit.engine3d.rules3 import PaperRule3
+from trisplit.engine3d.rules3 import make_rule3
 from trisplit.errors import ExportError, RunDirError
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT
 from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
 from trisplit.io.files import read_npz
 from trisplit.io.rundir import RunDir
+from trisplit.model.scene import Scene
 
 __all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d"]
 
@@ -59,8 +60,8 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
     mat, lo = scene["material"], scene.get("loading", {})
     level = np.asarray(cols["level"], np.int64)
     C = np.asarray(cols["coordination"], np.int64)
-    a = 0.0 if scene.get("breakage", {}).get("rule", "paper") == "weibull" else float(mat["a"])
-    rule = PaperRule3(float(mat["m"]), a, lo.get("max_level"))
+    rule = make_rule3(Scene.from_dict(scene))  # the run's rule, comminution limit included
+    a = rule.a
     birth = np.asarray(cols["birth"], np.int64)
     s0, dl = float(summary["sigma_start"]), float(lo.get("dlnsigma", 0.01))
     cells = {
