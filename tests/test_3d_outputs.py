@@ -134,7 +134,8 @@ def test_cli_run_export_validate(tmp_path):
     assert main(["export", str(out), "--format", "png"]) == 2
     # figures of a 3D run: the outside view and plane cuts
     assert main(["figures", str(out)]) == 0
-    assert (out / "figures" / "sections_last.png").stat().st_size > 10_000
+    pngs = sorted((out / "figures").glob("sections_*.png"))
+    assert pngs and all(p.stat().st_size > 10_000 for p in pngs)
 
 
 def test_validate_catches_a_corrupted_file(tmp_path):
