@@ -93,3 +93,18 @@ def test_touch_is_symmetric_and_a_grain_touches_its_sibling():
     assert touch(g.V, a, a + 1) and touch(g.V, a + 1, a)
     for h in range(1, 6):
         assert touch(g.V, a, h) == touch(g.V, h, a)
+
+
+def test_sampled_increments_of_a_larger_run_are_exact():
+    scene = Scene.from_dict({"specimen": {"dim": 3, "nx": 3, "ny": 3, "nz": 2},
+                             "material": {"a": 3.0, "m": 8.0}, "loading": {"sigma_max": 1.3}})
+    sim = Simulation(scene)
+    checked = 0
+    while sim.step() is not None:
+        if sim.increment in (21, 41):
+            report = check_state3(sim.state)
+            assert report.ok, (sim.increment, report.failures)
+            checked += 1
+    report = check_state3(sim.state)
+    assert report.ok, report.failures
+    assert checked == 2 and sim.state.n_leaves > 4000
