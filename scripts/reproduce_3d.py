@@ -33,7 +33,7 @@ from trisplit.io.files import atomic_write  # noqa: E402
 
 SIZE = (3, 3, 3)
 MAX_GRAINS = 300_000
-GRID = {5.0: [2.0, 2.25, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0], 8.0: [2.0, 3.0, 4.0, 5.0, 8.0],
+GRID = {5.0: [1.75, 2.0, 2.25, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0], 8.0: [2.0, 3.0, 4.0, 5.0, 8.0],
         10.0: [2.0, 3.0, 5.0]}
 QUICK = {5.0: [2.0, 5.0], 8.0: [3.0]}
 
@@ -221,9 +221,10 @@ def answers(pts) -> list[str]:
     L.append("2. **Straight where D = 3/m + 2?** " + "; ".join(parts) + ". Where q changes "
              "sign, the e-ln sigma line flattens with stress (q < 0) below eq. (46)'s D and "
              "steepens (q > 0) above it, as eq. (46) predicts. The simulated q rises with D "
-             "less steeply than q = m(D-2)/3 - 1: 0.1-0.2 above it for D < 2.3, 0.1-0.2 below "
-             "it at D = 2.56 (table; figure). Caveat: the a = 2 runs stop at max_grains before "
-             "sigma_max, so their q is fitted over a shorter stress range.")
+             "less steeply than q = m(D-2)/3 - 1: 0.1-0.2 above it for D < 2.3 and below it "
+             "for D > 2.5, by 0.1-0.2 at D = 2.56 and 0.4 at D = 2.89 (table; figure), so the "
+             "crossing for m = 5 lies above eq. (46)'s 2.6. Caveat: the a <= 2 runs stop at "
+             "max_grains before sigma_max, so their q is fitted over a shorter stress range.")
     a25 = _crossing(list(m5), [s.mean - 2.5 for s in m5.values()])
     a26 = _crossing(list(m5), [s.mean - 2.6 for s in m5.values()])
     L.append(f"3. **D = 2.5-2.6 (soils; Sammis et al. 2.58)**: D = 2.5 at a = {a25:.2f} "
