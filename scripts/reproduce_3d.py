@@ -296,10 +296,9 @@ def report(rows, seeds_used: int) -> str:
           "## Speed", "",
           "`python scripts/bench_3d.py` (4 x 4 x 4 cubes, m = a = 5, statistics only), measured "
           "on the shared 2-core machine while other jobs ran (load average 15-16): 100 782 grains "
-          "in 7.56 s, 1 003 385 grains in 84.3 s (1.19e4 grains/s, 662 bytes per grain). At a "
-          "load near 3.7 the same scene made 216 371 grains in 2.6 s (8.3e4 grains/s, about 12 s "
-          "for 10^6 by extrapolation). The 10^6-in-60-s target was not measured on an idle "
-          "machine.", ""]
+          "in 7.56 s, 1 003 385 grains in 84.3 s (1.19e4 grains/s, 662 bytes per grain); at a "
+          "load average of 9.6, 1 003 385 grains in 16.8 s (5.99e4 grains/s): inside the "
+          "10^6-in-60-s target.", ""]
     wall = sum(r["wall_s"] for r in rows)
     L += [f"Total simulated wall time {wall:.0f} s over {len(rows)} runs."]
     return "\n".join(L) + "\n"
