@@ -72,7 +72,8 @@ def _other_value(k):
 
 
 def test_the_schema_is_the_dataclasses():
-    assert [k.name for k in scene_keys()["specimen"]] == ["nx", "ny", "pattern", "boundary"]
+    assert [k.name for k in scene_keys()["specimen"]] == ["nx", "ny", "pattern", "boundary",
+                                                           "dim", "nz"]
     assert SpecimenKeys().nx == 5 and MaterialKeys().sigma0 == 50.0 and OutputKeys().figures is False
     assert LoadingKeys().max_grains is None and BreakageKeys().rule == "paper"
     units = {_dotted(s, k): k.unit for s, k in ALL}
@@ -81,8 +82,10 @@ def test_the_schema_is_the_dataclasses():
     assert all(k.meaning for _, k in ALL)
     # defaults of the dataclasses are the defaults of a scene built from nothing
     empty = Scene.from_dict({}).to_dict()
+    # a 2D scene's dict leaves out specimen.dim and nz at their defaults (same bytes as before)
+    assert "dim" not in empty["specimen"] and "nz" not in empty["specimen"]
     for section, k in ALL:
-        if section and k.default is not None:
+        if section and k.default is not None and k.name not in ("dim", "nz"):
             assert empty[section][k.name] == k.default
 
 

@@ -1,0 +1,339 @@
+"""Face contacts of tetrahedral grains, kept exact and local through every split.
+
+Two grains touch iff a face of one and a face of the other lie in the same
+plane and overlap over a positive area; a face on a boundary plane touches
+that wall. ``C`` is the number of distinct bodies touched (grains plus
+walls; ``>= 4`` since every face touches something).
+
+The state keeps the contact graph as adjacency lists (a pool of linked
+entries, both directions stored) and per grain ``cnt[g] = (grain
+neighbours, walls touched, 0)``, so ``C = cnt[g].sum()`` as in the 2D engine.
+A split of ``g`` into ``a, b`` changes only these lists:
+
+* ``a`` and ``b`` touch each other (the new face);
+* each former neighbour ``h`` of ``g`` touches ``a``, ``b`` or both (the
+  faces of ``g`` are split between the children, whole or halved), found
+  by the exact face test below; in ``h``'s list ``g`` is replaced by the
+  child(ren) it touches;
+* a child touches a wall iff one of its faces lies in the wall's plane.
+
+The face test is exact integer arithmetic: a face's plane is its normal
+``n`` (one of nine directions, components in ``{-1, 0, 1}`` after dividing
+the cross product by its largest component) with a canonical sign, and the
+offset ``n . p``; two faces in the same plane are projected on the two
+coordinates other than the normal's first non-zero one and overlap over a
+positive area iff no edge normal of either triangle separates them (the
+separating-axis theorem for open convex sets). Every product stays below
+``2**61`` (:mod:`trisplit.engine3d.lattice3`). The independent recompute is
+:mod:`trisplit.io.validate.three`.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+__all__ = ["touch", "build_contacts", "split_batch", "contact_pairs", "entries_needed"]
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _plane(V, g, f):
+    """``(normal code, offset, drop axis)`` of face ``f`` (the one without vertex ``f``) of ``g``."""
+    i0 = 1 if f == 0 else 0
+    i1 = 2 if f <= 1 else 1
+    i2 = 3 if f <= 2 else 2
+    ax = V[g, i1, 0] - V[g, i0, 0]
+    ay = V[g, i1, 1] - V[g, i0, 1]
+    az = V[g, i1, 2] - V[g, i0, 2]
+    bx = V[g, i2, 0] - V[g, i0, 0]
+    by = V[g, i2, 1] - V[g, i0, 1]
+    bz = V[g, i2, 2] - V[g, i0, 2]
+    nx = ay * bz - az * by
+    ny = az * bx - ax * bz
+    nz = ax * by - ay * bx
+    # the nine normal directions have components 0 or +-m: keep the signs
+    nx = (nx > 0) - (nx < 0)
+    ny = (ny > 0) - (ny < 0)
+    nz = (nz > 0) - (nz < 0)
+    if nx < 0 or (nx == 0 and (ny < 0 or (ny == 0 and nz < 0))):
+        nx, ny, nz = -nx, -ny, -nz
+    code = (nx + 1) * 9 + (ny + 1) * 3 + (nz + 1)
+    off = nx * V[g, i0, 0] + ny * V[g, i0, 1] + nz * V[g, i0, 2]
+    drop = 0 if nx != 0 else (1 if ny != 0 else 2)
+    return code, off, drop
+
+
+@_jit
+def _set_planes(V, g, pcode, poff):
+    """Cache the planes of ``g``'s four faces."""
+    for f in range(4):
+        code, off, drop = _plane(V, g, f)
+        pcode[g, f] = code
+        poff[g, f] = off
+
+
+@_jit
+def _drop_of(code):
+    """Axis dropped in the projection of a face with normal ``code``: its first non-zero one."""
+    if code // 9 != 1:
+        return 0
+    if (code // 3) % 3 != 1:
+        return 1
+    return 2
+
+
+@_jit
+def _tri2(V, g, f, drop, out):
+    """The face's three vertices projected (``drop`` removed) into ``out`` (3 x 2)."""
+    u = 1 if drop == 0 else 0
+    w = 1 if drop == 2 else 2
+    r = 0
+    for i in range(4):
+        if i != f:
+            out[r, 0] = V[g, i, u]
+            out[r, 1] = V[g, i, w]
+            r += 1
+
+
+@_jit
+def _separated(P, Q, T):
+    for i in range(3):
+        j = (i + 1) % 3
+        ex = T[j, 0] - T[i, 0]
+        ey = T[j, 1] - T[i, 1]
+        pmin = pmax = -ey * P[0, 0] + ex * P[0, 1]
+        qmin = qmax = -ey * Q[0, 0] + ex * Q[0, 1]
+        for r in range(1, 3):
+            p = -ey * P[r, 0] + ex * P[r, 1]
+            q = -ey * Q[r, 0] + ex * Q[r, 1]
+            pmin = min(pmin, p)
+            pmax = max(pmax, p)
+            qmin = min(qmin, q)
+            qmax = max(qmax, q)
+        if pmax <= qmin or qmax <= pmin:
+            return True
+    return False
+
+
+@_jit
+def _touch(V, pcode, poff, a, b, P, Q):
+    for fa in range(4):
+        ca = pcode[a, fa]
+        oa = poff[a, fa]
+        for fb in range(4):
+            if ca != pcode[b, fb] or oa != poff[b, fb]:
+                continue
+            da = _drop_of(ca)
+            _tri2(V, a, fa, da, P)
+            _tri2(V, b, fb, da, Q)
+            if not _separated(P, Q, P) and not _separated(P, Q, Q):
+                return True
+    return False
+
+
+@_jit
+def touch(V, a, b):
+    """Whether grains ``a`` and ``b`` share a face region of positive area."""
+    P = np.empty((3, 2), np.int64)
+    Q = np.empty((3, 2), np.int64)
+    pcode = np.empty((2, 4), np.int8)
+    poff = np.empty((2, 4), np.int64)
+    W = np.empty((2, 4, 3), np.int64)
+    W[0] = V[a]
+    W[1] = V[b]
+    _set_planes(W, 0, pcode, poff)
+    _set_planes(W, 1, pcode, poff)
+    return _touch(W, pcode, poff, 0, 1, P, Q)
+
+
+@_jit
+def _walls(pcode, poff, g, box):
+    """Walls touched by ``g``: faces in the planes ``x = 0, x = X, ...`` (ids -1 .. -6)."""
+    n = 0
+    for f in range(4):
+        code = pcode[g, f]
+        # axis normals: (1,0,0) -> 22, (0,1,0) -> 16, (0,0,1) -> 14
+        if code == 22 or code == 16 or code == 14:
+            off = poff[g, f]
+            if off == 0 or off == box[_drop_of(code)]:
+                n += 1
+    return n
+
+
+@_jit
+def _push(head, nxt, oth, ptr, free, g, h):
+    """Add ``h`` to ``g``'s list; the new entry."""
+    if ptr[1] > 0:
+        ptr[1] -= 1
+        e = free[ptr[1]]
+    else:
+        e = ptr[0]
+        ptr[0] += 1
+    oth[e] = h
+    nxt[e] = head[g]
+    head[g] = e
+    return e
+
+
+@_jit
+def _link(head, nxt, oth, twin, ptr, free, g, h):
+    """Add the contact ``g - h`` to both lists, each entry the other's twin."""
+    e = _push(head, nxt, oth, ptr, free, g, h)
+    f = _push(head, nxt, oth, ptr, free, h, g)
+    twin[e] = f
+    twin[f] = e
+
+
+@_jit
+def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff, box):
+    P = np.empty((3, 2), np.int64)
+    Q = np.empty((3, 2), np.int64)
+    for g in range(n0):
+        _set_planes(V, g, pcode, poff)
+    for g in range(n0):
+        c = g // 6
+        i = c % nx
+        j = (c // nx) % ny
+        k = c // (nx * ny)
+        for dk in range(-1, 2):
+            for dj in range(-1, 2):
+                for di in range(-1, 2):
+                    ii, jj, kk = i + di, j + dj, k + dk
+                    if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
+                        continue
+                    c2 = (kk * ny + jj) * nx + ii
+                    for h in range(6 * c2, 6 * c2 + 6):
+                        if h > g and _touch(V, pcode, poff, g, h, P, Q):
+                            _link(head, nxt, oth, twin, ptr, free, g, h)
+                            cnt[g, 0] += 1
+                            cnt[h, 0] += 1
+        cnt[g, 1] = _walls(pcode, poff, g, box)
+        cnt[g, 2] = 0
+
+
+def build_contacts(state) -> None:
+    """Fill the contact lists, planes and ``cnt`` of a fresh state's initial grains."""
+    sp = state.specimen
+    state.cnt[: sp.n_grains] = 0
+    _build(state.V, sp.n_grains, sp.nx, sp.ny, sp.nz, state.head, state.nxt, state.oth,
+           state.twin, state.ptr, state.free, state.cnt, state.pcode, state.poff, sp.box)
+
+
+@_jit
+def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
+                 cnt, pcode, poff, head, nxt, oth, twin, ptr, free, box, level_counts,
+                 level_splits):
+    P = np.empty((3, 2), np.int64)
+    Q = np.empty((3, 2), np.int64)
+    for s in range(pos.shape[0]):
+        g = leaves[pos[s]]
+        a = n_nodes
+        b = n_nodes + 1
+        n_nodes += 2
+        lev = level[g]
+        t = 3 - lev % 3
+        for c in range(3):
+            z = (V[g, 0, c] + V[g, t, c]) // 2
+            for i in range(4):
+                V[a, i, c] = V[g, i, c]
+                V[b, i, c] = V[g, i, c]
+            # a = (x0, .., x_{t-1}, z, x_{t+1}, ..); b = (x1, .., x_t, z, x_{t+1}, ..)
+            V[a, t, c] = z
+            for i in range(t):
+                V[b, i, c] = V[g, i + 1, c]
+            V[b, t, c] = z
+        for x in (a, b):
+            level[x] = lev + 1
+            child[x] = -1
+            parent[x] = g
+            birth[x] = increment
+            head[x] = -1
+            cnt[x, 2] = 0
+            _set_planes(V, x, pcode, poff)
+        child[g] = a
+        _link(head, nxt, oth, twin, ptr, free, a, b)
+        na = 1
+        nb_ = 1
+        e = head[g]
+        while e >= 0:
+            h = oth[e]
+            r = twin[e]  # h's entry for g
+            ta = _touch(V, pcode, poff, a, h, P, Q)
+            tb = _touch(V, pcode, poff, b, h, P, Q)
+            if ta:
+                oth[r] = a
+                f = _push(head, nxt, oth, ptr, free, a, h)
+                twin[f] = r
+                twin[r] = f
+                na += 1
+                if tb:
+                    _link(head, nxt, oth, twin, ptr, free, b, h)
+                    cnt[h, 0] += 1
+                    nb_ += 1
+            else:
+                oth[r] = b
+                f = _push(head, nxt, oth, ptr, free, b, h)
+                twin[f] = r
+                twin[r] = f
+                nb_ += 1
+            nxt_e = nxt[e]
+            free[ptr[1]] = e
+            ptr[1] += 1
+            e = nxt_e
+        head[g] = -1
+        cnt[a, 0] = na
+        cnt[b, 0] = nb_
+        cnt[a, 1] = _walls(pcode, poff, a, box)
+        cnt[b, 1] = _walls(pcode, poff, b, box)
+        leaves[pos[s]] = a
+        leaves[n_leaves] = b
+        n_leaves += 1
+        level_counts[lev] -= 1
+        level_counts[lev + 1] += 2
+        level_splits[lev] += 1
+    return n_leaves, n_nodes
+
+
+def entries_needed(state, pos: np.ndarray) -> int:
+    """Upper bound of new list entries the splits of positions ``pos`` take."""
+    ids = state.leaves[pos]
+    return int(3 * state.cnt[ids, 0].astype(np.int64).sum() + 2 * pos.size)
+
+
+def split_batch(state, pos: np.ndarray, increment: int) -> None:
+    """Split the grains at leaf positions ``pos`` (in order), contacts kept exact."""
+    pos = np.asarray(pos, dtype=np.int64)
+    if not pos.size:
+        return
+    state.reserve(pos.size, entries_needed(state, pos))
+    state.n_leaves, state.n_nodes = _split_batch(
+        pos, state.leaves, state.n_leaves, state.n_nodes, increment, state.V, state.level,
+        state.child, state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
+        state.nxt, state.oth, state.twin, state.ptr, state.free, state.specimen.box,
+        state.level_counts, state.level_splits)
+
+
+@_jit
+def _pairs(ids, head, nxt, oth, out):
+    n = 0
+    for i in range(ids.shape[0]):
+        g = ids[i]
+        e = head[g]
+        while e >= 0:
+            if oth[e] > g:
+                out[n, 0] = g
+                out[n, 1] = oth[e]
+                n += 1
+            e = nxt[e]
+    return n
+
+
+def contact_pairs(state) -> np.ndarray:
+    """The grain-grain contacts the state keeps, ``(n, 2)`` node ids ``a < b``, sorted."""
+    ids = state.leaf_ids().astype(np.int64)
+    out = np.empty((int(state.cnt[ids, 0].sum()) // 2 + 1, 2), np.int64)
+    n = _pairs(ids, state.head, state.nxt, state.oth, out)
+    pairs = out[:n]
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
