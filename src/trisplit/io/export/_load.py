@@ -25,7 +25,7 @@ from trisplit.errors import RunDirError, TrisplitError
 from trisplit.io.rundir import RunDir
 
 __all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
-           "LENGTH_UNIT", "CELL_FIELDS"]
+           "LENGTH_UNIT", "CELL_FIELDS", "unique_points"]
 
 LENGTH_UNIT = "mm"
 # Cell data every exporter can write, in this order (name -> meaning).
@@ -36,7 +36,7 @@ CELL_FIELDS = {
     "coordination": "coordination number C (grains + walls touched)",
     "parent_id": "node id of the grain this one split from (-1 for initial grains)",
     "birth_stress": "sigma/sigma0 of the increment the grain was made in (0 initially)",
-    "failure_probability": "Pf of eq. (13) at this frame's stress",
+    "failure_probability": "Pf of eq. (13) at this frame's stress (rules with a per-grain Pf only)",
 }
 
 
@@ -118,15 +118,8 @@ class Frame:
         Points are merged on the exact integer coordinates, so grains that
         share a vertex share a point and no two distinct vertices merge.
         """
-        flat = self.lattice.reshape(-1, 2)
-        # a lexsort is ~8x faster than np.unique(axis=0) on (3n, 2) int64
-        order = np.lexsort((flat[:, 1], flat[:, 0]))
-        ordered = flat[order]
-        first = np.ones(len(ordered), dtype=bool)
-        first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
-        inverse = np.empty(len(ordered), dtype=np.int64)
-        inverse[order] = np.cumsum(first) - 1
-        return to_float(ordered[first], self.S, self.d0), inverse.reshape(-1, 3)
+        pts, inverse = unique_points(self.lattice.reshape(-1, 2))
+        return to_float(pts, self.S, self.d0), inverse.reshape(-1, 3)
 
     def subset(self, keep: np.ndarray) -> Frame:
         """The same frame restricted to grains ``keep`` (bool mask or indices)."""
@@ -134,6 +127,45 @@ class Frame:
         return Frame(self.label, self.increment, self.sigma, self.lattice[keep], self.S,
                      self.nx, self.ny, self.periodic, self.d0, self.m, self.a, self.sigma0,
                      self.max_level, cells)
+
+
+def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of an ``(m, 2)`` int64 array (sorted by x, then y) and each row's index.
+
+    The trailing zero bits all coordinates share are dropped first, so ``(x, y)``
+    usually packs into one int64 key and one ``argsort`` does the work (a
+    ``lexsort`` otherwise); both are several times faster than
+    ``np.unique(axis=0)``.
+
+    Examples
+    --------
+    >>> p, i = unique_points(np.array([[4, 0], [0, 8], [4, 0]]))
+    >>> p.tolist(), i.tolist()
+    ([[0, 8], [4, 0]], [1, 0, 1])
+    """
+    flat = np.asarray(flat, dtype=np.int64)
+    if flat.shape[0] == 0:
+        return flat.reshape(0, 2), np.empty(0, dtype=np.int64)
+    common = int(np.bitwise_or.reduce(flat.ravel()))
+    tz = max((common & -common).bit_length() - 1, 0) if common else 0
+    x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
+    xmin, ymin = int(x.min()), int(y.min())
+    bx, by = (int(x.max()) - xmin).bit_length(), (int(y.max()) - ymin).bit_length()
+    if bx + by <= 62:
+        key = ((x - xmin) << by) | (y - ymin)
+        order = np.argsort(key)
+        ks = key[order]
+        first = np.empty(ks.size, dtype=bool)
+        first[0] = True
+        np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    else:
+        order = np.lexsort((flat[:, 1], flat[:, 0]))
+        ordered = flat[order]
+        first = np.ones(len(ordered), dtype=bool)
+        first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    inverse = np.empty(order.size, dtype=np.int64)
+    inverse[order] = np.cumsum(first) - 1
+    return flat[order[first]], inverse
 
 
 def read_run(run_dir: str | Path) -> RunInfo:
@@ -158,11 +190,12 @@ def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
         "coordination": coordination,
         "parent_id": np.asarray(cols["parent"], dtype=np.int64),
         "birth_stress": info.birth_stress(cols["birth"]),
-        # rules that choose grains themselves (Epstein, Palmer-Sanderson, Sammis)
-        # have no per-grain Pf: NaN says "not defined", never a made-up value
-        "failure_probability": (rule.probability(level, coordination, sigma)
-                                if hasattr(rule, "probability") else np.full(level.size, np.nan)),
     }
+    # rules that choose grains themselves (Epstein, Palmer-Sanderson, Sammis) have
+    # no per-grain Pf: the array is left out (an all-NaN array shows in ParaView
+    # as the range 1e+299..-1e+299), never filled with a made-up value
+    if hasattr(rule, "probability"):
+        cells["failure_probability"] = rule.probability(level, coordination, sigma)
     return Frame(label, increment, sigma, lattice, S, nx, ny, periodic, info.d0,
                  float(getattr(rule, "m", mat["m"])), float(getattr(rule, "a", mat["a"])),
                  float(mat["sigma0"]), getattr(rule, "max_level", None), cells)

@@ -1,18 +1,20 @@
-"""ParaView output: one ``.vtu`` per frame (meshio) and a ``.pvd`` collection.
+"""ParaView output: one ``.vtu`` per frame and a ``.pvd`` collection.
 
 The grains change every step (they split), so each frame is its own
 unstructured grid and the ``.pvd`` lists them with ``timestep = sigma/sigma0``;
 ParaView animates the crushing. Points are in mm with ``z = 0``, merged on the
 exact lattice coordinates so neighbouring grains share points. Cell data are
-:data:`~trisplit.io.export.CELL_FIELDS`. meshio does not write VTU field data, so
-the per-file values (``TimeValue``, ``increment``, ``sigma``, ``sigma_MPa``,
-``d0_mm``, ``m``, ``a``, ``nx``, ``ny``, ``periodic``, ``max_level``) are
-added as a ``<FieldData>`` block, which VTK and meshio both read back.
+:data:`~trisplit.io.export.CELL_FIELDS` (``failure_probability`` only for rules
+with a per-grain Pf). The per-file values (``TimeValue``, ``increment``,
+``sigma``, ``sigma_MPa``, ``d0_mm``, ``m``, ``a``, ``nx``, ``ny``, ``periodic``,
+``max_level``) are a ``<FieldData>`` block, which VTK and meshio both read.
+
+Files are written by :mod:`trisplit.io.export.vtk_xml` (streamed, zlib level 1
+on two threads); :func:`frame_mesh` still gives the frame as a meshio mesh.
 """
 
 from __future__ import annotations
 
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -21,9 +23,10 @@ import numpy as np
 
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export.vtk_xml import VTK_TRIANGLE, field_xml, write_unstructured
 from trisplit.io.files import atomic_write
 
-__all__ = ["frame_mesh", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd", "write_frames"]
+__all__ = ["frame_mesh", "cell_arrays", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd", "write_frames"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
@@ -35,8 +38,14 @@ def frame_mesh(frame: Frame) -> meshio.Mesh:
     pts2, tri = frame.shared_points()
     pts = np.zeros((pts2.shape[0], 3), dtype=np.float64)
     pts[:, :2] = pts2
-    cell_data = {name: [np.asarray(frame.cells[name], dtype=_DTYPES[name])] for name in CELL_FIELDS}
+    cell_data = {name: [values] for name, values in cell_arrays(frame).items()}
     return meshio.Mesh(pts, [("triangle", tri)], cell_data=cell_data)
+
+
+def cell_arrays(frame: Frame) -> dict[str, np.ndarray]:
+    """The frame's cell data in :data:`CELL_FIELDS` order and VTU dtypes (absent ones left out)."""
+    return {name: np.asarray(frame.cells[name], dtype=_DTYPES[name])
+            for name in CELL_FIELDS if name in frame.cells}
 
 
 def field_values(frame: Frame) -> dict[str, float | int]:
@@ -56,41 +65,33 @@ def field_values(frame: Frame) -> dict[str, float | int]:
     }
 
 
-def _field_xml(values: dict, comment: str = "") -> bytes:
-    lines = ([f"<!-- {comment.replace('--', '- -')} -->"] if comment else []) + ["<FieldData>"]
-    for name, v in values.items():
-        kind = "Float64" if isinstance(v, float) else "Int64"
-        lines.append(f'<DataArray type="{kind}" Name="{name}" NumberOfTuples="1" '
-                     f'format="ascii">{v!r}</DataArray>')
-    lines.append("</FieldData>")
-    return "\n".join(lines).encode()
-
-
 def write_mesh_vtu(mesh: meshio.Mesh, fields: dict, out: str | Path, comment: str = "") -> Path:
-    """Write ``mesh`` as a zlib-compressed binary ``.vtu``, atomically.
+    """Write a meshio triangle ``mesh`` as a compressed binary ``.vtu``, atomically.
 
-    ``fields`` become VTU field data (one value each). meshio writes only to
-    a path, so it writes into a private temporary directory (never next to
-    ``out``, where a crash would leave it); the bytes then go to ``out``
-    through :func:`~trisplit.io.files.atomic_write`.
+    ``fields`` become VTU field data (one value each); see
+    :func:`trisplit.io.export.vtk_xml.write_unstructured`.
     """
-    with tempfile.TemporaryDirectory(prefix="trisplit-vtu-") as tmp:
-        scratch = Path(tmp) / "frame.vtu"
-        meshio.write(scratch, mesh, file_format="vtu", binary=True, compression="zlib")
-        data = scratch.read_bytes()
-    tag = b"<UnstructuredGrid>"
-    at = data.find(tag)
-    if at < 0:  # meshio changed its layout; refuse rather than write a file without times
-        raise RuntimeError("meshio VTU output has no <UnstructuredGrid> tag")
-    at += len(tag)
-    return atomic_write(out, data[:at] + b"\n" + _field_xml(fields, comment) + data[at:])
+    tri = np.concatenate([b.data for b in mesh.cells if b.type == "triangle"]).astype(np.int64)
+    cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
+    offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int64)
+    return write_unstructured(out, mesh.points, VTK_TRIANGLE, tri.reshape(-1), offsets, cells,
+                              fields, comment)
 
 
 def write_vtu(frame: Frame, out: str | Path) -> Path:
     """Write one frame as a ``.vtu`` (see :func:`write_mesh_vtu`)."""
     comment = (f"trisplit frame {frame.label}: points in {LENGTH_UNIT} (d0 = {frame.d0!r} "
                f"{LENGTH_UNIT}), stresses as sigma/sigma0 (sigma0 = {frame.sigma0!r} MPa)")
-    return write_mesh_vtu(frame_mesh(frame), field_values(frame), out, comment)
+    pts2, tri = frame.shared_points()
+    pts = np.zeros((pts2.shape[0], 3), dtype=np.float64)
+    pts[:, :2] = pts2
+    del pts2
+    offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int64)
+    return write_unstructured(out, pts, VTK_TRIANGLE, tri.reshape(-1), offsets, cell_arrays(frame),
+                              field_values(frame), comment)
+
+
+_field_xml = field_xml  # the name before vtk_xml existed
 
 
 def write_pvd(entries: list[tuple[float, str]], out: str | Path) -> Path:

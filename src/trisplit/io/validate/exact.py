@@ -1,0 +1,296 @@
+"""Exact, scalable geometry checks on the integer lattice: O(N log N), vectorised.
+
+Nothing here uses the split tree, the engine's contact kernels or floats:
+grains come in as integer vertices ``(n, 3, 2)`` (lattice units, ``d0 =
+2**S``, read from a run directory or mapped back from an exported file) and
+every verdict is recomputed from the geometry alone.
+
+The tiling check is a boundary-chain argument. Orient every triangle
+counter-clockwise and add the specimen's outline clockwise (the four walls).
+On every supporting line (sides are horizontal, vertical or at +-45 degrees
+on the lattice, so a line is a family and an integer offset), sum the signed
+unit coverage of the sides lying on it. If that sum is zero everywhere on
+every line, the chain of all triangle boundaries equals the specimen's
+outline, so the winding number, which is the sum of the triangles'
+indicator functions, is 1 inside the specimen and 0 outside: the grains
+cover it without gap or overlap. Conversely any gap or overlap leaves an
+unmatched piece of side on some line. One sort of the ``6 n`` interval
+endpoints by (line, position) and a cumulative sum decide it.
+
+The same sweep yields the contacts (DESIGN item 3): on each elementary piece
+of a line, the side running forward and the side running backward belong to
+the two bodies that share it; distinct such pairs are the contacts, walls
+included, and ``C`` is the number of distinct partners.
+
+Examples
+--------
+>>> v = np.array([[[8, 0], [0, 0], [8, 8]], [[0, 8], [8, 8], [0, 0]]])   # one square, S = 3
+>>> r = check_lattice(v, np.array([0, 0]), np.array([3, 3]), 1, 1, 3)
+>>> r.ok, r.failures
+(True, {})
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from trisplit.io.validate.geometry import Report
+
+__all__ = ["EXACT_CHECKS", "orient_ccw", "shape_failures", "tiling_and_contacts", "check_lattice"]
+
+EXACT_CHECKS = (
+    "grains present",
+    "vertices inside the specimen",
+    "right-isosceles of their level (exact)",
+    "areas sum to the specimen (exact)",
+    "grains tile the specimen (exact, no gap or overlap)",
+    "C equals the exact recompute",
+    "C >= 3",
+)
+
+_WALLS = (-1, -2, -3, -4)  # left, right, bottom, top
+_NONE = np.int64(-9)       # "no body" in the sweep
+
+
+def _right_angle_first(v: np.ndarray) -> np.ndarray:
+    """Reorder each triangle so the vertex opposite the longest side comes first (exact ints)."""
+    def sq(a, b):  # squared length in float: enough to pick the longest side of a lattice triangle
+        d = (v[:, a] - v[:, b]).astype(np.float64)
+        return d[:, 0] ** 2 + d[:, 1] ** 2
+
+    r = np.argmax(np.stack([sq(1, 2), sq(2, 0), sq(0, 1)], axis=1), axis=1)
+    order = (r[:, None] + np.arange(3)[None, :]) % 3
+    return np.take_along_axis(v, order[:, :, None], axis=1)
+
+
+def orient_ccw(v: np.ndarray) -> np.ndarray:
+    """Triangles ``(n, 3, 2)`` int64 with vertices ``1, 2`` swapped where clockwise."""
+    a = (v[:, 1] - v[:, 0]).astype(np.float64)
+    b = (v[:, 2] - v[:, 0]).astype(np.float64)
+    cw = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] < 0
+    out = v.copy()
+    out[cw, 1], out[cw, 2] = v[cw, 2], v[cw, 1]
+    return out
+
+
+def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
+    """Indices of grains that are not right-isosceles at their level's size, exactly.
+
+    With ``R`` first, a level-``k`` grain has legs ``a = P - R`` and ``b = Q - R``
+    with ``b = +-rot90(a)``: axis-parallel of length ``2**(S - k/2)`` for even
+    ``k``, diagonal with both components ``+-2**(S - (k+1)/2)`` for odd ``k``
+    (paper Fig. 4). Integer comparisons only; no product can overflow.
+    """
+    k = np.asarray(levels, dtype=np.int64)
+    a = v[:, 1] - v[:, 0]
+    b = v[:, 2] - v[:, 0]
+    rot = ((b[:, 0] == -a[:, 1]) & (b[:, 1] == a[:, 0])) | ((b[:, 0] == a[:, 1]) & (b[:, 1] == -a[:, 0]))
+    ok_k = (k >= 0) & (k <= 2 * S)
+    e = np.where(ok_k, S - (k + 1) // 2, 0)
+    step = np.left_shift(np.int64(1), np.clip(e, 0, 62))
+    ax, ay = np.abs(a[:, 0]), np.abs(a[:, 1])
+    even = (k % 2 == 0) & (((ax == step) & (ay == 0)) | ((ax == 0) & (ay == step)))
+    odd = (k % 2 == 1) & (ax == step) & (ay == step)
+    return np.flatnonzero(~(rot & ok_k & (e >= 0) & (even | odd)))
+
+
+def _sides(v: np.ndarray, W: int, H: int, periodic: bool):
+    """Every side (and wall) as ``family, offset, lo, hi, weight, body``.
+
+    Families: 0 horizontal (offset y, position x), 1 vertical (x, y),
+    2 diagonal ``dx == dy`` (y - x, x), 3 anti-diagonal ``dx == -dy`` (y + x, x).
+    ``weight`` is +1 where the side runs towards larger position. Sides in
+    none of these directions come back in ``off`` (grain indices).
+    """
+    n = v.shape[0]
+    A = v.reshape(n, 3, 2)
+    Bv = np.roll(A, -1, axis=1)          # sides R->P, P->Q, Q->R of a CCW triangle
+    ax, ay = A[..., 0].ravel(), A[..., 1].ravel()
+    bx, by = Bv[..., 0].ravel(), Bv[..., 1].ravel()
+    body = np.repeat(np.arange(n, dtype=np.int64), 3)
+    dx, dy = bx - ax, by - ay
+    fam = np.full(ax.size, -1, dtype=np.int8)
+    fam[(dy == 0) & (dx != 0)] = 0
+    fam[(dx == 0) & (dy != 0)] = 1
+    fam[(dx == dy) & (dx != 0)] = 2
+    fam[(dx == -dy) & (dx != 0)] = 3
+    off_lattice = np.unique(body[fam < 0])
+    good = fam >= 0
+    fam, ax, ay, bx, by, body = fam[good], ax[good], ay[good], bx[good], by[good], body[good]
+    offset = np.select([fam == 0, fam == 1, fam == 2], [ay, ax, ay - ax], ay + ax)
+    pa = np.where(fam == 1, ay, ax)
+    pb = np.where(fam == 1, by, bx)
+    weight = np.where(pb > pa, 1, -1).astype(np.int8)
+    lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+    if periodic:  # the opposite sides of the specimen are one line
+        offset = np.where((fam == 1) & (offset == W), 0, offset)
+        offset = np.where((fam == 0) & (offset == H), 0, offset)
+    else:  # the walls as bodies, running against the grains' sides on them (the outline clockwise)
+        wf = np.array([1, 1, 0, 0], dtype=np.int8)
+        wo = np.array([0, W, 0, H], dtype=np.int64)
+        whi = np.array([H, H, W, W], dtype=np.int64)
+        ww = np.array([1, -1, -1, 1], dtype=np.int8)  # left up, right down, bottom -x, top +x
+        fam = np.concatenate([fam, wf])
+        offset = np.concatenate([offset, wo])
+        lo = np.concatenate([lo, np.zeros(4, np.int64)])
+        hi = np.concatenate([hi, whi])
+        weight = np.concatenate([weight, ww])
+        body = np.concatenate([body, np.array(_WALLS, dtype=np.int64)])
+    return fam, offset, lo, hi, weight, body, off_lattice
+
+
+def _order(fam, offset, pos, tie) -> np.ndarray:
+    """Sort events by (family, offset, position, tie); one packed int64 key when it fits."""
+    omin, omax = int(offset.min()), int(offset.max())
+    pmin, pmax = int(pos.min()), int(pos.max())
+    ob, pb = (omax - omin).bit_length(), (pmax - pmin).bit_length()
+    if 2 + ob + pb + 1 <= 63:
+        key = fam.astype(np.int64) << (ob + pb + 1)
+        key |= (offset - omin) << (pb + 1)
+        key |= (pos - pmin) << 1
+        key |= tie
+        return np.argsort(key, kind="stable")
+    return np.lexsort((tie, pos, offset, fam))
+
+
+def _sweep(fam, offset, lo, hi, weight, body):
+    """Unmatched coverage and contact pairs on the lines of one family group."""
+    m = lo.size
+    # events: start (tie 1) and end (tie 0, first at equal position)
+    pos = np.concatenate([lo, hi])
+    order = _order(np.concatenate([fam, fam]), np.concatenate([offset, offset]), pos,
+                   np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)]))
+    del pos
+    e_src = order % m              # which side
+    e_start = order < m
+    del order
+    w = weight[e_src].astype(np.int64)
+    cover = np.cumsum(np.where(e_start, w, -w))
+    f_s, o_s = fam[e_src], offset[e_src]
+    p_s = np.where(e_start, lo[e_src], hi[e_src])
+    nxt_same = np.zeros(p_s.size, dtype=bool)
+    nxt_same[:-1] = (f_s[1:] == f_s[:-1]) & (o_s[1:] == o_s[:-1]) & (p_s[1:] > p_s[:-1])
+    bad = np.flatnonzero(nxt_same & (cover != 0))
+    # owner of the open forward (+) and backward (-) side at each event
+    b_s = body[e_src]
+    owners = []
+    idx = np.arange(p_s.size)
+    for sign in (1, -1):
+        mine = w == sign
+        val = np.where(e_start, b_s, _NONE)
+        last = np.maximum.accumulate(np.where(mine, idx, -1))
+        owners.append(np.where(last >= 0, val[np.maximum(last, 0)], _NONE))
+    plus, minus = owners
+    seg = nxt_same & (plus != _NONE) & (minus != _NONE)
+    pairs = np.stack([plus[seg], minus[seg]], axis=1)
+    first_bad = (int(b_s[bad[0]]), int(f_s[bad[0]]), int(o_s[bad[0]]), int(p_s[bad[0]])) if bad.size else None
+    return bad.size, first_bad, pairs
+
+
+def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool = False):
+    """The boundary-chain tiling verdict and the contact pairs, from integer vertices.
+
+    Returns
+    -------
+    unmatched : int
+        Elementary pieces of line where the sides do not cancel (0 for a tiling).
+    first : tuple or None
+        ``(body, family, offset, position)`` of the first such piece.
+    pairs : (k, 2) int64 array
+        Sorted unique ``(i, body)`` contacts, both directions for grain pairs;
+        walls are -1 left, -2 right, -3 bottom, -4 top.
+    off_lattice : int array
+        Grains with a side in none of the four lattice directions.
+    """
+    v = np.asarray(v, dtype=np.int64)
+    W, H = nx << S, ny << S
+    # drop the trailing zero bits every coordinate shares: same geometry, smaller
+    # numbers, so the sort key packs into one int64 for all but very deep runs
+    common = int(np.bitwise_or.reduce(v.ravel())) | W | H if v.size else W | H
+    tz = (common & -common).bit_length() - 1
+    fam, offset, lo, hi, weight, body, off = _sides(orient_ccw(v >> tz), W >> tz, H >> tz, periodic)
+    unmatched, first, chunks = 0, None, []
+    for group in ((0, 1), (2, 3)):  # two passes halve the peak memory of the sweep
+        sel = np.flatnonzero((fam == group[0]) | (fam == group[1]))
+        if sel.size == 0:
+            continue
+        u, f, p = _sweep(fam[sel], offset[sel], lo[sel], hi[sel], weight[sel], body[sel])
+        unmatched += u
+        first = first or f
+        chunks.append(p)
+    pairs = np.concatenate(chunks) if chunks else np.empty((0, 2), np.int64)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    both = np.concatenate([pairs, pairs[:, ::-1]])
+    both = both[both[:, 0] >= 0]
+    base = np.int64(len(v) + 8)
+    code = np.sort(both[:, 0] * base + (both[:, 1] + 8))  # np.sort + mask: ~10x np.unique's hash
+    code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
+    pairs = np.stack([code // base, code % base - 8], axis=1)
+    return unmatched, first, pairs, off
+
+
+def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: bool = False,
+                  contacts: np.ndarray | None = None) -> Report:
+    """Check grains given as integer lattice vertices, exactly, in O(N log N).
+
+    Parameters
+    ----------
+    v : (n, 3, 2) int array
+        Vertices in lattice units (``d0 = 2**S``), any vertex order.
+    levels, coordination : (n,) int arrays
+        Each grain's level and its recorded ``C`` (``None``: not checked).
+    nx, ny, S, periodic
+        The specimen ``[0, nx d0] x [0, ny d0]`` and its boundary.
+    contacts : (k, 2) int array, optional
+        Recorded ``(i, body)`` pairs to compare with the recompute.
+    """
+    report = Report()
+    v = np.asarray(v, dtype=np.int64)
+    levels = np.asarray(levels, dtype=np.int64)
+    n = v.shape[0]
+    report.add("grains present", None if n > 0 else "no grains")
+    if n == 0:
+        return report
+    W, H = nx << S, ny << S
+    out = np.flatnonzero(((v[..., 0] < 0) | (v[..., 0] > W) | (v[..., 1] < 0) | (v[..., 1] > H)).any(1))
+    report.add("vertices inside the specimen", None if out.size == 0 else
+               f"{out.size} grain(s) reach outside [0, {nx}] x [0, {ny}] d0 (first #{int(out[0])})")
+    v = _right_angle_first(v)
+    bad = shape_failures(v, levels, S)
+    report.add("right-isosceles of their level (exact)", None if bad.size == 0 else
+               f"{bad.size} grain(s) not right-isosceles of their level's size (first #{int(bad[0])})")
+    ok_k = (levels >= 0) & (levels <= 2 * S)
+    counts = np.bincount(levels[ok_k], minlength=1)
+    area2 = sum(int(c) << (2 * S - k) for k, c in enumerate(counts.tolist()) if c)
+    want = (nx * ny) << (2 * S + 1)
+    report.add("areas sum to the specimen (exact)", None if area2 == want and ok_k.all() else
+               f"sum of areas {area2 / (1 << (2 * S + 1))!r} d0^2 != {nx * ny}"
+               + ("" if ok_k.all() else f"; {int((~ok_k).sum())} level(s) outside 0..{2 * S}"))
+    unmatched, first, pairs, off = tiling_and_contacts(v, nx, ny, S, periodic)
+    if off.size or unmatched:
+        why = []
+        if off.size:
+            why.append(f"{off.size} grain(s) with a side off the lattice directions (first #{int(off[0])})")
+        if unmatched:
+            b, f, o, p = first
+            line = ("y", "x", "y-x", "y+x")[f]
+            why.append(f"{unmatched} piece(s) of side unmatched (gap or overlap), first by body {b} on "
+                       f"the line {line} = {o / (1 << S):.17g} d0 at {p / (1 << S):.17g} d0")
+        report.add("grains tile the specimen (exact, no gap or overlap)", "; ".join(why))
+    else:
+        report.add("grains tile the specimen (exact, no gap or overlap)", None)
+    if coordination is not None:
+        c = np.asarray(coordination, dtype=np.int64)
+        ref = np.bincount(pairs[:, 0], minlength=n)[:n]
+        diff = np.flatnonzero(c != ref)
+        report.add("C equals the exact recompute", None if diff.size == 0 else
+                   f"{diff.size} grain(s) differ, first #{int(diff[0])}: {int(c[diff[0]])} vs "
+                   f"{int(ref[diff[0]])}")
+        low = np.flatnonzero(c < 3)
+        report.add("C >= 3", None if low.size == 0 else f"{low.size} grain(s) with C < 3")
+    if contacts is not None:
+        mine = np.unique(np.asarray(contacts, dtype=np.int64).reshape(-1, 2), axis=0)
+        same = mine.shape == pairs.shape and bool(np.all(mine == pairs))
+        report.add("contact set equals the exact recompute", None if same else
+                   f"{mine.shape[0]} contacts vs {pairs.shape[0]} recomputed")
+    return report

@@ -1,0 +1,100 @@
+"""The shapely second opinion on a random sample of a large frame.
+
+Building shapely polygons and an ``STRtree`` for every grain costs minutes
+at 10^6 grains, so by default large frames get the independent shapely
+check on random patches: cells of a coarse grid, picked through random
+grains (so fine and coarse regions are sampled in proportion to their grain
+counts). Every grain whose bounding box meets a picked cell goes to shapely:
+
+* the union of those grains must cover the picked cells (inside the
+  specimen) exactly, and no two of them may overlap;
+* grains whose bounding box lies wholly inside picked cells have all their
+  neighbours in the sample (a neighbour's bounding box meets theirs), so
+  their ``C`` recomputed by :func:`~trisplit.io.validate.geometry.shapely_contacts`
+  must equal the recorded one.
+
+With ``sample=None`` the whole frame goes through shapely
+(``trisplit validate --full``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from trisplit.io.validate.geometry import Report, shapely_contacts
+
+__all__ = ["DEFAULT_SAMPLE", "sample_mask", "check_sample"]
+
+DEFAULT_SAMPLE = 20_000   # grains handed to shapely by default; full check below 5x this
+_PER_CELL = 16            # grains per grid cell on average
+
+
+def _cells(lo, hi, h, G):
+    return (np.clip(np.floor(lo / h).astype(np.int64), 0, G - 1),
+            np.clip(np.floor(hi / h).astype(np.int64), 0, G - 1))
+
+
+def sample_mask(verts: np.ndarray, nx: int, ny: int, sample: int, seed: int = 0):
+    """``(included, interior, picked_region)`` for a sample of about ``sample`` grains.
+
+    ``verts`` is ``(n, 3, 2)`` float in units of ``d0``. ``included`` are the
+    grains meeting a picked cell; ``interior`` those wholly inside picked
+    cells; ``picked_region`` the picked cells as a shapely geometry.
+    """
+    n = verts.shape[0]
+    G = int(max(1, min(4096, np.sqrt(n / _PER_CELL))))
+    hx, hy = nx / G, ny / G
+    lo, hi = verts.min(axis=1), verts.max(axis=1)
+    cx0, cx1 = _cells(lo[:, 0], hi[:, 0], hx, G)
+    cy0, cy1 = _cells(lo[:, 1], hi[:, 1], hy, G)
+    rng = np.random.default_rng(seed)
+    seeds = rng.choice(n, size=max(1, min(n, sample // (4 * _PER_CELL))), replace=False)
+    c = verts[seeds].mean(axis=1)
+    picked = np.zeros((G, G), dtype=np.int64)
+    picked[np.clip((c[:, 1] / hy).astype(np.int64), 0, G - 1),
+           np.clip((c[:, 0] / hx).astype(np.int64), 0, G - 1)] = 1
+    pre = np.zeros((G + 1, G + 1), dtype=np.int64)
+    pre[1:, 1:] = picked.cumsum(0).cumsum(1)
+    count = pre[cy1 + 1, cx1 + 1] - pre[cy0, cx1 + 1] - pre[cy1 + 1, cx0] + pre[cy0, cx0]
+    cells = (cy1 - cy0 + 1) * (cx1 - cx0 + 1)
+    iy, ix = np.nonzero(picked)
+    region = shapely.union_all(shapely.box(ix * hx, iy * hy, (ix + 1) * hx, (iy + 1) * hy))
+    return count > 0, count == cells, region
+
+
+def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: int,
+                 periodic: bool, sample: int, seed: int = 0) -> None:
+    """Add the sampled shapely checks to ``report`` (see the module docstring)."""
+    inc, interior, region = sample_mask(verts, nx, ny, sample, seed)
+    idx = np.flatnonzero(inc)
+    v = verts[idx]
+    polys = shapely.polygons(v)
+    tag = f"shapely, sample of {idx.size} grains"
+    gap = shapely.area(shapely.difference(shapely.intersection(region, shapely.box(0, 0, nx, ny)),
+                                          shapely.union_all(polys)))
+    tree = shapely.STRtree(polys)
+    qi, qj = tree.query(polys, predicate="intersects")
+    keep = qi < qj
+    over = shapely.relate_pattern(polys[qi[keep]], polys[qj[keep]], "T********")
+    problems = []
+    if gap > 0:
+        problems.append(f"sampled cells not covered by area {gap:.3g} d0^2")
+    if over.any():
+        problems.append(f"{int(over.sum())} overlapping pair(s), first #{int(idx[qi[keep][over][0]])}")
+    report.add(f"no gap or overlap ({tag})", "; ".join(problems) or None)
+    if coordination is None:
+        return
+    ref = shapely_contacts(v, nx, ny, False)
+    c_ref = np.bincount(ref[:, 0], minlength=idx.size)
+    if periodic:  # neighbours across the edges are images not in the sample: judge inner grains
+        lo, hi = v.min(axis=1), v.max(axis=1)
+        inner = (lo[:, 0] > 0) & (lo[:, 1] > 0) & (hi[:, 0] < nx) & (hi[:, 1] < ny)
+    else:
+        inner = np.ones(idx.size, dtype=bool)
+    judge = interior[idx] & inner
+    c = np.asarray(coordination)[idx]
+    diff = np.flatnonzero(judge & (c != c_ref))
+    report.add(f"C equals the shared-edge recompute ({tag}, {int(judge.sum())} judged)",
+               None if diff.size == 0 else f"{diff.size} grain(s) differ, first #{int(idx[diff[0]])}: "
+               f"{int(c[diff[0]])} vs {int(c_ref[diff[0]])}")
