@@ -79,7 +79,7 @@ def test_fractured_array_draws_every_grain_once_coloured_by_size(small_run):
     fig = fg.fractured_array(st.vertices_float(0.5), st.levels(), 0.5)
     pc = fig.axes[0].collections[0]
     assert len(pc.get_paths()) == st.n_leaves
-    np.testing.assert_allclose(pc.get_array(), np.log2(0.5) - 0.5 * st.levels())
+    np.testing.assert_allclose(pc.get_array(), 0.5 * np.exp2(-0.5 * st.levels()))  # size d, mm
     assert len(fig.axes) == 2  # with its colour bar
 
 

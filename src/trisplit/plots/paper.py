@@ -161,7 +161,11 @@ def panels(snapshots: list, series: dict[str, np.ndarray], d0: float = 0.5,
 
 
 def fractured_array(verts: np.ndarray, levels: np.ndarray, d0: float = 0.5, title: str = ""):
-    """Fig. 7: the fractured array, one :class:`PolyCollection` coloured by log2 size.
+    """Fig. 7: the fractured array, one :class:`PolyCollection` coloured by size.
+
+    The colour scale is the one of ``trisplit export --format png``
+    (:func:`trisplit.io.export._colors.size_scale`: viridis, log scale of
+    ``d`` in mm, yellow = coarse), so the figure and the export agree.
 
     Parameters
     ----------
@@ -175,19 +179,17 @@ def fractured_array(verts: np.ndarray, levels: np.ndarray, d0: float = 0.5, titl
     >>> len(fig.axes)  # the array and its colour bar
     2
     """
-    from matplotlib import colormaps
-    from matplotlib.colors import Normalize
+    from trisplit.io.export._colors import size_scale
 
     levels = np.asarray(levels)
-    logd = np.log2(d0) - 0.5 * levels.astype(float)
+    size = d0 * np.exp2(-0.5 * levels.astype(float))
     fig = new_figure(7.0, 6.2)
     ax = fig.add_subplot()
     lw = 0.6 if len(verts) < 500 else max(0.05, 0.6 * (500 / len(verts)) ** 0.5)
-    norm = Normalize(vmin=float(logd.min()), vmax=float(logd.max()) if logd.max() > logd.min()
-                     else float(logd.min()) + 1)
-    pc = add_polys(ax, verts, values=logd, cmap=colormaps["viridis_r"], norm=norm, lw=lw)
+    norm, cmap, label = size_scale(size)
+    pc = add_polys(ax, verts, values=size, cmap=cmap, norm=norm, lw=lw)
     cb = fig.colorbar(pc, ax=ax, shrink=0.85)
-    cb.set_label("grain size log2 d (d in mm)")
+    cb.set_label(label)
     ax.set_title(title or f"fractured array, {len(verts)} grains", fontsize=9)
     return fig
 

@@ -1,18 +1,36 @@
 """Validating files: run directories, ``.vtu`` and ``.pvd`` (``trisplit validate``).
 
-Each frame is rebuilt as vertex arrays and handed to the independent shapely
-checks of :mod:`trisplit.io.validate.geometry`, plus checks of the cell data (size from
-level, ``Pf`` from eq. (13), ids, parents, birth stress).
+Each frame is rebuilt as integer lattice vertices (a run directory stores
+them; a ``.vtu``'s float points are mapped back onto the dyadic lattice, and
+any point more than a few float64 ulps off it is reported) and checked twice,
+independently:
+
+* exactly, in integers, by :func:`trisplit.io.validate.exact.check_lattice`
+  (tiling, shapes, areas, contacts and ``C``; O(N log N), any depth);
+* by shapely (:mod:`trisplit.io.validate.geometry`): the whole frame up to
+  :data:`FULL_BELOW` grains or with ``full=True``, else a random sample
+  (:mod:`trisplit.io.validate.sample`). Frames deeper than float64 can hold
+  (:func:`~trisplit.engine.lattice.float_exact_level`) skip shapely with a
+  note: their float vertices are rounded, so a float check would raise
+  false alarms there.
+
+plus checks of the cell data (size from level, ``Pf`` from eq. (13), ids,
+parents, birth stress).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from trisplit.errors import RunDirError
+from trisplit.io.validate.exact import check_lattice
 from trisplit.io.validate.geometry import Report, check_grains
+from trisplit.io.validate.sample import DEFAULT_SAMPLE, check_sample
 
-__all__ = ["check_cell_data", "right_angle_first", "snap_to_lattice", "validate_run",
-           "validate_vtu", "validate_path"]
+__all__ = ["FULL_BELOW", "DEFAULT_SAMPLE", "check_cell_data", "check_frame", "right_angle_first",
+           "snap_to_lattice", "points_to_lattice", "validate_run", "validate_vtu", "validate_path"]
+
+FULL_BELOW = 20_000  # frames with at most this many grains get shapely on every grain
 
 _REL = 1e-12  # relative agreement of recomputed float cell data (sizes, Pf)
 
@@ -69,11 +87,14 @@ def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: flo
     bad = np.flatnonzero(np.abs(size - want) > _REL * want)
     if bad.size:
         problems.append(f"{bad.size} size_mm != d0*2**(-k/2) (first #{bad[0]})")
-    pf = np.asarray(cells["failure_probability"], dtype=np.float64)
-    want = PaperRule(m, a, max_level).probability(level, cells["coordination"], sigma)
-    undefined = pf.size > 0 and bool(np.isnan(pf).all())  # a rule with no per-grain Pf
-    bad = np.empty(0, dtype=np.int64) if undefined else \
-        np.flatnonzero(~(np.abs(pf - want) <= _REL * np.maximum(want, 1e-300)))
+    # a rule with no per-grain Pf writes no such array (older files: all NaN)
+    pf = np.asarray(cells.get("failure_probability", np.full(level.size, np.nan)), dtype=np.float64)
+    undefined = pf.size > 0 and bool(np.isnan(pf).all())
+    if undefined:
+        bad = np.empty(0, dtype=np.int64)
+    else:
+        want = PaperRule(m, a, max_level).probability(level, cells["coordination"], sigma)
+        bad = np.flatnonzero(~(np.abs(pf - want) <= _REL * np.maximum(want, 1e-300)))
     if bad.size:
         problems.append(f"{bad.size} failure_probability != eq. (13) at sigma {sigma:.6g} "
                         f"(first #{bad[0]})")
@@ -92,15 +113,40 @@ def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: flo
     report.add("cell data consistent", "; ".join(problems) or None)
 
 
-def _check_frame(verts_d0, cells, nx, ny, periodic, d0, sigma, m, a, max_level) -> Report:
-    report = check_grains(verts_d0, cells["level"], cells["coordination"], nx, ny, periodic)
-    if "C >= 3" not in report.checks:  # check_grains stops early on an empty frame
+def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level, full=False,
+                sample=DEFAULT_SAMPLE, seed=0) -> Report:
+    """Every check of one frame: exact, shapely (all or a sample), cell data.
+
+    ``lattice`` is ``(n, 3, 2)`` int64 in units with ``d0 = 2**S``.
+    """
+    from trisplit.engine.lattice import float_exact_level, to_float
+
+    lattice = np.asarray(lattice, dtype=np.int64)
+    levels = np.asarray(cells["level"], dtype=np.int64)
+    report = check_lattice(lattice, levels, cells["coordination"], nx, ny, S, periodic)
+    n = lattice.shape[0]
+    if n == 0:
         return report
+    kmax = int(levels.max())
+    if kmax > float_exact_level(nx, ny):
+        report.notes.append(f"shapely skipped: level-{kmax} vertices need more bits than float64 "
+                            f"holds (exact to level {float_exact_level(nx, ny)}); the exact "
+                            f"integer checks above cover every depth")
+    else:
+        verts = to_float(lattice, S, 1.0)
+        if full or n <= FULL_BELOW:
+            sub = check_grains(right_angle_first(verts), levels, cells["coordination"], nx, ny, periodic)
+            for name, failure in sub.checks.items():
+                if name not in ("grains present", "C >= 3"):
+                    report.add(f"shapely: {name}", failure)
+        else:
+            check_sample(report, verts, cells["coordination"], nx, ny, periodic, sample, seed)
     check_cell_data(report, cells, d0, sigma, m, a, max_level)
     return report
 
 
-def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
+def validate_run(run_dir, at: str = "all", full: bool = False,
+                 sample: int = DEFAULT_SAMPLE) -> dict[str, Report]:
     """Check every frame of a run directory (``at`` as in ``trisplit export``).
 
     The final state is also checked against ``summary.json``: grain count and
@@ -112,8 +158,8 @@ def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
     out: dict[str, Report] = {}
     summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
-        rep = _check_frame(f.verts_d0(), f.cells, f.nx, f.ny, f.periodic, f.d0, f.sigma, f.m,
-                           f.a, f.max_level)
+        rep = check_frame(f.lattice, f.cells, f.nx, f.ny, f.S, f.periodic, f.d0, f.sigma, f.m,
+                          f.a, f.max_level, full, sample)
         if f.label == "last":
             want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
@@ -127,8 +173,46 @@ def validate_run(run_dir, at: str = "all") -> dict[str, Report]:
 _FIELDS = ("d0_mm", "nx", "ny", "periodic", "sigma", "m", "a", "max_level")
 
 
-def validate_vtu(path) -> Report:
-    """Check a ``.vtu`` written by ``trisplit export`` (read with meshio)."""
+def points_to_lattice(pts_d0: np.ndarray, kmax: int, span: int) -> tuple[np.ndarray, int, np.ndarray] | None:
+    """Float points (units of ``d0``) back to integers on the lattice of depth ``kmax``.
+
+    Level-``k`` vertices are multiples of ``2**-(k//2 + 1)`` d0, so with
+    ``S = kmax//2 + 1`` they are integers. A file in mm divided by ``d0`` is
+    off by a few ulps; a point further than eight ulps of the specimen's
+    span (about ``1e-14`` d0 for 5 x 5 squares, far below any lattice step)
+    from an integer is reported as off the lattice. Returns ``(lattice, S,
+    off)`` with ``off`` the indices of such points, or None where float64
+    cannot resolve the lattice (deeper than
+    :func:`~trisplit.engine.lattice.float_exact_level`).
+    """
+    S = int(kmax) // 2 + 1
+    tol = np.ldexp(8.0 * max(int(span), 1), S - 52)
+    if tol >= 0.25:
+        return None
+    scaled = np.ldexp(np.asarray(pts_d0, dtype=np.float64), S)
+    ints = np.round(scaled)
+    off = np.flatnonzero(np.any(np.abs(scaled - ints) > tol, axis=1))
+    return ints.astype(np.int64), S, off
+
+
+def _field(mesh, path, name, kind):
+    value = np.asarray(mesh.field_data[name]).reshape(-1)
+    v = float(value[0]) if value.size else float("nan")
+    ok = np.isfinite(v) and (v > 0 if name == "d0_mm" else v >= 0 if kind is float else v == int(v))
+    if not ok or (name in ("nx", "ny") and v < 1):
+        raise RunDirError(f"{str(path)!r}: expected field {name} "
+                          f"{'> 0' if name in ('d0_mm', 'nx', 'ny') else 'finite'}, got {v!r}")
+    return kind(v)
+
+
+def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Report:
+    """Check a ``.vtu`` written by ``trisplit export`` (read with meshio).
+
+    Raises :class:`~trisplit.errors.RunDirError` (one line) for a file whose
+    structure cannot describe grains: a cell index past the point count, a
+    ``d0_mm`` that is not a positive number, and the like. An unreadable or
+    truncated file is a failed check ("readable VTU").
+    """
     import meshio.vtu
 
     from trisplit.io.export._load import CELL_FIELDS
@@ -143,29 +227,50 @@ def validate_vtu(path) -> Report:
     tri = [b.data for b in mesh.cells if b.type == "triangle"]
     other = sorted({b.type for b in mesh.cells if b.type != "triangle"})
     names = set(mesh.cell_data)
-    missing = [k for k in CELL_FIELDS if k not in names] + [k for k in _FIELDS if k not in mesh.field_data]
+    required = [k for k in CELL_FIELDS if k != "failure_probability"]
+    missing = [k for k in required if k not in names] + [k for k in _FIELDS if k not in mesh.field_data]
     problem = ((f"cell types {other} besides triangle; " if other else "") +
                (f"missing arrays {missing}" if missing else "")).strip("; ")
     report.add("triangles with trisplit arrays", problem or (None if tri else "no triangle cells"))
     if problem or not tri:
         return report
-    tri = np.concatenate(tri)
-    cells = {k: np.concatenate(mesh.cell_data[k]) for k in CELL_FIELDS}
-    fd = {k: np.asarray(mesh.field_data[k]).reshape(-1)[0].item() for k in _FIELDS}
-    nx, ny, d0 = int(fd["nx"]), int(fd["ny"]), float(fd["d0_mm"])
+    tri = np.concatenate(tri).astype(np.int64)
     pts = np.asarray(mesh.points, dtype=np.float64)
+    if tri.size and (tri.min() < 0 or tri.max() >= pts.shape[0]):
+        raise RunDirError(f"{str(path)!r}: expected cell point indices in 0..{pts.shape[0] - 1}, "
+                          f"got {int(tri.min())}..{int(tri.max())}")
+    cells = {k: np.concatenate(mesh.cell_data[k]) for k in CELL_FIELDS if k in names}
+    if any(v.shape[0] != tri.shape[0] for v in cells.values()):
+        raise RunDirError(f"{str(path)!r}: expected one value per cell in every cell array, got "
+                          f"lengths {sorted({v.shape[0] for v in cells.values()})} for {tri.shape[0]} cells")
+    kinds = {"d0_mm": float, "sigma": float, "m": float, "a": float}
+    fd = {k: _field(mesh, path, k, kinds.get(k, int)) for k in _FIELDS if k != "max_level"}
+    nx, ny, d0 = fd["nx"], fd["ny"], fd["d0_mm"]
+    level = np.asarray(cells["level"])
+    if level.size and (not np.issubdtype(level.dtype, np.integer) or level.min() < 0):
+        raise RunDirError(f"{str(path)!r}: expected integer levels >= 0, got {level.dtype} "
+                          f"{level.min()!r}..{level.max()!r}")
     flat = pts.shape[1] == 2 or not np.any(pts[:, 2])
     report.add("points at z = 0", None if flat else f"{int(np.count_nonzero(pts[:, 2]))} point(s) off z = 0")
-    kmax = int(np.max(cells["level"])) if tri.size else 0
-    verts, _ = snap_to_lattice(pts[tri][:, :, :2] / d0, kmax, max(nx, ny))
-    max_level = None if int(fd["max_level"]) < 0 else int(fd["max_level"])
-    sub = _check_frame(right_angle_first(verts), cells, nx, ny, bool(fd["periodic"]), d0,
-                       float(fd["sigma"]), float(fd["m"]), float(fd["a"]), max_level)
+    kmax = int(level.max()) if level.size else 0
+    mapped = points_to_lattice(pts[:, :2] / d0, kmax, max(nx, ny))
+    if mapped is None:
+        report.notes.append(f"geometry not checked: level-{kmax} points need more bits than "
+                            f"float64 holds; validate the run directory (exact integers) instead")
+        return report
+    lattice, S, off = mapped
+    report.add("points on the lattice", None if off.size == 0 else
+               f"{off.size} point(s) off the dyadic lattice of level {kmax} (first point #{int(off[0])})")
+    max_level = int(np.asarray(mesh.field_data["max_level"]).reshape(-1)[0])
+    sub = check_frame(lattice[tri], cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
+                      fd["a"], None if max_level < 0 else max_level, full, sample)
     report.checks.update(sub.checks)
+    report.notes.extend(sub.notes)
     return report
 
 
-def validate_path(path, at: str = "all") -> dict[str, Report]:
+def validate_path(path, at: str = "all", full: bool = False,
+                  sample: int = DEFAULT_SAMPLE) -> dict[str, Report]:
     """Check a run directory, a ``.vtu`` or a ``.pvd``; one report per frame.
 
     Raises :class:`~trisplit.errors.RunDirError` for a path that is none of these.
@@ -173,15 +278,13 @@ def validate_path(path, at: str = "all") -> dict[str, Report]:
     import xml.etree.ElementTree as ET
     from pathlib import Path
 
-    from trisplit.errors import RunDirError
-
     p = Path(path)
     if p.is_dir():
-        return validate_run(p, at)
+        return validate_run(p, at, full, sample)
     if not p.is_file():
         raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, got no such path")
     if p.suffix.lower() == ".vtu":
-        return {p.name: validate_vtu(p)}
+        return {p.name: validate_vtu(p, full, sample)}
     if p.suffix.lower() == ".pvd":
         try:
             files = [d.attrib["file"] for d in ET.parse(p).getroot().iter("DataSet")]
@@ -189,6 +292,6 @@ def validate_path(path, at: str = "all") -> dict[str, Report]:
             raise RunDirError(f"{str(p)!r}: expected a ParaView collection, got {exc}") from None
         if not files:
             raise RunDirError(f"{str(p)!r}: expected DataSet entries, got none")
-        return {f: validate_vtu(p.parent / f) for f in files}
+        return {f: validate_vtu(p.parent / f, full, sample) for f in files}
     raise RunDirError(f"{str(p)!r}: expected a run directory, a .vtu or a .pvd, "
                       f"got a {p.suffix or 'plain'} file")

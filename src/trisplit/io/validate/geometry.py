@@ -46,6 +46,7 @@ class Report:
     """Named checks, each passed or failed with a one-line reason."""
 
     checks: dict[str, str | None] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)  # what was skipped or sampled, and why
 
     def add(self, name: str, failure: str | None) -> None:
         """Record check ``name``: ``None`` if it held, else why not."""

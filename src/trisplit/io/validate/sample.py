@@ -26,7 +26,7 @@ from trisplit.io.validate.geometry import Report, shapely_contacts
 
 __all__ = ["DEFAULT_SAMPLE", "sample_mask", "check_sample"]
 
-DEFAULT_SAMPLE = 20_000   # grains handed to shapely by default; full check below 5x this
+DEFAULT_SAMPLE = 5_000    # about this many grains go to shapely by default
 _PER_CELL = 16            # grains per grid cell on average
 
 
@@ -49,11 +49,19 @@ def sample_mask(verts: np.ndarray, nx: int, ny: int, sample: int, seed: int = 0)
     cx0, cx1 = _cells(lo[:, 0], hi[:, 0], hx, G)
     cy0, cy1 = _cells(lo[:, 1], hi[:, 1], hy, G)
     rng = np.random.default_rng(seed)
-    seeds = rng.choice(n, size=max(1, min(n, sample // (4 * _PER_CELL))), replace=False)
-    c = verts[seeds].mean(axis=1)
-    picked = np.zeros((G, G), dtype=np.int64)
-    picked[np.clip((c[:, 1] / hy).astype(np.int64), 0, G - 1),
-           np.clip((c[:, 0] / hx).astype(np.int64), 0, G - 1)] = 1
+    c = verts.mean(axis=1)
+    cell = (np.clip((c[:, 1] / hy).astype(np.int64), 0, G - 1) * G
+            + np.clip((c[:, 0] / hx).astype(np.int64), 0, G - 1))
+    per_cell = np.bincount(cell, minlength=G * G)
+    # cells through random grains, until they hold about half the sample (their
+    # neighbours meeting them bring the rest)
+    cand = cell[rng.choice(n, size=min(n, max(64, sample)), replace=False)]
+    _, first = np.unique(cand, return_index=True)
+    cand = cand[np.sort(first)]
+    take = int(np.searchsorted(np.cumsum(per_cell[cand]), sample * 2 // 3)) + 1
+    picked = np.zeros(G * G, dtype=np.int64)
+    picked[cand[:take]] = 1
+    picked = picked.reshape(G, G)
     pre = np.zeros((G + 1, G + 1), dtype=np.int64)
     pre[1:, 1:] = picked.cumsum(0).cumsum(1)
     count = pre[cy1 + 1, cx1 + 1] - pre[cy0, cx1 + 1] - pre[cy1 + 1, cx0] + pre[cy0, cx0]
@@ -70,7 +78,8 @@ def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: i
     idx = np.flatnonzero(inc)
     v = verts[idx]
     polys = shapely.polygons(v)
-    tag = f"shapely, sample of {idx.size} grains"
+    report.notes.append(f"shapely on a random sample: {idx.size} of {verts.shape[0]} grains in "
+                        f"{len(shapely.get_parts(region))} patch(es); --full checks every grain")
     gap = shapely.area(shapely.difference(shapely.intersection(region, shapely.box(0, 0, nx, ny)),
                                           shapely.union_all(polys)))
     tree = shapely.STRtree(polys)
@@ -82,7 +91,7 @@ def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: i
         problems.append(f"sampled cells not covered by area {gap:.3g} d0^2")
     if over.any():
         problems.append(f"{int(over.sum())} overlapping pair(s), first #{int(idx[qi[keep][over][0]])}")
-    report.add(f"no gap or overlap ({tag})", "; ".join(problems) or None)
+    report.add("shapely sample: no gap or overlap", "; ".join(problems) or None)
     if coordination is None:
         return
     ref = shapely_contacts(v, nx, ny, False)
@@ -93,8 +102,10 @@ def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: i
     else:
         inner = np.ones(idx.size, dtype=bool)
     judge = interior[idx] & inner
+    report.notes.append(f"shapely sample: C judged on the {int(judge.sum())} grains whose "
+                        f"neighbours are all in the sample")
     c = np.asarray(coordination)[idx]
     diff = np.flatnonzero(judge & (c != c_ref))
-    report.add(f"C equals the shared-edge recompute ({tag}, {int(judge.sum())} judged)",
+    report.add("shapely sample: C equals the shared-edge recompute",
                None if diff.size == 0 else f"{diff.size} grain(s) differ, first #{int(idx[diff[0]])}: "
                f"{int(c[diff[0]])} vs {int(c_ref[diff[0]])}")
