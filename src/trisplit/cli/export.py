@@ -2,7 +2,7 @@
 
 .. code-block:: text
 
-    trisplit export RUN_DIR --format vtu|glb|ply|stl|svg|dxf|png|image-svg
+    trisplit export RUN_DIR --format vtu|msh|glb|ply|stl|svg|dxf|png|image-svg [--conforming]
         [--at SNAPSHOT|last|all] [--roi x0,y0,x1,y1] [--color size|coordination|birth]
         [--out PATH]
 """
@@ -17,7 +17,7 @@ __all__ = ["add_parser", "FLAGS"]
 
 # export()'s argument names -> this command's flags (library errors name the former)
 FLAGS = {"fmt": "--format", "at": "--at", "roi": "--roi", "color": "--color", "out": "--out",
-         "flat": "--flat", "width": "--width"}
+         "flat": "--flat", "width": "--width", "conforming": "--conforming"}
 
 
 def _cmd_export(args) -> int:
@@ -29,7 +29,7 @@ def _cmd_export(args) -> int:
     t0 = time.perf_counter()
     with as_flags(**FLAGS):
         paths = export(args.run_dir, args.format, args.at, args.roi, args.color, args.out,
-                       flat=args.flat, width=args.width)
+                       flat=args.flat, width=args.width, conforming=args.conforming)
     if not args.quiet:
         for p in paths:
             print(p)
@@ -55,5 +55,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default=None, help="output path (default: RUN_DIR/export/crushing.<ext>)")
     p.add_argument("--flat", action="store_true", help="meshes: flat triangles, not prisms")
     p.add_argument("--width", type=int, default=1600, help="image width in pixels")
+    p.add_argument("--conforming", action="store_true",
+                   help="vtu: polygons carrying every boundary vertex (a conforming mesh, no hanging "
+                        "nodes); msh is always conforming")
     p.add_argument("--quiet", action="store_true", help="print nothing")
     p.set_defaults(func=_cmd_export)

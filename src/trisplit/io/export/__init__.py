@@ -8,10 +8,12 @@ is one small module imported at the bottom of this file.
 
 Formats (default ``at`` in brackets):
 
-* ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection, meshio [all]
+* ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection [all]; ``conforming=True``:
+  polygons carrying every boundary vertex (no hanging nodes)
+* ``msh``: the conforming mesh, triangulated, for Gmsh (meshio) [last]
 * ``glb``, ``ply``, ``stl``: one mesh of prisms coloured by grain, trimesh [last]
-* ``svg``, ``dxf``: grain outlines, ``trimesh.path`` [last]
-* ``png``, ``image-svg``: a coloured picture with a colour bar, matplotlib [last]
+* ``svg``, ``dxf``: grain outlines, streamed (filled SVG with y down; DXF R12) [last]
+* ``png``, ``image-svg``: a coloured picture with a colour bar, rasterised directly [last]
 
 Lengths are written in mm (the scene's unit of ``d0``), stresses as
 ``sigma/sigma0``.
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from trisplit.errors import ExportError
 from trisplit.io.export._args import check_at, check_roi
 from trisplit.io.export._load import (
     CELL_FIELDS,
@@ -60,7 +63,8 @@ def _per_frame(out: Path, label: str) -> Path:
 
 def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
            roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
-           out: str | Path | None = None, flat: bool = False, width: int = 1600) -> list[Path]:
+           out: str | Path | None = None, flat: bool = False, width: int = 1600,
+           conforming: bool = False) -> list[Path]:
     """Write a run's grains in format ``fmt``; return the files written.
 
     Parameters
@@ -84,6 +88,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
         Meshes: one flat triangle per grain instead of a prism.
     width : int
         Image width in pixels (320..20000).
+    conforming : bool
+        VTU: one polygon per grain carrying every vertex on its boundary, a
+        conforming mesh (``msh`` always is one).
 
     Raises
     ------
@@ -96,7 +103,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     spec = get_format(fmt, out)
     check_at(at)
     box = check_roi(roi)
-    options = ExportOptions(color=color, flat=flat, width=width, roi=box)
+    if conforming and spec.name not in ("vtu", "msh"):
+        raise ExportError(f"conforming: expected format vtu or msh, got {spec.name!r}")
+    options = ExportOptions(color=color, flat=flat, width=width, roi=box, conforming=bool(conforming))
     frames = [select_roi(f, box) for f in load_frames(run_dir, at or spec.at)]
     target = Path(out) if out is not None else default_out(run_dir, spec)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -111,4 +120,4 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
 
 # Importing a format module registers it.
-from trisplit.io.export import vtu, meshes, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import vtu, conforming, meshes, outlines, image  # noqa: E402,F401,I001  (order: .svg means outlines)

@@ -28,13 +28,15 @@ class ExportOptions:
     ``color`` picks the per-grain value images and meshes are coloured by;
     ``flat`` makes trimesh exports one flat triangle per grain instead of a
     prism; ``width`` is the image size in pixels (PNG) or the figure width
-    basis (SVG); ``roi`` (mm) is the region the frames were cut to.
+    basis (SVG); ``roi`` (mm) is the region the frames were cut to;
+    ``conforming`` makes VTU cells polygons carrying every boundary vertex.
     """
 
     color: str = "size"
     flat: bool = False
     width: int = 1600
     roi: tuple[float, float, float, float] | None = None
+    conforming: bool = False
 
     def __post_init__(self):
         if self.color not in COLORS:

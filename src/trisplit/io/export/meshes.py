@@ -1,4 +1,4 @@
-"""trimesh exports: the grains as one mesh (GLB, PLY, STL) and as outlines (SVG, DXF).
+"""trimesh exports: the grains as one mesh (GLB, PLY, STL); outlines through trimesh.path.
 
 A mesh is a triangle soup built in numpy, one body per grain, so grains stay
 separate (``process=False``; trimesh's processing would merge vertices and
@@ -7,7 +7,9 @@ with height half its size ``d`` (a relief where the big survivors stand
 out); ``flat=True`` gives one triangle per grain at ``z = 0``. Faces carry
 the grain's colour (the ``color`` option); glTF stores it per vertex, which on a soup
 is the same thing; STL has no colour. Outlines are one closed polyline per
-grain through :mod:`trimesh.path`. Lengths are in mm.
+grain through :mod:`trimesh.path` (:func:`grain_outlines`; the ``svg`` and
+``dxf`` formats use the streamed :mod:`trisplit.io.export.outlines` instead).
+Lengths are in mm.
 """
 
 from __future__ import annotations
@@ -107,5 +109,4 @@ def write_outline(file_type: str):
 register_format("glb", [".glb"], write_mesh("glb"), description="glTF binary mesh (trimesh)")
 register_format("ply", [".ply"], write_mesh("ply"), description="PLY mesh with face colours")
 register_format("stl", [".stl"], write_mesh("stl"), description="STL mesh (no colour)")
-register_format("svg", [".svg"], write_outline("svg"), description="grain outlines, SVG")
-register_format("dxf", [".dxf"], write_outline("dxf"), description="grain outlines, DXF")
+# svg and dxf outlines: trisplit.io.export.outlines (streamed; trimesh.path took minutes at 10^6)

@@ -108,8 +108,14 @@ def write_frames(frames: list[Frame], out: str | Path, options: ExportOptions | 
     """Write ``frames`` as VTU files.
 
     A single ``.vtu`` if ``out`` ends in ``.vtu`` and there is one frame,
-    else ``<stem>_<label>.vtu`` per frame plus ``<stem>.pvd``.
+    else ``<stem>_<label>.vtu`` per frame plus ``<stem>.pvd``. With
+    ``options.conforming``, polygons carrying every boundary vertex
+    (:mod:`trisplit.io.export.conforming`).
     """
+    if options is not None and options.conforming:
+        from trisplit.io.export.conforming import write_conforming_frames
+
+        return write_conforming_frames(frames, out)
     out = Path(out)
     if out.suffix.lower() == ".vtu" and len(frames) == 1:
         return [write_vtu(frames[0], out)]

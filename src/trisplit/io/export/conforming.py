@@ -1,0 +1,173 @@
+"""A conforming mesh of the tiling, for finite-element and DEM codes.
+
+The tiling has hanging nodes: a split puts the midpoint ``M`` of a
+hypotenuse on the neighbour's side, so as triangles the grains do not form a
+conforming mesh (``shapely.coverage_is_valid`` is False on them). Here each
+grain becomes a polygon carrying every vertex that lies on its boundary, in
+counter-clockwise order, so two neighbours share exactly the same boundary
+points along their common side:
+
+* ``trisplit export --conforming --format vtu``: one ``VTK_POLYGON`` cell per
+  grain, with the usual cell data (:data:`~trisplit.io.export.CELL_FIELDS`);
+* ``--format msh`` (Gmsh 4.1, through meshio): the same polygons
+  triangulated by a fan from each grain's centroid (a point added per grain;
+  every boundary segment gets its own triangle, none degenerate), with the
+  grain's data on each of its triangles and ``gmsh:physical`` = level + 1.
+
+Vertices on a side are found from the geometry alone, as in the exact
+validation: every side's endpoints are put on their supporting line
+(family and offset), sorted by position; the points of a side are the
+endpoints on its line between its own two, all of them exact integers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.errors import ExportError
+from trisplit.io.export._load import LENGTH_UNIT, Frame, unique_points
+from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export.vtk_xml import VTK_POLYGON, write_unstructured
+from trisplit.io.files import atomic_write
+
+__all__ = ["conforming_polygons", "fan_triangles", "write_conforming_vtu", "write_conforming_frames",
+           "write_msh"]
+
+
+def _line(ax, ay, bx, by):
+    """Family, offset and the two positions of sides ``a -> b`` (lattice directions only)."""
+    dx, dy = bx - ax, by - ay
+    fam = np.select([dy == 0, dx == 0, dx == dy], [0, 1, 2], 3)
+    offset = np.select([fam == 0, fam == 1, fam == 2], [ay, ax, ay - ax], ay + ax)
+    pa, pb = np.where(fam == 1, ay, ax), np.where(fam == 1, by, bx)
+    return fam, offset, pa, pb
+
+
+def conforming_polygons(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(points_mm (p, 2), connectivity, offsets)`` of one CCW polygon per grain.
+
+    ``connectivity[offsets[i-1]:offsets[i]]`` are grain ``i``'s boundary points.
+
+    Examples
+    --------
+    >>> v = np.array([[[0, 0], [8, 0], [0, 8]], [[4, 4], [8, 8], [8, 0]], [[4, 4], [0, 8], [8, 8]]])
+    >>> f = Frame("x", 0, 1.0, v, 3, 1, 1, False, 1.0, 5.0, 5.0, 50.0, None, {})
+    >>> pts, conn, offs = conforming_polygons(f)
+    >>> offs.tolist()   # the big grain carries the hanging node (4, 4): 4 points
+    [4, 7, 10]
+    """
+    lat = np.asarray(frame.lattice, dtype=np.int64)
+    n = lat.shape[0]
+    a = lat[:, 1] - lat[:, 0]
+    b = lat[:, 2] - lat[:, 0]
+    cw = a[:, 0].astype(np.float64) * b[:, 1] - a[:, 1].astype(np.float64) * b[:, 0] < 0
+    tri = lat.copy()
+    tri[cw, 1], tri[cw, 2] = lat[cw, 2], lat[cw, 1]
+    common = int(np.bitwise_or.reduce(tri.ravel())) if tri.size else 1
+    tz = max((common & -common).bit_length() - 1, 0) if common else 0
+    tri = tri >> tz
+    pts, inverse = unique_points(tri.reshape(-1, 2))
+    pid = inverse.reshape(n, 3)
+    A, B = tri, np.roll(tri, -1, axis=1)
+    fam, offset, pa, pb = _line(A[..., 0].ravel(), A[..., 1].ravel(), B[..., 0].ravel(), B[..., 1].ravel())
+    omin, pmin = int(offset.min()), int(min(pa.min(), pb.min()))
+    ob = (int(offset.max()) - omin).bit_length()
+    pbits = (int(max(pa.max(), pb.max())) - pmin).bit_length()
+    if 2 + ob + pbits > 63:
+        raise ExportError(f"conforming: frames this deep (level {int(np.max(frame.cells['level']))}) "
+                          f"are beyond the 63-bit line keys of the conforming mesh")
+
+    def key(p):
+        return (fam.astype(np.int64) << (ob + pbits)) | ((offset - omin) << pbits) | (p - pmin)
+
+    ka, kb = key(pa), key(pb)
+    # every side endpoint on its line, once: sorted keys and the point there
+    allk = np.concatenate([ka, kb])
+    allp = np.concatenate([pid.ravel(), np.roll(pid, -1, axis=1).ravel()])
+    order = np.argsort(allk)
+    sk, sp = allk[order], allp[order]
+    keep = np.concatenate([[True], sk[1:] != sk[:-1]]) if sk.size else np.zeros(0, bool)
+    sk, sp = sk[keep], sp[keep]
+    ia, ib = np.searchsorted(sk, ka), np.searchsorted(sk, kb)
+    forward = ib > ia
+    count = np.abs(ib - ia)                 # the side's start point and its interior points
+    start = ia
+    step = np.where(forward, 1, -1)
+    total = int(count.sum())
+    side_of = np.repeat(np.arange(count.size), count)
+    first = np.cumsum(count) - count
+    k = np.arange(total) - first[side_of]
+    conn = sp[start[side_of] + step[side_of] * k]
+    offsets = np.cumsum(count.reshape(n, 3).sum(axis=1))
+    from trisplit.engine.lattice import to_float
+
+    return to_float(pts << tz, frame.S, frame.d0), conn, offsets
+
+
+def write_conforming_vtu(frame: Frame, out: str | Path) -> Path:
+    """Write ``frame`` as VTK_POLYGON cells carrying every boundary vertex, atomically."""
+    from trisplit.io.export.vtu import cell_arrays, field_values
+
+    pts2, conn, offsets = conforming_polygons(frame)
+    pts = np.zeros((pts2.shape[0], 3))
+    pts[:, :2] = pts2
+    comment = (f"trisplit frame {frame.label}, conforming polygons: points in {LENGTH_UNIT} "
+               f"(d0 = {frame.d0!r} {LENGTH_UNIT}), stresses as sigma/sigma0")
+    return write_unstructured(out, pts, VTK_POLYGON, conn, offsets, cell_arrays(frame),
+                              field_values(frame), comment)
+
+
+def fan_triangles(points: np.ndarray, conn: np.ndarray, offsets: np.ndarray):
+    """Centroid-fan triangulation: ``(points + centroids, (t, 3) triangles, grain of each)``."""
+    n = offsets.size
+    sizes = np.diff(np.concatenate([[0], offsets]))
+    grain = np.repeat(np.arange(n), sizes)
+    cent = np.zeros((n, points.shape[1]))
+    for d in range(points.shape[1]):
+        cent[:, d] = np.bincount(grain, weights=points[conn, d], minlength=n) / sizes
+    nxt = np.arange(conn.size) + 1
+    nxt[offsets - 1] = offsets - sizes     # each polygon's last point wraps to its first
+    tri = np.stack([conn, conn[nxt], points.shape[0] + grain], axis=1)
+    return np.concatenate([points, cent]), tri, grain
+
+
+def write_msh(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
+    """Write the conforming mesh, fan-triangulated, as Gmsh 4.1 (meshio), atomically."""
+    import tempfile
+
+    import meshio
+
+    from trisplit.io.export.vtu import cell_arrays
+
+    pts2, conn, offsets = conforming_polygons(frame)
+    pts, tri, grain = fan_triangles(pts2, conn, offsets)
+    pts3 = np.zeros((pts.shape[0], 3))
+    pts3[:, :2] = pts
+    cells = {k: [v[grain]] for k, v in cell_arrays(frame).items()}
+    level = np.asarray(frame.cells["level"], dtype=np.int64)[grain]
+    cells["gmsh:physical"] = [(level + 1).astype(np.int32)]
+    cells["gmsh:geometrical"] = [(level + 1).astype(np.int32)]
+    mesh = meshio.Mesh(pts3, [("triangle", tri)], cell_data=cells)
+    with tempfile.TemporaryDirectory(prefix="trisplit-msh-") as tmp:
+        scratch = Path(tmp) / "mesh.msh"
+        meshio.write(scratch, mesh, file_format="gmsh", binary=True)
+        return [atomic_write(out, scratch.read_bytes())]
+
+
+def write_conforming_frames(frames: list[Frame], out: str | Path) -> list[Path]:
+    """Conforming ``.vtu`` files: one ``.vtu``, or one per frame and a ``.pvd``."""
+    from trisplit.io.export.vtu import write_pvd
+
+    out = Path(out)
+    if out.suffix.lower() == ".vtu" and len(frames) == 1:
+        return [write_conforming_vtu(frames[0], out)]
+    pvd = out.with_suffix(".pvd")
+    written = [write_conforming_vtu(f, pvd.with_name(f"{pvd.stem}_{f.label}.vtu")) for f in frames]
+    written.append(write_pvd([(f.sigma, p.name) for f, p in zip(frames, written)], pvd))
+    return written
+
+
+register_format("msh", [".msh"], write_msh, description="conforming mesh for Gmsh (meshio, triangles)",
+                stem="crushing-conforming")
