@@ -125,7 +125,11 @@ def test_outlines_read_back(run, frames, tmp_path, fmt):
     (path,) = export(run, fmt, out=tmp_path / f"o.{fmt}")
     path2d = trimesh.load_path(path)
     assert len(path2d.entities) == frames["last"].n
-    np.testing.assert_allclose(path2d.bounds, [[0, 0], [5 * D0, 5 * D0]], atol=1e-9)
+    scale = 1.0
+    if fmt == "svg":  # user units are d0 / 2**E; width and height give the size in mm
+        root = ET.parse(path).getroot()
+        scale = float(root.attrib["width"].removesuffix("mm")) / float(root.attrib["viewBox"].split()[2])
+    np.testing.assert_allclose(path2d.bounds * scale, [[0, 0], [5 * D0, 5 * D0]], atol=1e-9)
     assert all(e.closed for e in path2d.entities)
 
 

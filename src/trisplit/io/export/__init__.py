@@ -61,6 +61,20 @@ def _per_frame(out: Path, label: str) -> Path:
     return out.with_name(f"{out.stem}_{label}{out.suffix}")
 
 
+def _cut(frame: Frame, box: tuple[float, float, float, float], roi) -> Frame:
+    """``frame`` cut to ``box``; refuse a box off the specimen or meeting no grain."""
+    W, H = frame.nx * frame.d0, frame.ny * frame.d0
+    x0, y0, x1, y1 = box
+    if x1 <= 0 or y1 <= 0 or x0 >= W or y0 >= H:
+        raise ExportError(f"roi={roi!r}: expected a rectangle meeting the specimen "
+                          f"[0, {W:g}] x [0, {H:g}] mm, got one outside it")
+    cut = select_roi(frame, box)
+    if cut.n == 0:
+        raise ExportError(f"roi={roi!r}: expected a rectangle meeting at least one grain of "
+                          f"frame {frame.label!r}, got none")
+    return cut
+
+
 def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
            roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
            out: str | Path | None = None, flat: bool = False, width: int = 1600,
@@ -106,7 +120,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     if conforming and spec.name not in ("vtu", "msh"):
         raise ExportError(f"conforming: expected format vtu or msh, got {spec.name!r}")
     options = ExportOptions(color=color, flat=flat, width=width, roi=box, conforming=bool(conforming))
-    frames = [select_roi(f, box) for f in load_frames(run_dir, at or spec.at)]
+    frames = load_frames(run_dir, at or spec.at)
+    if box is not None:
+        frames = [_cut(f, box, roi) for f in frames]
     target = Path(out) if out is not None else default_out(run_dir, spec)
     target.parent.mkdir(parents=True, exist_ok=True)
     if spec.multi:

@@ -255,7 +255,10 @@ def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
                               f"{str(info.path)!r} (one of {known}), got none by that name; "
                               f"the scene key [output] geometry decides which snapshots keep it")
     if not frames:
-        raise RunDirError(f"--at {at!r}: expected at least one frame, got none")
+        raise RunDirError(f"--at {at!r}: expected at least one frame with geometry, got none: "
+                          f"{str(info.path)!r} kept no snapshot geometry and no grains.npz (the "
+                          f"scene keys output.geometry and output.state were false); run again "
+                          f"with --set output.geometry=true or output.state=true")
     return frames
 
 

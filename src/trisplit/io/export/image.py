@@ -62,8 +62,9 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
         img = rasterize(verts, rgba, (x0, y0, x1, y1), ax_w, ax_h,
                         (frame.nx * frame.d0, frame.ny * frame.d0))
         # row 0 is the top; the raster may pass y1 by under a pixel (rounded axes height)
+        # "none": Agg draws the pixels as they are, no resampling
         ax.imshow(img, extent=(x0, x0 + ax_w * px, y0, y0 + ax_h * px), origin="upper",
-                  interpolation="nearest")
+                  interpolation="none")
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

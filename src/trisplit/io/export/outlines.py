@@ -1,8 +1,9 @@
 """Grain outlines as SVG and DXF, streamed: one closed polygon per grain.
 
-Both writers format whole blocks of grains with one ``%`` operation on a
-repeated template and stream them through :func:`atomic_stream`, so 10^6
-grains take seconds, not the minutes ``trimesh.path`` needed.
+Both writers fill a repeated text template with compiled number formatting
+(:func:`trisplit.io.export._fmt.fill_template`) and stream it through
+:func:`atomic_stream`, so 10^6 grains take seconds, not the minutes
+``trimesh.path`` needed.
 
 SVG: coordinates are integers in units of ``d0 / 2**E`` (``E`` the finest
 level's lattice exponent, at most 24: exact down to level 46, finer
@@ -15,7 +16,8 @@ its grains' size, so outlines stay visible at any zoom and never swamp
 fine grains.
 
 DXF: ASCII R12 (every CAD reader takes it), one closed ``POLYLINE`` per
-grain on layer ``LEVEL_<k>``, coordinates in mm (``$INSUNITS`` 4).
+grain on layer ``LEVEL_<k>``, coordinates in mm (``$INSUNITS`` 4) to 12
+decimals.
 """
 
 from __future__ import annotations
@@ -25,28 +27,20 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.io.export._colors import face_rgba
+from trisplit.io.export._fmt import fill_template, to_fixed
 from trisplit.io.export._load import Frame
 from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export._stream import atomic_stream
 
 __all__ = ["write_svg_outlines", "write_dxf_outlines", "svg_scale"]
 
-_CHUNK = 20_000  # grains formatted per block
+_DXF_DECIMALS = 12  # mm: 1e-12 mm, below the float64 resolution of a 2.5 mm specimen
 
 
 def svg_scale(levels: np.ndarray) -> int:
     """The exponent ``E``: SVG user units are ``d0 / 2**E``."""
     kmax = int(np.max(levels)) if np.size(levels) else 0
     return min(kmax // 2 + 1, 24)
-
-
-def _blocks(template: str, values: np.ndarray):
-    per = template.count("%")
-    rows = values.reshape(values.shape[0], -1)
-    for s in range(0, rows.shape[0], _CHUNK):
-        part = rows[s:s + _CHUNK]
-        yield ((template * part.shape[0]) % tuple(part.ravel().tolist())).encode()
-        assert part.shape[1] == per
 
 
 def write_svg_outlines(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
@@ -85,7 +79,8 @@ def write_svg_outlines(frame: Frame, out: str | Path, options: ExportOptions) ->
             c = int(colour[part[0]])
             width = 2.0 ** (E - k / 2.0) / 60.0  # a sixtieth of the leg
             fh.write(f'<g fill="#{c:06x}" stroke-width="{width:.4g}">\n'.encode())
-            for block in _blocks('<polygon points="%d,%d %d,%d %d,%d"/>\n', pts[part]):
+            for block in fill_template(['<polygon points="', ",", " ", ",", " ", ",", '"/>\n'],
+                                       pts[part].reshape(-1, 6)):
                 fh.write(block)
             fh.write(b"</g>\n")
         fh.write(b"</g>\n</svg>\n")
@@ -114,10 +109,12 @@ def write_dxf_outlines(frame: Frame, out: str | Path, options: ExportOptions) ->
                                   y1=repr(float(hi[1])), nl=len(present), layers=layers).encode())
         for part in np.split(order, bounds) if order.size else []:
             lay = f"LEVEL_{int(level[part[0]])}"
-            vert = f"0\nVERTEX\n8\n{lay}\n10\n%.15g\n20\n%.15g\n30\n0.0\n"
-            template = f"0\nPOLYLINE\n8\n{lay}\n66\n1\n10\n0.0\n20\n0.0\n30\n0.0\n70\n1\n" + vert * 3 \
-                + f"0\nSEQEND\n8\n{lay}\n"
-            for block in _blocks(template, v[part]):
+            head = f"0\nPOLYLINE\n8\n{lay}\n66\n1\n10\n0.0\n20\n0.0\n30\n0.0\n70\n1\n"
+            vert = f"0\nVERTEX\n8\n{lay}\n10\n"
+            pieces = [head + vert, "\n20\n", "\n30\n0.0\n" + vert, "\n20\n", "\n30\n0.0\n" + vert,
+                      "\n20\n", f"\n30\n0.0\n0\nSEQEND\n8\n{lay}\n"]
+            for block in fill_template(pieces, to_fixed(v[part].reshape(-1, 6), _DXF_DECIMALS),
+                                       _DXF_DECIMALS):
                 fh.write(block)
         fh.write(b"0\nENDSEC\n0\nEOF\n")
     return [Path(out)]

@@ -99,8 +99,10 @@ def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: flo
         problems.append(f"{bad.size} failure_probability != eq. (13) at sigma {sigma:.6g} "
                         f"(first #{bad[0]})")
     ids = np.asarray(cells["grain_id"], dtype=np.int64)
-    if np.unique(ids).size != ids.size:
-        problems.append(f"{ids.size - np.unique(ids).size} repeated grain_id")
+    sid = np.sort(ids)
+    repeated = int(np.count_nonzero(sid[1:] == sid[:-1]))
+    if repeated:
+        problems.append(f"{repeated} repeated grain_id")
     parent = np.asarray(cells["parent_id"], dtype=np.int64)
     bad = np.flatnonzero(((parent < 0) != (level == 0)) | (parent >= ids))
     if bad.size:
