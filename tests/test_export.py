@@ -295,8 +295,11 @@ def test_every_rule_exports_and_validates_without_special_cases(tmp_path, rule):
     import meshio.vtu
 
     mesh = meshio.vtu.read(str(pvd.parent / "crushing_last.vtu"))
-    pf = np.concatenate(mesh.cell_data["failure_probability"])
     if rule in ("paper", "weibull"):
+        pf = np.concatenate(mesh.cell_data["failure_probability"])
         assert np.all((pf >= 0) & (pf <= 1)) and pf.max() > 0
-    else:  # these rules choose grains themselves: no per-grain Pf, said as NaN
-        assert np.isnan(pf).all()
+    else:  # these rules choose grains themselves: no per-grain Pf, so no such array (not NaN)
+        assert "failure_probability" not in mesh.cell_data
+        assert {"grain_id", "level", "coordination"} <= set(mesh.cell_data)
+    for values in mesh.cell_data.values():
+        assert np.isfinite(np.concatenate(values)).all()

@@ -11,7 +11,12 @@ from trisplit.io.export.vtu import field_values, frame_mesh, write_mesh_vtu
 from trisplit.io.files import read_npz, write_npz
 from trisplit.io.validate.files import right_angle_first, snap_to_lattice, validate_path
 
-TILING = {"areas sum to the specimen", "union is the specimen", "no overlaps"}
+TILE = "grains tile the specimen (exact, no gap or overlap)"
+AREA = "areas sum to the specimen (exact)"
+SHAPE = "right-isosceles of their level (exact)"
+C_EXACT = "C equals the exact recompute"
+TILING = {AREA, TILE, "shapely: areas sum to the specimen", "shapely: union is the specimen",
+          "shapely: no overlaps"}
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +57,8 @@ def test_good_run_and_its_exports_validate(run, tmp_path, capsys):
     assert list(reports)[0].startswith("A ") and list(reports)[-1].startswith("last ")
     assert all(r.ok for r in reports.values()), _failures(reports)
     names = set(next(iter(reports.values())).checks)
-    assert TILING | {"right-isosceles of their level", "C equals the shared-edge recompute",
-                     "C >= 3", "cell data consistent"} <= names
+    assert TILING | {SHAPE, C_EXACT, "shapely: right-isosceles of their level",
+                     "shapely: C equals the shared-edge recompute", "C >= 3", "cell data consistent"} <= names
     export(run, "vtu", out=tmp_path / "c.pvd")
     assert main(["validate", str(tmp_path / "c.pvd")]) == 0
     assert main(["validate", str(tmp_path / "c_last.vtu")]) == 0
@@ -96,13 +101,15 @@ def _wrong_size(pts, tri, cells):
 
 
 BROKEN = {
-    "moved vertex": (_move_vertex, {"right-isosceles of their level", "union is the specimen"}),
-    "missing grain": (_drop_grain, {"areas sum to the specimen", "union is the specimen"}),
-    "overlap": (_overlap, {"no overlaps", "union is the specimen"}),
-    "wrong level": (_wrong_level, {"right-isosceles of their level", "areas sum to the specimen",
-                                   "cell data consistent"}),
-    "wrong C": (_wrong_coordination, {"C equals the shared-edge recompute", "cell data consistent"}),
-    "C below 3": (_c_below_three, {"C >= 3", "C equals the shared-edge recompute"}),
+    "moved vertex": (_move_vertex, {"points on the lattice", "shapely: union is the specimen"}),
+    "missing grain": (_drop_grain, {AREA, TILE, "shapely: areas sum to the specimen",
+                                    "shapely: union is the specimen"}),
+    "overlap": (_overlap, {TILE, "shapely: no overlaps", "shapely: union is the specimen"}),
+    "wrong level": (_wrong_level, {SHAPE, AREA, "shapely: right-isosceles of their level",
+                                   "shapely: areas sum to the specimen", "cell data consistent"}),
+    "wrong C": (_wrong_coordination, {C_EXACT, "shapely: C equals the shared-edge recompute",
+                                      "cell data consistent"}),
+    "C below 3": (_c_below_three, {"C >= 3", C_EXACT, "shapely: C equals the shared-edge recompute"}),
     "wrong size": (_wrong_size, {"cell data consistent"}),
 }
 
@@ -141,13 +148,15 @@ def _edit_grains(run, tmp_path, edit):
 
 @pytest.mark.parametrize("name, edit, expected", [
     ("missing grain", lambda z: z.update(leaves=z["leaves"][1:]),
-     {"areas sum to the specimen", "grains match summary.json"}),
+     {AREA, TILE, "shapely: union is the specimen", "grains match summary.json"}),
     ("wrong level", lambda z: z["level"].__setitem__(z["leaves"][4], z["level"][z["leaves"][4]] + 2),
-     {"areas sum to the specimen", "cell data consistent", "grains match summary.json"}),
+     {AREA, TILE, "cell data consistent", "grains match summary.json"}),
     ("moved grain", lambda z: z["rx"].__setitem__(z["leaves"][9], z["rx"][z["leaves"][9]] + 2**50),
-     {"no overlaps", "union is the specimen"}),
+     {TILE, "shapely: no overlaps", "shapely: union is the specimen"}),
     ("duplicated grain", lambda z: z.update(leaves=np.concatenate([z["leaves"][:-1], z["leaves"][:1]])),
-     {"no overlaps", "cell data consistent"}),
+     {TILE, "shapely: no overlaps", "cell data consistent"}),
+    ("wrong coordination", lambda z: z["cnt"].__setitem__(z["leaves"][6], z["cnt"][z["leaves"][6]] + 1),
+     {C_EXACT, "shapely: C equals the shared-edge recompute"}),
 ])
 def test_broken_run_dir_is_caught(run, tmp_path, name, edit, expected):
     bad = _edit_grains(run, tmp_path, edit)

@@ -78,8 +78,22 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
         bar.locator = MaxNLocator(nbins=12, integer=True)
         bar.update_ticks()
     buf = io.BytesIO()
-    meta = {"Date": None} if fmt == "svg" else {}
-    fig.savefig(buf, format=fmt, dpi=_DPI, metadata=meta)
+    if fmt == "svg":
+        fig.savefig(buf, format=fmt, dpi=_DPI, metadata={"Date": None})
+        return buf.getvalue()
+    # PNG: matplotlib draws the frame, axes and colour bar; the grains' pixels
+    # go straight into its buffer under the axes (no resampling), PIL encodes
+    from PIL import Image
+
+    canvas = fig.canvas
+    canvas.draw()
+    page = np.asarray(canvas.buffer_rgba()).copy()
+    if img is not None:
+        top, left = _MARGIN["top"], _MARGIN["left"]
+        window = page[top:top + ax_h, left:left + ax_w]
+        has = img[..., 3] > 0
+        window[has] = (img[has] * 255.0).round().astype(np.uint8)
+    Image.fromarray(page, "RGBA").save(buf, format="PNG", compress_level=6)
     return buf.getvalue()
 
 
