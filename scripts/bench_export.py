@@ -5,8 +5,11 @@ Not a test: a table a user runs. Makes the final state of the paper's scene
 loading.max_grains=N --set loading.sigma_max=1e9 --set output.geometry=false``
 (as ``scripts/bench_engine.py`` does), then times each step in a fresh
 subprocess, so its peak resident memory is its own. Bytes per grain are
-(peak RSS - RSS after imports) / grains. The issue-12 targets and the times
-measured before it (issue 4's benchmark, 10^6 grains) are printed beside.
+(peak RSS - RSS after imports) / grains; cpu s is the step's user + system
+time including imports and reading the run (a fairer number than wall time
+on a loaded machine; threads can make it exceed wall time). The issue-12
+targets and the times measured before it (issue 4's benchmark, 10^6 grains)
+are printed beside.
 
     python scripts/bench_export.py                          # 1e6 and 1e7
     python scripts/bench_export.py --sizes 1e6 --steps validate,vtu,png --profile
@@ -70,14 +73,15 @@ if prof: prof.enable()
 reports, paths = go()
 if prof: prof.disable()
 wall = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+ru = resource.getrusage(resource.RUSAGE_SELF)
+peak, cpu = ru.ru_maxrss * 1024, ru.ru_utime + ru.ru_stime
 top = []
 if prof:
     st = pstats.Stats(prof, stream=io.StringIO()).sort_stats("tottime")
     for (fn, line, name), (cc, nc, tt, ct, callers) in sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:3]:
         top.append(f"{Path(fn).name}:{name} {tt:.2f}s")
 ok = None if reports is None else all(r.ok for r in reports.values())
-print(json.dumps({"wall": wall, "peak": peak, "base": base, "ok": ok,
+print(json.dumps({"wall": wall, "cpu": cpu, "peak": peak, "base": base, "ok": ok,
                   "bytes": sum(Path(p).stat().st_size for p in paths), "top": top}))
 """
 
@@ -115,7 +119,7 @@ def main(argv=None) -> int:
     unknown = [s for s in steps if s not in STEPS]
     if unknown:
         p.error(f"--steps: unknown {unknown}; pick from {list(STEPS)}")
-    print(f"{'step':<34}{'grains':>10}{'s':>8}{'target':>8}{'before':>8}{'MB out':>9}"
+    print(f"{'step':<34}{'grains':>10}{'wall s':>8}{'cpu s':>8}{'target':>8}{'before':>8}{'MB out':>9}"
           f"{'peak MB':>9}{'B/grain':>9}  ok    load", flush=True)
     for size in args.sizes:
         n = int(float(size))
@@ -135,9 +139,10 @@ def main(argv=None) -> int:
                 print(f"{what:<34}{grains:>10}  error: {r['error']}", flush=True)
                 continue
             per = (r["peak"] - r["base"]) / grains
-            print(f"{what:<34}{grains:>10}{r['wall']:>8.2f}{target or '-':>8}"
+            print(f"{what:<34}{grains:>10}{r['wall']:>8.2f}{r['cpu']:>8.2f}{target or '-':>8}"
                   f"{(before if n < 5e6 and before else '-'):>8}{r['bytes'] / 1e6:>9.1f}"
-                  f"{r['peak'] / 2**20:>9.0f}{per:>9.0f}  {'-' if r['ok'] is None else r['ok']!s:<5} {_load()}",
+                  f"{r['peak'] / 2**20:>9.0f}{per:>9.0f}  "
+                  f"{'-' if r['ok'] is None else r['ok']!s:<5} {_load()}",
                   flush=True)
             if r["top"]:
                 print(f"{'':<4}profile: " + "; ".join(r["top"]), flush=True)

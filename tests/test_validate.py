@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from export_helpers import make_run
@@ -213,3 +213,45 @@ def test_real_subprocess_export_then_validate(run, tmp_path):
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "4 of 4 frame(s) valid" in proc.stdout
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzzed_vtu_and_pvd_give_a_verdict_or_one_line(last, tmp_path, data):
+    """Corrupted bytes, fields or indices: a report, or a one-line TrisplitError; never a traceback."""
+    from trisplit.errors import TrisplitError
+
+    path = tmp_path / "f.vtu"
+    mesh = frame_mesh(last)
+    fields = field_values(last)
+    kind = data.draw(st.sampled_from(["bytes", "field", "index", "level", "pvd"]))
+    if kind == "field":
+        name = data.draw(st.sampled_from(sorted(fields)))
+        fields[name] = data.draw(st.sampled_from([0.0, -1.0, float("nan"), float("inf"), 1e300, 0, -3]))
+    elif kind == "index":
+        mesh.cells[0].data[data.draw(st.integers(0, len(mesh.cells[0].data) - 1)), 0] = data.draw(
+            st.sampled_from([-1, len(mesh.points), 2**31 - 1]))
+    elif kind == "level":
+        mesh.cell_data["level"][0][0] = data.draw(st.sampled_from([-1, 200, 2**30]))
+    write_mesh_vtu(mesh, fields, path)
+    if kind == "bytes":
+        raw = bytearray(path.read_bytes())
+        for _ in range(data.draw(st.integers(1, 4))):
+            raw[data.draw(st.integers(0, len(raw) - 1))] = data.draw(st.integers(0, 255))
+        path.write_bytes(bytes(raw))
+    target = path
+    if kind == "pvd":
+        target = tmp_path / "f.pvd"
+        target.write_text(data.draw(st.sampled_from([
+            '<VTKFile><Collection><DataSet file="f.vtu"/></Collection></VTKFile>',
+            '<VTKFile><Collection><DataSet timestep="0"/></Collection></VTKFile>',
+            "<VTKFile><Collection>", "",
+            '<VTKFile><Collection><DataSet file="nope.vtu"/></Collection></VTKFile>'])))
+    try:
+        reports = validate_path(target)
+    except TrisplitError as exc:
+        assert "\n" not in str(exc) and str(exc)
+        return
+    assert reports and all(isinstance(r.ok, bool) for r in reports.values())
+    if kind in ("field", "index", "level"):
+        assert not all(r.ok for r in reports.values()) or kind == "field"

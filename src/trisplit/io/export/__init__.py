@@ -136,4 +136,5 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
 
 # Importing a format module registers it.
-from trisplit.io.export import vtu, conforming, meshes, outlines, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import vtu, meshes, outlines, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import conforming as _conforming  # noqa: E402,F401  (msh)

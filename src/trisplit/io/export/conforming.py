@@ -87,10 +87,14 @@ def conforming_polygons(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarra
     allk = np.concatenate([ka, kb])
     allp = np.concatenate([pid.ravel(), np.roll(pid, -1, axis=1).ravel()])
     order = np.argsort(allk)
-    sk, sp = allk[order], allp[order]
+    sk = allk[order]
     keep = np.concatenate([[True], sk[1:] != sk[:-1]]) if sk.size else np.zeros(0, bool)
-    sk, sp = sk[keep], sp[keep]
-    ia, ib = np.searchsorted(sk, ka), np.searchsorted(sk, kb)
+    sp = allp[order][keep]
+    # each endpoint's index among the distinct sorted keys, from the sort itself
+    rank = np.empty(order.size, dtype=np.int64)
+    rank[order] = np.cumsum(keep) - 1
+    ia, ib = rank[:ka.size], rank[ka.size:]
+    del sk, keep, rank
     forward = ib > ia
     count = np.abs(ib - ia)                 # the side's start point and its interior points
     start = ia

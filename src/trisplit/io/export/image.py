@@ -24,11 +24,10 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from trisplit.io.export.raster import rasterize
-
 from trisplit.io.export._colors import color_scale
 from trisplit.io.export._load import LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export.raster import rasterize
 from trisplit.io.files import atomic_write
 
 __all__ = ["SVG_VECTOR_MAX", "render", "write_png", "write_svg"]

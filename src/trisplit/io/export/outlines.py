@@ -122,4 +122,5 @@ def write_dxf_outlines(frame: Frame, out: str | Path, options: ExportOptions) ->
 
 register_format("svg", [".svg"], write_svg_outlines,
                 description="grain outlines, SVG (filled by the color option, y down, mm)")
-register_format("dxf", [".dxf"], write_dxf_outlines, description="grain outlines, DXF R12 (mm, layer per level)")
+register_format("dxf", [".dxf"], write_dxf_outlines,
+                description="grain outlines, DXF R12 (mm, layer per level)")

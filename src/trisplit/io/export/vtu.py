@@ -26,7 +26,8 @@ from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export.vtk_xml import VTK_TRIANGLE, field_xml, write_unstructured
 from trisplit.io.files import atomic_write
 
-__all__ = ["frame_mesh", "cell_arrays", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd", "write_frames"]
+__all__ = ["frame_mesh", "cell_arrays", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd",
+           "write_frames"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,

@@ -94,49 +94,52 @@ def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
     return np.flatnonzero(~(rot & ok_k & (e >= 0) & (even | odd)))
 
 
-def _sides(v: np.ndarray, W: int, H: int, periodic: bool):
-    """Every side (and wall) as ``family, offset, lo, hi, weight, body``.
+def _families(v: np.ndarray) -> np.ndarray:
+    """``(n, 3)`` int8 family of sides ``R->P, P->Q, Q->R`` (-1: in no lattice direction).
 
     Families: 0 horizontal (offset y, position x), 1 vertical (x, y),
     2 diagonal ``dx == dy`` (y - x, x), 3 anti-diagonal ``dx == -dy`` (y + x, x).
-    ``weight`` is +1 where the side runs towards larger position. Sides in
-    none of these directions come back in ``off`` (grain indices).
     """
-    n = v.shape[0]
-    A = v.reshape(n, 3, 2)
-    Bv = np.roll(A, -1, axis=1)          # sides R->P, P->Q, Q->R of a CCW triangle
-    ax, ay = A[..., 0].ravel(), A[..., 1].ravel()
-    bx, by = Bv[..., 0].ravel(), Bv[..., 1].ravel()
-    body = np.repeat(np.arange(n, dtype=np.int64), 3)
-    dx, dy = bx - ax, by - ay
-    fam = np.full(ax.size, -1, dtype=np.int8)
+    d = np.roll(v, -1, axis=1) - v
+    dx, dy = d[..., 0], d[..., 1]
+    fam = np.full(dx.shape, -1, dtype=np.int8)
     fam[(dy == 0) & (dx != 0)] = 0
     fam[(dx == 0) & (dy != 0)] = 1
     fam[(dx == dy) & (dx != 0)] = 2
     fam[(dx == -dy) & (dx != 0)] = 3
-    off_lattice = np.unique(body[fam < 0])
-    good = fam >= 0
-    fam, ax, ay, bx, by, body = fam[good], ax[good], ay[good], bx[good], by[good], body[good]
-    offset = np.select([fam == 0, fam == 1, fam == 2], [ay, ax, ay - ax], ay + ax)
-    pa = np.where(fam == 1, ay, ax)
-    pb = np.where(fam == 1, by, bx)
-    weight = np.where(pb > pa, 1, -1).astype(np.int8)
-    lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
-    if periodic:  # the opposite sides of the specimen are one line
-        offset = np.where((fam == 1) & (offset == W), 0, offset)
-        offset = np.where((fam == 0) & (offset == H), 0, offset)
-    else:  # the walls as bodies, running against the grains' sides on them (the outline clockwise)
-        wf = np.array([1, 1, 0, 0], dtype=np.int8)
-        wo = np.array([0, W, 0, H], dtype=np.int64)
-        whi = np.array([H, H, W, W], dtype=np.int64)
-        ww = np.array([1, -1, -1, 1], dtype=np.int8)  # left up, right down, bottom -x, top +x
-        fam = np.concatenate([fam, wf])
-        offset = np.concatenate([offset, wo])
-        lo = np.concatenate([lo, np.zeros(4, np.int64)])
-        hi = np.concatenate([hi, whi])
-        weight = np.concatenate([weight, ww])
-        body = np.concatenate([body, np.array(_WALLS, dtype=np.int64)])
-    return fam, offset, lo, hi, weight, body, off_lattice
+    return fam
+
+
+def _sides(v: np.ndarray, fams: np.ndarray, f: int, W: int, H: int, periodic: bool):
+    """The sides of family ``f`` (and the walls on it) as ``offset, lo, hi, weight, body``.
+
+    ``weight`` is +1 where the side runs towards larger position.
+    """
+    offsets, los, his, weights, bodies = [], [], [], [], []
+    for slot in range(3):
+        g = np.flatnonzero(fams[:, slot] == f)
+        a, b = v[g, slot], v[g, (slot + 1) % 3]
+        ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+        offsets.append((ay, ax, ay - ax, ay + ax)[f])
+        pa, pb = (ay, by) if f == 1 else (ax, bx)
+        weights.append(np.where(pb > pa, 1, -1).astype(np.int8))
+        los.append(np.minimum(pa, pb))
+        his.append(np.maximum(pa, pb))
+        bodies.append(g)
+    offset, lo, hi = np.concatenate(offsets), np.concatenate(los), np.concatenate(his)
+    weight, body = np.concatenate(weights), np.concatenate(bodies).astype(np.int64)
+    if periodic and f in (0, 1):  # the opposite sides of the specimen are one line
+        offset[offset == (H if f == 0 else W)] = 0
+    if not periodic and f in (0, 1):
+        # the walls as bodies, running against the grains' sides on them:
+        # left up, right down (vertical); bottom -x, top +x (horizontal)
+        wo = np.array([0, W] if f == 1 else [0, H], dtype=np.int64)
+        whi = np.array([H, H] if f == 1 else [W, W], dtype=np.int64)
+        ww = np.array([1, -1] if f == 1 else [-1, 1], dtype=np.int8)
+        wb = np.array(_WALLS[:2] if f == 1 else _WALLS[2:], dtype=np.int64)
+        offset, lo = np.concatenate([offset, wo]), np.concatenate([lo, np.zeros(2, np.int64)])
+        hi, weight, body = np.concatenate([hi, whi]), np.concatenate([weight, ww]), np.concatenate([body, wb])
+    return offset, lo, hi, weight, body
 
 
 def _order(fam, offset, pos, tie) -> np.ndarray:
@@ -153,12 +156,12 @@ def _order(fam, offset, pos, tie) -> np.ndarray:
     return np.lexsort((tie, pos, offset, fam))
 
 
-def _sweep(fam, offset, lo, hi, weight, body):
-    """Unmatched coverage and contact pairs on the lines of one family group."""
+def _sweep(f, offset, lo, hi, weight, body):
+    """Unmatched coverage and contact pairs on the lines of family ``f``."""
     m = lo.size
     # events: start (tie 1) and end (tie 0, first at equal position)
     pos = np.concatenate([lo, hi])
-    order = _order(np.concatenate([fam, fam]), np.concatenate([offset, offset]), pos,
+    order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos,
                    np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)]))
     del pos
     e_src = order % m              # which side
@@ -166,10 +169,10 @@ def _sweep(fam, offset, lo, hi, weight, body):
     del order
     w = weight[e_src].astype(np.int64)
     cover = np.cumsum(np.where(e_start, w, -w))
-    f_s, o_s = fam[e_src], offset[e_src]
+    o_s = offset[e_src]
     p_s = np.where(e_start, lo[e_src], hi[e_src])
     nxt_same = np.zeros(p_s.size, dtype=bool)
-    nxt_same[:-1] = (f_s[1:] == f_s[:-1]) & (o_s[1:] == o_s[:-1]) & (p_s[1:] > p_s[:-1])
+    nxt_same[:-1] = (o_s[1:] == o_s[:-1]) & (p_s[1:] > p_s[:-1])
     bad = np.flatnonzero(nxt_same & (cover != 0))
     # owner of the open forward (+) and backward (-) side at each event
     b_s = body[e_src]
@@ -183,7 +186,7 @@ def _sweep(fam, offset, lo, hi, weight, body):
     plus, minus = owners
     seg = nxt_same & (plus != _NONE) & (minus != _NONE)
     pairs = np.stack([plus[seg], minus[seg]], axis=1)
-    first_bad = (int(b_s[bad[0]]), int(f_s[bad[0]]), int(o_s[bad[0]]), int(p_s[bad[0]])) if bad.size else None
+    first_bad = (int(b_s[bad[0]]), f, int(o_s[bad[0]]), int(p_s[bad[0]])) if bad.size else None
     return bad.size, first_bad, pairs
 
 
@@ -208,15 +211,18 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
     # numbers, so the sort key packs into one int64 for all but very deep runs
     common = int(np.bitwise_or.reduce(v.ravel())) | W | H if v.size else W | H
     tz = (common & -common).bit_length() - 1
-    fam, offset, lo, hi, weight, body, off = _sides(orient_ccw(v >> tz), W >> tz, H >> tz, periodic)
+    v = orient_ccw(v >> tz)
+    fams = _families(v)
+    off = np.unique(np.flatnonzero((fams < 0).any(axis=1)))
     unmatched, first, chunks = 0, None, []
-    for group in ((0, 1), (2, 3)):  # two passes halve the peak memory of the sweep
-        sel = np.flatnonzero((fam == group[0]) | (fam == group[1]))
-        if sel.size == 0:
+    for f in range(4):  # one family at a time keeps the sweep's peak memory down
+        sides = _sides(v, fams, f, W >> tz, H >> tz, periodic)
+        if sides[0].size == 0:
             continue
-        u, f, p = _sweep(fam[sel], offset[sel], lo[sel], hi[sel], weight[sel], body[sel])
+        u, where, p = _sweep(f, *sides)
+        del sides
         unmatched += u
-        first = first or f
+        first = first or where
         chunks.append(p)
     pairs = np.concatenate(chunks) if chunks else np.empty((0, 2), np.int64)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]

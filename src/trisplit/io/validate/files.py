@@ -246,7 +246,7 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
         raise RunDirError(f"{str(path)!r}: expected one value per cell in every cell array, got "
                           f"lengths {sorted({v.shape[0] for v in cells.values()})} for {tri.shape[0]} cells")
     kinds = {"d0_mm": float, "sigma": float, "m": float, "a": float}
-    fd = {k: _field(mesh, path, k, kinds.get(k, int)) for k in _FIELDS if k != "max_level"}
+    fd = {k: _field(mesh, path, k, kinds.get(k, int)) for k in _FIELDS}
     nx, ny, d0 = fd["nx"], fd["ny"], fd["d0_mm"]
     level = np.asarray(cells["level"])
     if level.size and (not np.issubdtype(level.dtype, np.integer) or level.min() < 0):
@@ -256,14 +256,22 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     report.add("points at z = 0", None if flat else f"{int(np.count_nonzero(pts[:, 2]))} point(s) off z = 0")
     kmax = int(level.max()) if level.size else 0
     mapped = points_to_lattice(pts[:, :2] / d0, kmax, max(nx, ny))
+    max_level = fd["max_level"]
     if mapped is None:
+        from trisplit.engine.lattice import max_level as deepest
+        from trisplit.engine.lattice import scale_exponent
+
+        limit = deepest(scale_exponent(nx, ny))
+        report.add("levels within the lattice depth", None if kmax <= limit else
+                   f"level {kmax} is deeper than the {nx} x {ny} specimen's exact lattice holds ({limit})")
         report.notes.append(f"geometry not checked: level-{kmax} points need more bits than "
                             f"float64 holds; validate the run directory (exact integers) instead")
+        check_cell_data(report, cells, d0, fd["sigma"], fd["m"], fd["a"],
+                        None if max_level < 0 else max_level)
         return report
     lattice, S, off = mapped
     report.add("points on the lattice", None if off.size == 0 else
                f"{off.size} point(s) off the dyadic lattice of level {kmax} (first point #{int(off[0])})")
-    max_level = int(np.asarray(mesh.field_data["max_level"]).reshape(-1)[0])
     sub = check_frame(lattice[tri], cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
                       fd["a"], None if max_level < 0 else max_level, full, sample)
     report.checks.update(sub.checks)
