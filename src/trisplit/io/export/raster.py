@@ -25,7 +25,7 @@ __all__ = ["SPLAT_BELOW", "OUTLINE_ABOVE", "rasterize"]
 
 SPLAT_BELOW = 1.5     # grains narrower than this many pixels are splatted by centroid
 OUTLINE_ABOVE = 6.0   # grains wider than this many pixels get an outline
-_OUTLINE = 0.15       # outline grey level (0 black, 1 white)
+_OUTLINE = 0.08       # outline grey level (0 black, 1 white), blended 70 %
 _jit = nb.njit(cache=True, nogil=True)
 
 
@@ -90,7 +90,7 @@ def _draw(verts, rgb, x0, y0, px, W, H, splat_below, outline_above, grey):
         for i in range(W):
             if line[j, i] and img[j, i, 3] > 0:
                 for ch in range(3):
-                    img[j, i, ch] = 0.5 * img[j, i, ch] + 0.5 * grey
+                    img[j, i, ch] = 0.3 * img[j, i, ch] + 0.7 * grey
     return img
 
 
