@@ -190,7 +190,8 @@ def _sweep(f, offset, lo, hi, weight, body):
     return bad.size, first_bad, pairs
 
 
-def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool = False):
+def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool = False,
+                        inplace: bool = False):
     """The boundary-chain tiling verdict and the contact pairs, from integer vertices.
 
     Returns
@@ -204,14 +205,23 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
         walls are -1 left, -2 right, -3 bottom, -4 top.
     off_lattice : int array
         Grains with a side in none of the four lattice directions.
+
+    ``inplace=True`` lets it shift and reorder ``v`` itself (int64) to save memory.
     """
     v = np.asarray(v, dtype=np.int64)
+    if not inplace:
+        v = v.copy()
     W, H = nx << S, ny << S
     # drop the trailing zero bits every coordinate shares: same geometry, smaller
     # numbers, so the sort key packs into one int64 for all but very deep runs
     common = int(np.bitwise_or.reduce(v.ravel())) | W | H if v.size else W | H
     tz = (common & -common).bit_length() - 1
-    v = orient_ccw(v >> tz)
+    v >>= tz
+    a0 = (v[:, 1, 0] - v[:, 0, 0]).astype(np.float64) * (v[:, 2, 1] - v[:, 0, 1])
+    a0 -= (v[:, 1, 1] - v[:, 0, 1]).astype(np.float64) * (v[:, 2, 0] - v[:, 0, 0])
+    cw = np.flatnonzero(a0 < 0)  # make every triangle counter-clockwise, in place
+    del a0
+    v[cw, 1], v[cw, 2] = v[cw, 2], v[cw, 1].copy()
     fams = _families(v)
     off = np.unique(np.flatnonzero((fams < 0).any(axis=1)))
     unmatched, first, chunks = 0, None, []
@@ -272,7 +282,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     report.add("areas sum to the specimen (exact)", None if area2 == want and ok_k.all() else
                f"sum of areas {area2 / (1 << (2 * S + 1))!r} d0^2 != {nx * ny}"
                + ("" if ok_k.all() else f"; {int((~ok_k).sum())} level(s) outside 0..{2 * S}"))
-    unmatched, first, pairs, off = tiling_and_contacts(v, nx, ny, S, periodic)
+    unmatched, first, pairs, off = tiling_and_contacts(v, nx, ny, S, periodic, inplace=True)
     if off.size or unmatched:
         why = []
         if off.size:
