@@ -188,6 +188,8 @@ def points_to_lattice(pts_d0: np.ndarray, kmax: int, span: int) -> tuple[np.ndar
     :func:`~trisplit.engine.lattice.float_exact_level`).
     """
     S = int(kmax) // 2 + 1
+    if S > 52:  # no float64 resolves that lattice (and ldexp would overflow)
+        return None
     tol = np.ldexp(8.0 * max(int(span), 1), S - 52)
     if tol >= 0.25:
         return None
