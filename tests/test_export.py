@@ -125,7 +125,11 @@ def test_outlines_read_back(run, frames, tmp_path, fmt):
     (path,) = export(run, fmt, out=tmp_path / f"o.{fmt}")
     path2d = trimesh.load_path(path)
     assert len(path2d.entities) == frames["last"].n
-    np.testing.assert_allclose(path2d.bounds, [[0, 0], [5 * D0, 5 * D0]], atol=1e-9)
+    scale = 1.0
+    if fmt == "svg":  # user units are d0 / 2**E; width and height give the size in mm
+        root = ET.parse(path).getroot()
+        scale = float(root.attrib["width"].removesuffix("mm")) / float(root.attrib["viewBox"].split()[2])
+    np.testing.assert_allclose(path2d.bounds * scale, [[0, 0], [5 * D0, 5 * D0]], atol=1e-9)
     assert all(e.closed for e in path2d.entities)
 
 
@@ -291,8 +295,11 @@ def test_every_rule_exports_and_validates_without_special_cases(tmp_path, rule):
     import meshio.vtu
 
     mesh = meshio.vtu.read(str(pvd.parent / "crushing_last.vtu"))
-    pf = np.concatenate(mesh.cell_data["failure_probability"])
     if rule in ("paper", "weibull"):
+        pf = np.concatenate(mesh.cell_data["failure_probability"])
         assert np.all((pf >= 0) & (pf <= 1)) and pf.max() > 0
-    else:  # these rules choose grains themselves: no per-grain Pf, said as NaN
-        assert np.isnan(pf).all()
+    else:  # these rules choose grains themselves: no per-grain Pf, so no such array (not NaN)
+        assert "failure_probability" not in mesh.cell_data
+        assert {"grain_id", "level", "coordination"} <= set(mesh.cell_data)
+    for values in mesh.cell_data.values():
+        assert np.isfinite(np.concatenate(values)).all()

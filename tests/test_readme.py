@@ -286,8 +286,8 @@ def test_readme_command(command, here):
 def test_printed_line_is_the_readme_line_but_for_the_time(work):
     want = fenced("")[0].strip()
     got = (work / "printed.txt").read_text().strip()
-    time_ = re.compile(r"; [0-9.]+ s -> ")
-    assert time_.search(got) and time_.sub("; T s -> ", got) == time_.sub("; T s -> ", want)
+    time_ = re.compile(r"; [0-9.]+ s loading \+ [0-9.]+ s writing -> ")
+    assert time_.search(got) and time_.sub("; T -> ", got) == time_.sub("; T -> ", want)
 
 
 def test_python_block_runs_and_writes_what_it_says(here):

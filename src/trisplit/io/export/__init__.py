@@ -8,10 +8,12 @@ is one small module imported at the bottom of this file.
 
 Formats (default ``at`` in brackets):
 
-* ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection, meshio [all]
+* ``vtu``: one ``.vtu`` per frame and a ``.pvd`` collection [all]; ``conforming=True``:
+  polygons carrying every boundary vertex (no hanging nodes)
+* ``msh``: the conforming mesh, triangulated, for Gmsh (meshio) [last]
 * ``glb``, ``ply``, ``stl``: one mesh of prisms coloured by grain, trimesh [last]
-* ``svg``, ``dxf``: grain outlines, ``trimesh.path`` [last]
-* ``png``, ``image-svg``: a coloured picture with a colour bar, matplotlib [last]
+* ``svg``, ``dxf``: grain outlines, streamed (filled SVG with y down; DXF R12) [last]
+* ``png``, ``image-svg``: a coloured picture with a colour bar, rasterised directly [last]
 * ``gif``, ``mp4``: the picture through the snapshots, matplotlib.animation [all]
 
 Lengths are written in mm (the scene's unit of ``d0``), stresses as
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from trisplit.errors import ExportError
 from trisplit.io.export._args import check_at, check_roi
 from trisplit.io.export._load import (
     CELL_FIELDS,
@@ -59,9 +62,24 @@ def _per_frame(out: Path, label: str) -> Path:
     return out.with_name(f"{out.stem}_{label}{out.suffix}")
 
 
+def _cut(frame: Frame, box: tuple[float, float, float, float], roi) -> Frame:
+    """``frame`` cut to ``box``; refuse a box off the specimen or meeting no grain."""
+    W, H = frame.nx * frame.d0, frame.ny * frame.d0
+    x0, y0, x1, y1 = box
+    if x1 <= 0 or y1 <= 0 or x0 >= W or y0 >= H:
+        raise ExportError(f"roi={roi!r}: expected a rectangle meeting the specimen "
+                          f"[0, {W:g}] x [0, {H:g}] mm, got one outside it")
+    cut = select_roi(frame, box)
+    if cut.n == 0:
+        raise ExportError(f"roi={roi!r}: expected a rectangle meeting at least one grain of "
+                          f"frame {frame.label!r}, got none")
+    return cut
+
+
 def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
            roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
-           out: str | Path | None = None, flat: bool = False, width: int = 1600) -> list[Path]:
+           out: str | Path | None = None, flat: bool = False, width: int = 1600,
+           conforming: bool = False) -> list[Path]:
     """Write a run's grains in format ``fmt``; return the files written.
 
     Parameters
@@ -85,6 +103,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
         Meshes: one flat triangle per grain instead of a prism.
     width : int
         Image width in pixels (320..20000).
+    conforming : bool
+        VTU: one polygon per grain carrying every vertex on its boundary, a
+        conforming mesh (``msh`` always is one).
 
     Raises
     ------
@@ -101,8 +122,12 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     spec = get_format(fmt, out)
     check_at(at)
     box = check_roi(roi)
-    options = ExportOptions(color=color, flat=flat, width=width, roi=box)
-    frames = [select_roi(f, box) for f in load_frames(run_dir, at or spec.at)]
+    if conforming and spec.name not in ("vtu", "msh"):
+        raise ExportError(f"conforming: expected format vtu or msh, got {spec.name!r}")
+    options = ExportOptions(color=color, flat=flat, width=width, roi=box, conforming=bool(conforming))
+    frames = load_frames(run_dir, at or spec.at)
+    if box is not None:
+        frames = [_cut(f, box, roi) for f in frames]
     target = Path(out) if out is not None else default_out(run_dir, spec)
     target.parent.mkdir(parents=True, exist_ok=True)
     if spec.multi:
@@ -116,5 +141,6 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
 
 # Importing a format module registers it.
-from trisplit.io.export import vtu, meshes, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import vtu, meshes, outlines, image  # noqa: E402,F401,I001  (order: .svg means outlines)
+from trisplit.io.export import conforming as _conforming  # noqa: E402,F401  (msh)
 from trisplit.io.export import animation  # noqa: E402,F401  gif, mp4
