@@ -1,0 +1,280 @@
+"""``trisplit fit``: the material parameters that reproduce measured gradings.
+
+:func:`run_fit` reads nothing and prints nothing: it takes checked data
+(:mod:`trisplit.studies.fit_data`), searches ``m``, ``a`` and ``sigma0`` (or
+the subset in ``fit``) by simulation (:mod:`trisplit.studies.fit_search`,
+the objective of :mod:`trisplit.studies.fit_model`), estimates a confidence
+region (:mod:`trisplit.studies.fit_region`) and writes, in ``out``:
+
+``setup.json``
+    the fit as asked (data digest, fitted and fixed parameters, seeds,
+    specimen); a rerun with another setup is refused.
+``candidates.csv``
+    every candidate run (resumable, :class:`~trisplit.studies.fit_search.CandidateTable`).
+``fit.json``
+    the best parameters, their misfit, the region, the budget and wall time.
+``best_curves.csv``
+    the best candidate's gradings (mean and sd over seeds) at every data
+    stress on a fine size grid, and its ``e`` at the compression stresses.
+
+``d0`` is the largest sieve size of the data unless fixed; with a
+compression curve, ``e0`` is its largest voids ratio unless fixed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from trisplit.io.files import write_csv, write_json
+from trisplit.studies.fit_data import FitData, FitDataError
+from trisplit.studies.fit_model import E_SCALE, candidate_scene, grading_at, misfit, run_candidate
+from trisplit.studies.fit_region import bootstrap, local_box, region, surrogate_min
+from trisplit.studies.fit_search import (PARAMS, CandidateTable, candidate_id, coarse_grid,
+                                         evaluate, from_coords, refine, to_coords)
+
+__all__ = ["FIXABLE", "FitResult", "check_request", "run_fit"]
+
+FIXABLE = ("m", "a", "sigma0", "d0", "e0", "gamma", "M", "K0")
+DEFAULTS = {"m": 5.0, "a": 5.0, "sigma0": 50.0}
+MOVES = 2
+"""Extra stages, at the finest step, when the surrogate minimum is on its box's edge."""
+
+
+@dataclass
+class FitResult:
+    """What :func:`run_fit` found; ``report`` is the content of ``fit.json``."""
+
+    out: Path
+    report: dict
+    ran: int
+    skipped: int
+    wall_time: float
+
+
+def check_request(data: FitData, fit: tuple[str, ...], fix: dict) -> tuple[tuple[str, ...], dict]:
+    """Check which parameters are fitted and fixed; the fitted names and every fixed value."""
+    fit = tuple(fit)
+    for n in fit:
+        if n not in PARAMS:
+            raise FitDataError(f"fit {n!r}: expected some of {', '.join(PARAMS)}, got {n!r}")
+    if not fit or len(set(fit)) != len(fit):
+        raise FitDataError(f"fit: expected one or more of {', '.join(PARAMS)} once each, "
+                           f"got {','.join(fit) or 'none'}")
+    for k, v in fix.items():
+        if k not in FIXABLE:
+            raise FitDataError(f"fix {k!r}: expected one of {', '.join(FIXABLE)}, got {k!r}")
+        if k in fit:
+            raise FitDataError(f"fix {k!r}: expected a parameter that is not fitted, got one in "
+                               f"fit={','.join(fit)}")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) and k not in ("e0", "a"):
+            raise FitDataError(f"fix {k}: expected a positive number, got {v!r}")
+    if "m" in fit and data.stresses.size < 2:
+        raise FitDataError(f"{data.source}: fit m: expected gradings at two or more stresses (m is "
+                           f"the spacing between them, eq. 33), got one (sigma_MPa="
+                           f"{data.stresses[0]:g}); fix it (fix m=...) or add a stress")
+    fixed = {n: float(fix.get(n, DEFAULTS[n])) for n in PARAMS if n not in fit}
+    fixed["d0"] = float(fix.get("d0", data.d_max))
+    if data.compression is not None and "e0" not in fix:
+        fixed["e0"] = float(data.compression.e.max())
+    fixed.update({k: float(v) for k, v in fix.items() if k not in fixed})
+    return fit, fixed
+
+
+def _setup(data: FitData, fixed: dict, seeds: int, size: int, max_grains: int) -> dict:
+    stresses = data.stresses
+    comp = data.compression
+    top = float(max(stresses.max(), comp.sigma.max() if comp is not None else 0.0))
+    return {"size": int(size), "max_grains": int(max_grains), "seeds": list(range(1, seeds + 1)),
+            "sigma_top": top, "stresses": [float(s) for s in stresses],
+            "sieves": [[float(d) for d in data.d[data.sigma == s]] for s in stresses],
+            "e_stresses": [] if comp is None else [float(s) for s in comp.sigma],
+            "fixed": fixed, "data": data.digest()}
+
+
+def _target(data: FitData) -> np.ndarray:
+    parts = [data.finer]
+    if data.compression is not None:
+        parts.append(data.compression.e / E_SCALE)
+    return np.concatenate(parts)
+
+
+def _claim(out: Path, setup: dict, names: tuple[str, ...]) -> str:
+    record = {**setup, "fit": list(names)}
+    key = candidate_id(record, "setup")
+    path = out / "setup.json"
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("key") != key:
+            raise FitDataError(f"{path}: expected the setup of this fit, got another one (other data, "
+                               f"parameters, seeds or specimen); pass another out directory")
+    write_json(path, {**record, "key": key})
+    return key
+
+
+def _stage(names, points, stage, fixed, key):
+    todo = []
+    for x in points:
+        p = from_coords(x, names, fixed)
+        todo.append((candidate_id(p, key), stage, p))
+    return todo
+
+
+def _best(table: CandidateTable, cids: list[str], target) -> str:
+    return min(cids, key=lambda c: (table.misfit_of(c, target), c))
+
+
+def _centre(table, cids, target, names, step) -> tuple[np.ndarray, bool]:
+    """The surrogate minimum near the best candidate, on the ``step`` lattice, and whether
+    it lies on the edge of the box the surrogate was fitted in."""
+    X = np.array([to_coords(table_params(table, c), names) for c in cids])
+    ib = cids.index(_best(table, cids, target))
+    box = local_box(X, ib, step)
+    J = np.array([table.misfit_of(cids[i], target) ** 2 for i in box])
+    x = surrogate_min(X[box], J, X[ib], step)
+    if x is None:
+        return X[ib], False
+    edge = bool((np.abs(x - X[ib]) >= 2 * step - 1e-9).any())
+    return X[ib] + np.round((x - X[ib]) / step) * step, edge
+
+
+def _curves(best: dict, setup: dict, data: FitData) -> list[list]:
+    """Gradings and e of the best candidate on fine grids (mean and sd over seeds)."""
+    from trisplit.model.run import simulate
+
+    d_rel = np.exp2(np.linspace(math.log2(data.d.min() / best["d0"]) - 1.0, 0.25, 60))
+    rows = []
+    runs = [simulate(candidate_scene(best, setup, s)) for s in setup["seeds"]]
+    for stress in setup["stresses"]:
+        ys = []
+        for run in runs:
+            i = int(np.searchsorted(run.series["sigma"], stress / best["sigma0"], side="right")) - 1
+            n0 = 2 * setup["size"] ** 2
+            ys.append(grading_at(run.series["level_counts"][i] if i >= 0 else np.array([n0]), d_rel))
+        ys = np.array(ys)
+        rows += [["grading", stress, float(d * best["d0"]), float(m), float(s), ""]
+                 for d, m, s in zip(d_rel, ys.mean(0), ys.std(0))]
+    lo = 0.5 * min(setup["stresses"] + setup["e_stresses"])
+    for stress in np.exp2(np.linspace(math.log2(lo), math.log2(setup["sigma_top"]), 40)):
+        es = []
+        for run in runs:
+            i = int(np.searchsorted(run.series["sigma"], stress / best["sigma0"], side="right")) - 1
+            es.append(run.series["voids_ratio"][i] if i >= 0 else run.scene.material.e0)
+        rows.append(["compression", float(stress), "", "", float(np.std(es)), float(np.mean(es))])
+    return rows
+
+
+def run_fit(data: FitData, out: str | Path, fit: tuple[str, ...] = PARAMS, fix: dict | None = None,
+            seeds: int = 4, size: int = 10, max_grains: int = 40000, refinements: int = 2,
+            n_boot: int = 400, address: str | None = None, workers: int | None = None,
+            client=None, on_done=None) -> FitResult:
+    """Fit ``data``; write ``setup.json``, ``candidates.csv``, ``fit.json``, ``best_curves.csv``.
+
+    Parameters
+    ----------
+    data : checked data (:func:`trisplit.studies.fit_data.read_data`)
+    out : the fit directory (a rerun skips the candidates already there)
+    fit : the parameters searched, some of ``m``, ``a``, ``sigma0``
+    fix : fixed material values (``d0``, ``e0``, ``gamma``, ... or an unfitted
+        one of the three); defaults in the module docstring
+    seeds : runs per candidate (seeds ``1..seeds``, the same for all)
+    size : squares across and up the specimen (``2 size**2`` initial grains)
+    max_grains : grain cap of one run (a run reaching it stops there)
+    refinements : halvings of the grid step around the best
+    n_boot : bootstrap replicates of the region
+    address, workers, client : Dask (``workers=0``: in this process)
+    on_done : called after each candidate
+    """
+    from trisplit.studies.sweep import connect
+
+    if seeds < 1 or size < 1 or max_grains < 1 or refinements < 0:
+        raise FitDataError(f"seeds={seeds}, size={size}, max_grains={max_grains}, refinements="
+                           f"{refinements}: expected positive integers (refinements >= 0)")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FitDataError(f"out {str(out)!r}: expected a directory, got a file")
+    names, fixed = check_request(data, fit, dict(fix or {}))
+    setup = _setup(data, fixed, seeds, size, max_grains)
+    target = _target(data)
+    out.mkdir(parents=True, exist_ok=True)
+    key = _claim(out, setup, names)
+    table = CandidateTable(out / "candidates.csv")
+    before = len(table.rows)
+    t0 = time.perf_counter()
+    axes, step = coarse_grid(names, data.stresses)
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(names))
+
+    def search(cl) -> tuple[list[str], np.ndarray]:
+        todo = _stage(names, grid, 0, fixed, key)
+        evaluate(todo, setup, table, target, cl, on_done)
+        cids = [t[0] for t in todo]
+        st = step.copy()
+        for r in range(1, refinements + 1):
+            st = st / 2
+            b = _best(table, cids, target)
+            todo = _stage(names, refine(to_coords(table_params(table, b), names), st, names), r,
+                          fixed, key)
+            evaluate(todo, setup, table, target, cl, on_done)
+            cids += [t[0] for t in todo if t[0] not in cids]
+        for extra in range(1, MOVES + 1):  # the surrogate minimum on the box's edge: move there
+            centre, edge = _centre(table, cids, target, names, st)
+            if not edge:
+                break
+            todo = _stage(names, [centre] + refine(centre, st, names), refinements + extra, fixed, key)
+            evaluate(todo, setup, table, target, cl, on_done)
+            cids += [t[0] for t in todo if t[0] not in cids]
+        return cids, st
+
+    if client is not None or workers == 0:
+        cids, final_step = search(client)
+    else:
+        with connect(address, workers) as cl:
+            cids, final_step = search(cl)
+    best_cid = _best(table, cids, target)
+    X = np.array([to_coords(table_params(table, c), names) for c in cids])
+    ib = cids.index(best_cid)
+    est = bootstrap(X, [table.pred[c] for c in cids], target, ib, final_step, n_boot=n_boot)
+    box = local_box(X, ib, final_step)
+    J = np.array([table.misfit_of(cids[i], target) ** 2 for i in box])
+    x_hat = surrogate_min(X[box], J, X[ib], final_step)
+    x_hat = X[ib] if x_hat is None else x_hat
+    reg = region(est, x_hat, final_step, names)
+    best = from_coords(x_hat, names, fixed)
+    intervals = {n: ([2.0 ** lo, 2.0 ** hi] if n == "sigma0" else [lo, hi])
+                 for n, (lo, hi) in reg["intervals"].items()}
+    best_misfit = misfit(run_candidate(best, setup)["pred"], target)
+    rows = _curves(best, setup, data)
+    write_csv(out / "best_curves.csv", ["kind", "sigma_MPa", "d_mm", "percent_finer", "sd", "e"], rows)
+    wall = time.perf_counter() - t0
+    capped = sum(int(table.rows[c]["capped"]) > 0 for c in cids)
+    report = {
+        "best": best, "fitted": list(names), "fixed": fixed,
+        "best_candidate": {**fixed, **table_params(table, best_cid), "cid": best_cid,
+                           "misfit": table.misfit_of(best_cid, target)},
+        "misfit": best_misfit,
+        "misfit_unit": "percent finer per point (rms; e counts 0.01 as 1 %)",
+        "region": {"level": 0.95, "intervals": intervals,
+                   "bootstrap_sd": reg["bootstrap_sd"], "corr_m_log2_sigma0": reg.get("corr_m_log2_sigma0"),
+                   "method": "parametric bootstrap over seeds and data points, widened by half the "
+                             "finest step", "replicates": n_boot, "final_step": dict(zip(names, final_step.tolist()))},
+        "data": {"file": data.source, "stresses_MPa": setup["stresses"], "points": data.n_points,
+                 "compression_points": len(setup["e_stresses"])},
+        "budget": {"candidates": len(cids), "seeds": seeds, "runs": len(cids) * seeds,
+                   "coarse": int(grid.shape[0]), "refinements": refinements,
+                   "specimen_squares": size, "initial_grains": 2 * size * size,
+                   "max_grains": max_grains, "candidates_capped": capped},
+        "wall_time_s": round(wall, 2), "ran": len(table.rows) - before,
+        "skipped": before,
+    }
+    write_json(out / "fit.json", report)
+    return FitResult(out, report, len(table.rows) - before, before, wall)
+
+
+def table_params(table: CandidateTable, cid: str) -> dict:
+    """``m``, ``a``, ``sigma0`` of a recorded candidate, as floats."""
+    return {n: float(table.rows[cid][n]) for n in PARAMS}
