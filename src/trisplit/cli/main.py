@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from trisplit.cli import compare, export, figures, reproduce, run, sweep, validate
+from trisplit.cli import compare, export, figures, fit, reproduce, run, sweep, validate
 from trisplit.cli._common import Parser
 from trisplit.errors import TrisplitError
 
 __all__ = ["main", "build_parser", "version"]
 
-SUBCOMMANDS = (run, compare, sweep, export, validate, figures, reproduce)
+SUBCOMMANDS = (run, compare, sweep, fit, export, validate, figures, reproduce)
 
 
 def version() -> str:

@@ -13,8 +13,10 @@ region (:mod:`trisplit.studies.fit_region`) and writes, in ``out``:
     every candidate run (resumable, :class:`~trisplit.studies.fit_search.CandidateTable`).
 ``fit.json``
     the best parameters, their misfit, the region, the budget and wall time.
+``bootstrap.csv``
+    the bootstrap estimates of the fitted parameters (the region's cloud).
 ``best_curves.csv``
-    the best candidate's gradings (mean and sd over seeds) at every data
+    the best estimate's gradings (mean and sd over seeds) at every data
     stress on a fine size grid, and its ``e`` at the compression stresses.
 
 ``d0`` is the largest sieve size of the data unless fixed; with a
@@ -35,8 +37,16 @@ from trisplit.io.files import write_csv, write_json
 from trisplit.studies.fit_data import FitData, FitDataError
 from trisplit.studies.fit_model import E_SCALE, candidate_scene, grading_at, misfit, run_candidate
 from trisplit.studies.fit_region import bootstrap, local_box, region, surrogate_min
-from trisplit.studies.fit_search import (PARAMS, CandidateTable, candidate_id, coarse_grid,
-                                         evaluate, from_coords, refine, to_coords)
+from trisplit.studies.fit_search import (
+    PARAMS,
+    CandidateTable,
+    candidate_id,
+    coarse_grid,
+    evaluate,
+    from_coords,
+    refine,
+    to_coords,
+)
 
 __all__ = ["FIXABLE", "FitResult", "check_request", "run_fit"]
 
@@ -62,22 +72,22 @@ def check_request(data: FitData, fit: tuple[str, ...], fix: dict) -> tuple[tuple
     fit = tuple(fit)
     for n in fit:
         if n not in PARAMS:
-            raise FitDataError(f"fit {n!r}: expected some of {', '.join(PARAMS)}, got {n!r}")
+            raise FitDataError(f"fit={n!r}: expected some of {', '.join(PARAMS)}, got {n!r}")
     if not fit or len(set(fit)) != len(fit):
         raise FitDataError(f"fit: expected one or more of {', '.join(PARAMS)} once each, "
                            f"got {','.join(fit) or 'none'}")
     for k, v in fix.items():
         if k not in FIXABLE:
-            raise FitDataError(f"fix {k!r}: expected one of {', '.join(FIXABLE)}, got {k!r}")
+            raise FitDataError(f"fix={k!r}: expected one of {', '.join(FIXABLE)}, got {k!r}")
         if k in fit:
-            raise FitDataError(f"fix {k!r}: expected a parameter that is not fitted, got one in "
+            raise FitDataError(f"fix={k!r}: expected a parameter that is not fitted, got one in "
                                f"fit={','.join(fit)}")
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) and k not in ("e0", "a"):
-            raise FitDataError(f"fix {k}: expected a positive number, got {v!r}")
+            raise FitDataError(f"fix={k!r}: expected a positive number, got {v!r}")
     if "m" in fit and data.stresses.size < 2:
         raise FitDataError(f"{data.source}: fit m: expected gradings at two or more stresses (m is "
                            f"the spacing between them, eq. 33), got one (sigma_MPa="
-                           f"{data.stresses[0]:g}); fix it (fix m=...) or add a stress")
+                           f"{data.stresses[0]:g}); fix it (--fix m=...) or add a stress")
     fixed = {n: float(fix.get(n, DEFAULTS[n])) for n in PARAMS if n not in fit}
     fixed["d0"] = float(fix.get("d0", data.d_max))
     if data.compression is not None and "e0" not in fix:
@@ -130,8 +140,10 @@ def _best(table: CandidateTable, cids: list[str], target) -> str:
 
 
 def _centre(table, cids, target, names, step) -> tuple[np.ndarray, bool]:
-    """The surrogate minimum near the best candidate, on the ``step`` lattice, and whether
-    it lies on the edge of the box the surrogate was fitted in."""
+    """The surrogate minimum near the best candidate, on the ``step`` lattice.
+
+    And whether it lies on the edge of the box the surrogate was fitted in.
+    """
     X = np.array([to_coords(table_params(table, c), names) for c in cids])
     ib = cids.index(_best(table, cids, target))
     box = local_box(X, ib, step)
@@ -243,11 +255,16 @@ def run_fit(data: FitData, out: str | Path, fit: tuple[str, ...] = PARAMS, fix: 
     J = np.array([table.misfit_of(cids[i], target) ** 2 for i in box])
     x_hat = surrogate_min(X[box], J, X[ib], final_step)
     x_hat = X[ib] if x_hat is None else x_hat
-    reg = region(est, x_hat, final_step, names)
     best = from_coords(x_hat, names, fixed)
+    best_misfit = misfit(run_candidate(best, setup)["pred"], target)
+    if best_misfit > table.misfit_of(best_cid, target):  # the surrogate must beat the best run
+        x_hat, best = X[ib], {**fixed, **table_params(table, best_cid)}
+        best_misfit = table.misfit_of(best_cid, target)
+    reg = region(est, np.vstack([x_hat, X[ib]]), final_step, names)
     intervals = {n: ([2.0 ** lo, 2.0 ** hi] if n == "sigma0" else [lo, hi])
                  for n, (lo, hi) in reg["intervals"].items()}
-    best_misfit = misfit(run_candidate(best, setup)["pred"], target)
+    write_csv(out / "bootstrap.csv", list(names),
+              [[2.0 ** v if n == "sigma0" else v for n, v in zip(names, row)] for row in est])
     rows = _curves(best, setup, data)
     write_csv(out / "best_curves.csv", ["kind", "sigma_MPa", "d_mm", "percent_finer", "sd", "e"], rows)
     wall = time.perf_counter() - t0
@@ -260,8 +277,9 @@ def run_fit(data: FitData, out: str | Path, fit: tuple[str, ...] = PARAMS, fix: 
         "misfit_unit": "percent finer per point (rms; e counts 0.01 as 1 %)",
         "region": {"level": 0.95, "intervals": intervals,
                    "bootstrap_sd": reg["bootstrap_sd"], "corr_m_log2_sigma0": reg.get("corr_m_log2_sigma0"),
-                   "method": "parametric bootstrap over seeds and data points, widened by half the "
-                             "finest step", "replicates": n_boot, "final_step": dict(zip(names, final_step.tolist()))},
+                   "method": "parametric bootstrap over seeds and data points, widened by half "
+                             "the finest step", "replicates": n_boot,
+                   "final_step": dict(zip(names, final_step.tolist()))},
         "data": {"file": data.source, "stresses_MPa": setup["stresses"], "points": data.n_points,
                  "compression_points": len(setup["e_stresses"])},
         "budget": {"candidates": len(cids), "seeds": seeds, "runs": len(cids) * seeds,

@@ -1,4 +1,4 @@
-"""Measured data for ``trisplit fit``: gradings after loading, and the compression curve.
+r"""Measured data for ``trisplit fit``: gradings after loading, and the compression curve.
 
 **Grading file** (``DATA.csv``): a header line and the columns
 ``sigma_MPa, d_mm, percent_finer``, in any order: one grading curve (percent
@@ -14,7 +14,7 @@ given once, and no column but those above.
 
 Examples
 --------
->>> data = parse_grading("sigma_MPa,d_mm,percent_finer\\n10,1,100\\n10,0.5,40\\n", "x.csv")
+>>> data = parse_grading("sigma_MPa,d_mm,percent_finer\n10,1,100\n10,0.5,40\n", "x.csv")
 >>> data.stresses.tolist(), data.n_points
 ([10.0], 2)
 """

@@ -67,7 +67,7 @@ def grading_at(counts: np.ndarray, d_rel: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> grading_at(np.array([1, 2]), np.array([1.0, 2**-0.5, 0.5, 2**-0.75])).tolist()
+    >>> grading_at(np.array([1, 2]), np.array([1.0, 2**-0.5, 0.5, 2**-0.75])).round(6).tolist()
     [100.0, 50.0, 0.0, 25.0]
     """
     counts = np.asarray(counts)

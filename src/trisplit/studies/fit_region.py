@@ -115,9 +115,14 @@ def bootstrap(X: np.ndarray, preds: list[np.ndarray], target: np.ndarray, best: 
 
 def region(estimates: np.ndarray, best: np.ndarray, step: np.ndarray, names: tuple[str, ...],
            widen: float = 0.5) -> dict:
-    """Per-parameter intervals (coordinates) and the ``m``-``sigma0`` correlation."""
-    lo = np.minimum(np.percentile(estimates, 2.5, axis=0), best) - widen * step
-    hi = np.maximum(np.percentile(estimates, 97.5, axis=0), best) + widen * step
+    """Per-parameter intervals (coordinates) and the ``m``-``sigma0`` correlation.
+
+    ``best`` is a point (or rows of points) each interval must contain: the
+    estimate and the best candidate run.
+    """
+    best = np.atleast_2d(best)
+    lo = np.minimum(np.percentile(estimates, 2.5, axis=0), best.min(axis=0)) - widen * step
+    hi = np.maximum(np.percentile(estimates, 97.5, axis=0), best.max(axis=0)) + widen * step
     out = {"intervals": {n: (float(a), float(b)) for n, a, b in zip(names, lo, hi)},
            "bootstrap_sd": {n: float(s) for n, s in zip(names, estimates.std(axis=0))}}
     if "m" in names and "sigma0" in names:
