@@ -72,6 +72,10 @@ def test_one_stress_refuses_m_but_fits_a():
         check_request(one, ("a",), {"a": 3})
     with pytest.raises(FitDataError, match="fit='D'"):
         check_request(one, ("D",), {})
+    with pytest.raises(FitDataError, match="fix='d0': expected a positive number, got -1"):
+        check_request(one, ("a",), {"d0": -1.0})
+    with pytest.raises(FitDataError, match="fix='e0': expected a non-negative number"):
+        check_request(one, ("a",), {"e0": -0.1})
     with pytest.raises(FitDataError, match="fix='colour'"):
         check_request(one, ("a",), {"colour": 3})
 

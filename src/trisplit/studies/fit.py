@@ -82,8 +82,10 @@ def check_request(data: FitData, fit: tuple[str, ...], fix: dict) -> tuple[tuple
         if k in fit:
             raise FitDataError(f"fix={k!r}: expected a parameter that is not fitted, got one in "
                                f"fit={','.join(fit)}")
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) and k not in ("e0", "a"):
-            raise FitDataError(f"fix={k!r}: expected a positive number, got {v!r}")
+        zero_ok = k in ("e0", "a", "gamma", "M", "K0")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if zero_ok else v > 0)):
+            raise FitDataError(f"fix={k!r}: expected a {'non-negative' if zero_ok else 'positive'} "
+                               f"number, got {v!r}")
     if "m" in fit and data.stresses.size < 2:
         raise FitDataError(f"{data.source}: fit m: expected gradings at two or more stresses (m is "
                            f"the spacing between them, eq. 33), got one (sigma_MPa="
