@@ -179,6 +179,33 @@ def _mp4(d):
     assert (d / "trisplit-out" / "export" / "crushing.mp4").stat().st_size > 1000
 
 
+def _conforming(d):  # the small run t as polygons carrying every hanging node
+    if not (d / "t").exists():
+        _run_templates(d)
+    trisplit("export", "t", "--format", "vtu", "--conforming", "--at", "last", "--out",
+             str(d / "conf.vtu"), "--quiet")
+    assert (d / "conf.vtu").stat().st_size > 0
+
+
+def _fit(d):  # the shipped example, a alone with m and sigma0 fixed, 2 seeds, no refinement
+    data = ROOT / "assets" / "fit" / "gradings.csv"
+    trisplit("fit", str(data), "--fit", "a", "--fix", "m=5,sigma0=20", "--workers", "0",
+             "--seeds", "2", "--refinements", "0", "--out", "fit", "--quiet", "--no-figures")
+    assert json.loads((d / "fit" / "fit.json").read_text())["best_candidate"]["a"] > 0
+
+
+def _per_class(d):  # the default scene to sigma_max 1.2 with the class sampler
+    trisplit("run", "--out", "pc", "--quiet", "--set", "loading.sampler=per-class",
+             "--set", "loading.sigma_max=1.2")
+    assert json.loads((d / "pc" / "summary.json").read_text())["grains"] > 50
+
+
+def _three_d(d):  # 2 x 2 x 2 cubes to sigma_max 1.2
+    trisplit("run", "--out", "t3", "--quiet", "--set", "specimen.dim=3", "--set", "specimen.nz=2",
+             "--set", "specimen.nx=2", "--set", "specimen.ny=2", "--set", "loading.sigma_max=1.2")
+    assert json.loads((d / "t3" / "summary.json").read_text())["grains"] >= 48
+
+
 def _validate(d):  # on the small run t and one of its .vtu files
     if not (d / "t").exists():
         _run_templates(d)
@@ -252,8 +279,12 @@ CASES = {
     "trisplit reproduce": _reproduce,
     "trisplit reproduce [--seeds N]": _reproduce,
     "python scripts/reproduce_paper.py": _reproduce_script,
-    "trisplit export RUN_DIR --format vtu\\|glb\\|ply\\|stl\\|svg\\|dxf\\|png\\|image-svg\\|gif\\|mp4":
+    "trisplit export RUN_DIR --format vtu\\|glb\\|ply\\|stl\\|svg\\|dxf\\|png\\|image-svg\\|gif\\|mp4\\|msh":
         _export_formats,
+    "--conforming": _conforming,
+    "trisplit fit DATA.csv [--compression E.csv]": _fit,
+    "--set loading.sampler=per-class": _per_class,
+    "--set specimen.dim=3": _three_d,
     "trisplit export trisplit-out --format gif": _gif,
     "--format mp4": _mp4,
     "trisplit validate RUN_DIR\\|FILE.vtu": _validate,

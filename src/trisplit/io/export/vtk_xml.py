@@ -28,11 +28,12 @@ import numpy as np
 
 from trisplit.io.export._stream import atomic_stream
 
-__all__ = ["ZLIB_LEVEL", "VTK_TRIANGLE", "VTK_POLYGON", "write_unstructured", "field_xml"]
+__all__ = ["ZLIB_LEVEL", "VTK_TRIANGLE", "VTK_POLYGON", "VTK_TETRA", "write_unstructured", "field_xml"]
 
 ZLIB_LEVEL = 1
 VTK_TRIANGLE = 5
 VTK_POLYGON = 7
+VTK_TETRA = 10
 _BLOCK = 1 << 20
 _TYPES = {np.dtype(np.float64): "Float64", np.dtype(np.float32): "Float32",
           np.dtype(np.int64): "Int64", np.dtype(np.int32): "Int32", np.dtype(np.int16): "Int16",

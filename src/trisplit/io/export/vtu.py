@@ -23,7 +23,12 @@ import numpy as np
 
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
-from trisplit.io.export.vtk_xml import VTK_TRIANGLE, field_xml, write_unstructured
+from trisplit.io.export.vtk_xml import (
+    VTK_TETRA,
+    VTK_TRIANGLE,
+    field_xml,
+    write_unstructured,
+)
 from trisplit.io.files import atomic_write
 
 __all__ = ["frame_mesh", "cell_arrays", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd",
@@ -66,16 +71,27 @@ def field_values(frame: Frame) -> dict[str, float | int]:
     }
 
 
-def write_mesh_vtu(mesh: meshio.Mesh, fields: dict, out: str | Path, comment: str = "") -> Path:
-    """Write a meshio triangle ``mesh`` as a compressed binary ``.vtu``, atomically.
+# meshio cell type -> (VTK cell type, points per cell) of the meshes trisplit writes
+_VTK_CELLS = {"triangle": (VTK_TRIANGLE, 3), "tetra": (VTK_TETRA, 4)}
 
+
+def write_mesh_vtu(mesh: meshio.Mesh, fields: dict, out: str | Path, comment: str = "") -> Path:
+    """Write a meshio ``mesh`` as a compressed binary ``.vtu``, atomically.
+
+    The mesh holds cells of one type: triangles, or tetrahedra in 3D.
     ``fields`` become VTU field data (one value each); see
     :func:`trisplit.io.export.vtk_xml.write_unstructured`.
     """
-    tri = np.concatenate([b.data for b in mesh.cells if b.type == "triangle"]).astype(np.int64)
+    kinds = {b.type for b in mesh.cells}
+    if len(kinds) != 1 or not kinds <= set(_VTK_CELLS):
+        raise ValueError(f"mesh: expected cells of one type from {sorted(_VTK_CELLS)}, "
+                         f"got {sorted(kinds)}")
+    kind = kinds.pop()
+    vtk_type, per_cell = _VTK_CELLS[kind]
+    conn = np.concatenate([b.data for b in mesh.cells]).astype(np.int64)
     cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
-    offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int64)
-    return write_unstructured(out, mesh.points, VTK_TRIANGLE, tri.reshape(-1), offsets, cells,
+    offsets = per_cell * np.arange(1, conn.shape[0] + 1, dtype=np.int64)
+    return write_unstructured(out, mesh.points, vtk_type, conn.reshape(-1), offsets, cells,
                               fields, comment)
 
 
