@@ -171,7 +171,7 @@ def _sign(v):
     return -1 if v < 0 else 0
 
 
-@_jit
+@nb.njit(cache=True, nogil=True, inline="always")  # inlined: a call per split costs ~30 %
 def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
                rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits):
     """Split leaf ``g`` into nodes ``n_nodes, n_nodes + 1``; update the counts it changes.
