@@ -239,6 +239,10 @@ def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
     return raised
 
 
+# the same kernel as a plain call, for the class sampler's loop (measured faster there)
+_split_one_call = _jit(_split_one.py_func)
+
+
 @_jit
 def _split_all(
     positions, leaves, n_leaves, n_nodes, increment,

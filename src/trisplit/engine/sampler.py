@@ -35,7 +35,7 @@ from trisplit.engine.classes import (
     _remove,
     _sift,
 )
-from trisplit.engine.contacts import _split_one
+from trisplit.engine.contacts import _split_one_call as _split_one
 
 __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 
