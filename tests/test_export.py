@@ -174,8 +174,10 @@ def test_roi_keeps_only_grains_meeting_it(run, frames, tmp_path):
 
 @pytest.mark.parametrize("roi", ["1,2,3", "0,0,0,1", "a,b,c,d", "0,1,1,0"])
 def test_bad_roi(roi):
-    with pytest.raises(TrisplitError, match="--roi"):
+    # the library names its argument; the CLI says --roi (test_cli_export)
+    with pytest.raises(TrisplitError, match=r"^roi=") as err:
         parse_roi(roi)
+    assert "--" not in str(err.value)
 
 
 def test_bad_requests(run, tmp_path):

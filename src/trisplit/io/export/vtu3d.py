@@ -115,10 +115,10 @@ def load_frames3(run_dir, at: str = "all") -> list[Frame3]:
         elif w in labels:
             frames.append(snap(w))
         else:
-            raise RunDirError(f"--at {w!r}: expected a snapshot with geometry in {str(d.path)!r} "
+            raise RunDirError(f"at={w!r}: expected a snapshot with geometry in {str(d.path)!r} "
                               f"(one of {', '.join(labels + ['last', 'all'])}), got none by that name")
     if not frames:
-        raise RunDirError(f"--at {at!r}: expected at least one frame, got none")
+        raise RunDirError(f"at={at!r}: expected at least one frame, got none")
     return frames
 
 
