@@ -62,8 +62,9 @@ from trisplit.engine.lattice import scale_exponent, vertices
 from trisplit.engine.records import Snapshot
 from trisplit.errors import RunDirError
 from trisplit.io.checkpoint import CHECKPOINT
-from trisplit.io.files import atomic_write, read_npz, read_text, write_csv, write_json, write_npz
+from trisplit.io.files import atomic_write, read_npz, read_text, write_json, write_npz
 from trisplit.io.ownership import clear_run, run_files
+from trisplit.io.run_tables import SERIES_COLUMNS, write_tables
 from trisplit.model.run import Run, run_id
 from trisplit.model.scene import Scene, load_scene
 
@@ -72,13 +73,11 @@ __all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run",  # noqa
 
 STOPPED = "stopped.json"
 
-SERIES_COLUMNS = ["increment", "sigma", "grains", "splits", "rounds",
-                  "new_surface", "voids_ratio", "uniformity"]
 _INT_COLUMNS = ("increment", "grains", "splits", "rounds")
-# the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
 _SUMMARY_KEYS = ("grains", "increments", "stop_reason", "sigma_start", "scene", "level_counts")
 # no file of a run directory is read if larger (a crafted one must not exhaust memory)
 _MAX_FILE = 16 << 30
+# the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
 GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
 
 
@@ -326,31 +325,10 @@ class RunDir:
             from trisplit.io.rundir3 import write_results3
 
             return write_results3(self, run)
-        s = run.series
-        write_csv(self.series, SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
-        snaps = run.snapshots
-        deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
-        header = (["snapshot", "increment", "sigma", "grains"]
-                  + [f"level_{k}" for k in range(deepest + 1)])
-        write_csv(self.levels, header, (
-            [sn.label, sn.increment, sn.sigma, int(sn.level_counts.sum()),
-             *sn.level_counts[: deepest + 1]] for sn in snaps))
-        d0 = run.scene.material.d0
+        write_tables(self, run, analysis.sizes, analysis.percent_finer_by_mass,
+                     analysis.fractal_fits)
         rid = np.array(run_id(run.scene.to_dict()))
-        rows = []
-        for sn in snaps:
-            c = sn.level_counts[: deepest + 1]
-            cols = (analysis.sizes(deepest + 1, d0), c, analysis.number_larger(c),
-                    analysis.percent_larger(c), analysis.percent_finer_by_mass(c))
-            rows += [[sn.label, sn.sigma, k, *(col[k] for col in cols)] for k in range(deepest + 1)]
-        write_csv(self.path / self.DISTRIBUTIONS, ["snapshot", "sigma", "level", "d_mm", "count",
-                                                   "number_larger", "percent_larger",
-                                                   "percent_finer_by_mass"], rows)
-        fits = analysis.fractal_fits([sn.level_counts for sn in snaps]) if snaps else []
-        write_csv(self.path / self.FITS,
-                  ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"],
-                  ([sn.label, sn.sigma, f.D, f.A, *f.levels, f.r2] for sn, f in zip(snaps, fits)))
-        for sn in snaps:
+        for sn in run.snapshots:
             if sn.geometry is not None:
                 write_npz(self.snapshot(sn.label), {**sn.geometry, "increment": np.int64(sn.increment),
                                                     "sigma": np.float64(sn.sigma), "run_id": rid})

@@ -16,36 +16,18 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.analysis import measures as analysis
 from trisplit.analysis import measures3 as m3
-from trisplit.io.files import write_csv, write_npz
-from trisplit.io.rundir import SERIES_COLUMNS, RunDir
+from trisplit.io.files import write_npz
+from trisplit.io.run_tables import write_tables
+from trisplit.io.rundir import RunDir
 
 __all__ = ["write_results3", "write_run3", "read_grains3"]
 
 
 def write_results3(d: RunDir, run) -> None:
     """Every file of the 3D ``run`` but ``scene.toml`` and ``summary.json``."""
-    s = run.series
-    write_csv(d.series, SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
+    write_tables(d, run, m3.sizes3, m3.percent_finer_by_volume, m3.fractal_fits3)
     snaps = run.snapshots
-    deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
-    header = ["snapshot", "increment", "sigma", "grains"] + [f"level_{k}" for k in range(deepest + 1)]
-    write_csv(d.levels, header, ([sn.label, sn.increment, sn.sigma, int(sn.level_counts.sum()),
-                                  *sn.level_counts[: deepest + 1]] for sn in snaps))
-    d0 = run.scene.material.d0
-    rows = []
-    for sn in snaps:
-        c = sn.level_counts[: deepest + 1]
-        cols = (m3.sizes3(deepest + 1, d0), c, analysis.number_larger(c),
-                analysis.percent_larger(c), m3.percent_finer_by_volume(c))
-        rows += [[sn.label, sn.sigma, k, *(col[k] for col in cols)] for k in range(deepest + 1)]
-    write_csv(d.path / d.DISTRIBUTIONS, ["snapshot", "sigma", "level", "d_mm", "count",
-                                         "number_larger", "percent_larger",
-                                         "percent_finer_by_mass"], rows)
-    fits = m3.fractal_fits3([sn.level_counts for sn in snaps])
-    write_csv(d.path / d.FITS, ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"],
-              ([sn.label, sn.sigma, f.D, f.A, *f.levels, f.r2] for sn, f in zip(snaps, fits)))
     for sn in snaps:
         if sn.geometry is not None:
             write_npz(d.snapshot(sn.label), {**sn.geometry, "increment": np.int64(sn.increment),

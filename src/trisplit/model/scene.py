@@ -22,7 +22,7 @@ type, bounds or choices, default, unit, meaning); the reference page
 
 Every value is checked when the scene is built; a bad one raises
 :class:`~trisplit.errors.SceneError` naming the key, what was expected and
-what was given. The checks that involve several keys are in :func:`check_scene`.
+what was given. The checks that involve several keys are in :func:`~trisplit.model.scene_checks.check_scene`.
 
 Examples
 --------
@@ -40,11 +40,11 @@ from pathlib import Path
 from typing import Any
 
 from trisplit.engine import rules as _rules
-from trisplit.engine.lattice import max_level, scale_exponent
 from trisplit.engine.loading import SAMPLERS, SCHEMES
 from trisplit.engine.numerics import floor_count
-from trisplit.engine.specimen import BOUNDARIES, PATTERNS, check_periodic
+from trisplit.engine.specimen import BOUNDARIES, PATTERNS
 from trisplit.errors import SceneError, did_you_mean
+from trisplit.model.scene_checks import CROSS_CHECKS, check_scene
 from trisplit.model.scene_files import (
     BUILTIN_SCENES,
     default_scene_path,
@@ -211,94 +211,6 @@ def min_size_level(min_size: float) -> int:
     while k > 0 and 2.0 ** (-k / 2) < min_size:  # guard the float floor
         k -= 1
     return max(k, 0)
-
-
-# A stress programme longer than this, without loading.max_increments, is refused:
-# it cannot finish (1e9 increments of the 1x1 specimen take days and ~5 TB of records).
-MAX_INCREMENTS = 1e9
-
-# What check_scene refuses, in words (docs/scene.md); keep in step with it.
-CROSS_CHECKS = (
-    "`specimen.boundary = \"periodic\"` needs `nx >= 3` and `ny >= 3`.",
-    "Rules that choose their grains themselves (`epstein`, `palmer-sanderson`, `sammis`) "
-    "need `loading.scheme = \"paper\"`.",
-    "Stress-free rules (`epstein`, `palmer-sanderson`) need `loading.max_grains` or "
-    "`loading.max_increments`.",
-    "`loading.max_level` is at most the exact lattice depth of the specimen "
-    "(113 for 5 x 5).",
-    "`mu = 2/9 M (1 + 2 K0) < 1` (the work equation, eq. 20).",
-    "The stress programme `sigma_k = sigma_start (1 + dlnsigma)**k` (eq. 23) must rise in "
-    "float64 (`1 + dlnsigma > 1`), stay finite up to `sigma_max` and reach it within "
-    f"{MAX_INCREMENTS:.0e} increments (or set `loading.max_increments`).",
-    "The voids-ratio arithmetic of eq. (24) must hold in float64: `d0` (in m), "
-    "`d0**2 nx ny`, `sigma0` (in Pa) times the stresses of the run and "
-    "`gamma / ((1 - mu) sigma0 d0)` finite and non-zero.",
-    "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
-    "recorded in the run's scene.toml.",
-    "`specimen.dim = 3` needs `boundary = \"walls\"`, `pattern = \"alike\"`, rule `paper` or "
-    "`weibull`, and `loading.max_level` at most the 3D lattice depth (75 for 10 x 10 x 10).",
-)
-
-
-def check_scene(scene: Scene) -> None:
-    """Check what involves several keys (:data:`CROSS_CHECKS`).
-
-    A failure raises a :class:`SceneError` naming the keys.
-    """
-    sp, lo = scene.specimen, scene.loading
-    if sp.dim == 3:
-        from trisplit.engine3d.scene3 import check_scene3
-
-        return check_scene3(scene)
-    check_periodic(sp.nx, sp.ny, sp.boundary)
-    rule = scene.breakage.rule
-    if rule in _rules.SELECTING_RULES and lo.scheme != "paper":
-        raise SceneError(f"loading.scheme: rule {rule!r} chooses its grains itself, so "
-                         f"expected 'paper', got {lo.scheme!r}")
-    if rule in _rules.STRESS_FREE_RULES and lo.max_grains is None and lo.max_increments is None:
-        raise SceneError(f"loading.max_grains, loading.max_increments: rule {rule!r} grows "
-                         f"without bound, expected at least one of them, got neither")
-    deepest = max_level(scale_exponent(sp.nx, sp.ny))
-    if lo.max_level is not None and lo.max_level > deepest:
-        raise SceneError(f"loading.max_level: expected an integer <= {deepest} (the exact "
-                         f"lattice depth of a {sp.nx} x {sp.ny} specimen), got {lo.max_level}")
-    if scene.material.mu >= 1.0:
-        raise SceneError(f"material.M, material.K0: the work equation (20) needs "
-                         f"mu = 2/9 M (1 + 2 K0) < 1, got mu = {scene.material.mu:.4g}")
-    _check_arithmetic(scene)
-
-
-def _check_arithmetic(scene: Scene) -> None:
-    """Refuse keys whose float64 arithmetic cannot hold (eqs. 23, 24; issue 16.6)."""
-    from trisplit.engine.breakage import start_stress
-
-    lo, ma, sp = scene.loading, scene.material, scene.specimen
-    step = 1.0 + lo.dlnsigma
-    if not step > 1.0:
-        raise SceneError(f"loading.dlnsigma: expected a step that raises the stress in float64 "
-                         f"(1 + dlnsigma > 1, dlnsigma >= 1e-15), got {lo.dlnsigma!r}")
-    s0 = start_stress(ma.m, lo.start_survival)
-    if not (math.isfinite(s0) and s0 > 0):
-        raise SceneError(f"material.m, loading.start_survival: expected a finite start stress "
-                         f"(eq. 21), got {s0!r}")
-    top = max(lo.sigma_max, s0) * step
-    if not math.isfinite(top) or math.log(top) + math.log(ma.sigma0 * 1e6) > 700:
-        raise SceneError(f"loading.sigma_max, material.sigma0: expected stresses that stay "
-                         f"finite in float64 (sigma_max * sigma0 < 1e300 Pa), got sigma_max = "
-                         f"{lo.sigma_max:g}, sigma0 = {ma.sigma0:g} MPa")
-    n = math.log(max(lo.sigma_max / s0, 1.0)) / math.log(step)
-    if n > MAX_INCREMENTS and lo.max_increments is None:
-        raise SceneError(f"loading.dlnsigma, loading.sigma_max: expected at most "
-                         f"{MAX_INCREMENTS:.0e} increments to reach sigma_max (or "
-                         f"loading.max_increments), got {n:.3g}")
-    d0 = ma.d0 * 1e-3
-    vs = sp.nx * sp.ny * d0 * d0
-    lowest = s0 * ma.sigma0 * 1e6
-    coeff = ma.gamma / ((1.0 - ma.mu) * lowest * vs) * d0 if lowest * vs > 0 else math.inf
-    if not all(0 < v < math.inf for v in (d0, vs, lowest)) or not math.isfinite(coeff):
-        raise SceneError(f"material.d0, material.sigma0: expected sizes and stresses whose "
-                         f"voids-ratio arithmetic (eq. 24) holds in float64, got d0 = "
-                         f"{ma.d0:g} mm, sigma0 = {ma.sigma0:g} MPa")
 
 
 @dataclass(frozen=True)
