@@ -141,8 +141,19 @@ class Run:
     def summary(self) -> dict:
         """The content of ``summary.json``."""
         s = self.series
+        fit = analysis.fractal_dimension(self.state.level_counts)
+        return {**self._summary_of(fit, analysis.spacing_slope(s["sigma"], s["level_counts"])),
+                "run_id": run_id(self.scene.to_dict()),
+                "voids_ratio_negative_from": negative_from(s["increment"], s["voids_ratio"])}
+
+    def _summary_of(self, fit, spacing_slope: float, extra: dict | None = None) -> dict:
+        """The keys of ``summary.json`` every dimension shares, in their order.
+
+        ``fit`` (eq. 25) and ``spacing_slope`` (eq. 33) are the dimension's
+        own; ``extra`` keys go after ``level_counts``.
+        """
+        s = self.series
         counts = self.state.level_counts
-        fit = analysis.fractal_dimension(counts)
         deepest = int(np.flatnonzero(counts)[-1]) if counts.any() else 0
         last = lambda key, default: float(s[key][-1]) if len(s[key]) else default  # noqa: E731
         return {
@@ -159,17 +170,16 @@ class Run:
             "compression_index": analysis.compression_index(s["sigma"], s["voids_ratio"]),
             "compression_exponent": analysis.compression_exponent(
                 s["sigma"], s["voids_ratio"], every=self.scene.output.snapshot_every),
-            "spacing_slope": analysis.spacing_slope(s["sigma"], s["level_counts"]),
+            "spacing_slope": spacing_slope,
             "voids_ratio": last("voids_ratio", self.scene.material.e0),
             "uniformity": last("uniformity", 1.0),
             "deepest_level": deepest,
             "level_counts": [int(c) for c in counts[: deepest + 1]],
+            **(extra or {}),
             "stop_reason": self.reason,
             "seed": self.scene.seed,
             "scene": self.scene.to_dict(),
             "lattice_scale_exponent": self.state.S,
-            "run_id": run_id(self.scene.to_dict()),
-            "voids_ratio_negative_from": negative_from(s["increment"], s["voids_ratio"]),
         }
 
 

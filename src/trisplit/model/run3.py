@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.analysis import measures as analysis
 from trisplit.analysis import measures3 as m3
 from trisplit.model.run import Run
 
@@ -41,38 +40,12 @@ class Run3(Run):
     def summary(self) -> dict:
         """The content of ``summary.json`` for a 3D run."""
         s = self.series
-        counts = self.state.level_counts
-        fit = m3.fractal_dimension3(counts)
-        deepest = int(np.flatnonzero(counts)[-1]) if counts.any() else 0
-        last = lambda key, default: float(s[key][-1]) if len(s[key]) else default  # noqa: E731
+        fit = m3.fractal_dimension3(self.state.level_counts)
         m = self.scene.material.m
-        return {
-            "dim": 3,
-            "grains": int(self.state.n_leaves),
-            "sigma": last("sigma", self.sigma_start),
-            "sigma_start": self.sigma_start,
-            "increments": int(len(s["increment"])),
-            "splits": int(s["splits"].sum()),
-            "rounds": int(s["rounds"].sum()),
-            "fractal_dimension": fit.D,
-            "fractal_intercept": fit.A,
-            "fractal_levels": list(fit.levels),
-            "fractal_r2": fit.r2,
-            "compression_index": analysis.compression_index(s["sigma"], s["voids_ratio"]),
-            "compression_exponent": analysis.compression_exponent(
-                s["sigma"], s["voids_ratio"], every=self.scene.output.snapshot_every),
-            "spacing_slope": m3.spacing_slope3(s["sigma"], s["level_counts"]),
-            "voids_ratio": last("voids_ratio", self.scene.material.e0),
-            "uniformity": last("uniformity", 1.0),
-            "deepest_level": deepest,
-            "level_counts": [int(c) for c in counts[: deepest + 1]],
-            "theory_D_linear": float(m3.linear_D3(m)),
-            "theory_q": float(m3.compression_exponent3_theory(fit.D, m)),
-            "stop_reason": self.reason,
-            "seed": self.scene.seed,
-            "scene": self.scene.to_dict(),
-            "lattice_scale_exponent": self.state.S,
-        }
+        theory = {"theory_D_linear": float(m3.linear_D3(m)),
+                  "theory_q": float(m3.compression_exponent3_theory(fit.D, m))}
+        return {"dim": 3, **self._summary_of(fit, m3.spacing_slope3(s["sigma"], s["level_counts"]),
+                                             theory)}
 
     def write(self, path: str | Path) -> Path:
         """Write the run directory (:func:`trisplit.io.rundir3.write_run3`)."""
