@@ -32,8 +32,8 @@ def write_tables(d, run, sizes: Callable, percent_finer: Callable, fractal_fits:
 
     Parameters
     ----------
-    d : RunDir
-    run : Run
+    d : trisplit.io.rundir.RunDir
+    run : trisplit.model.run.Run
     sizes : callable
         ``sizes(n_levels, d0)``: the size of each level in mm.
     percent_finer : callable
