@@ -99,7 +99,13 @@ def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, c
         below = _sgn(lx - ly, nxd - nyd, exd - eyd) > 0
     else:
         below = _sgn(lx + ly - (np.int64(1) << S), nxd + nyd, exd + eyd) < 0
-    node = 2 * sq + (0 if below else 1)
+    node = _descend(2 * sq + (0 if below else 1), x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child)
+    return node, sx, sy
+
+
+@_jit
+def _descend(node, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child):
+    """The leaf under ``node`` that holds the perturbed point (as :func:`_locate`)."""
     while child[node] >= 0:
         d = dirs[node]
         dx = _DX[d]
@@ -109,7 +115,53 @@ def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, c
         # positive side of the altitude R->M holds P, i.e. the first child
         s = _sgn(dx * wy - dy * wx, dx * nyd - dy * nxd, dx * eyd - dy * exd)
         node = child[node] + (0 if s > 0 else 1)
-    return node, sx, sy
+    return node
+
+
+@_jit
+def _right_of(ux, uy, ax, ay, x, y, nxd, nyd, exd, eyd):
+    """Whether the perturbed point lies strictly right of the line through ``a`` along ``u``."""
+    return _sgn(ux * (y - ay) - uy * (x - ax), ux * nyd - uy * nxd, ux * eyd - uy * exd) < 0
+
+
+@_jit
+def _inside(a, x, y, nxd, nyd, exd, eyd, S, rx, ry, dirs, level):
+    """Whether node ``a``'s triangle holds the perturbed point (strictly: it is on no line).
+
+    ``R, P, Q`` run clockwise (the cross product of ``RP`` and ``RQ`` is
+    negative), so the inside is right of each edge. The edge directions are
+    the node's direction ``(dx, dy)`` combined as in :func:`_grain_vertices`,
+    divided by the common length factor, so every product stays small.
+    """
+    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(a, S, rx, ry, dirs, level)
+    d = dirs[a]
+    dx = _DX[d]
+    dy = _DY[d]
+    return (_right_of(dx - dy, dy + dx, Rx, Ry, x, y, nxd, nyd, exd, eyd)
+            and _right_of(dy, -dx, Px, Py, x, y, nxd, nyd, exd, eyd)
+            and _right_of(-dx - dy, dx - dy, Qx, Qy, x, y, nxd, nyd, exd, eyd))
+
+
+@_jit
+def _locate_near(g, x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag,
+                 rx, ry, dirs, level, child, parent):
+    """:func:`_locate` for a point just outside node ``g``, searched from ``g`` upwards.
+
+    The body across a side of ``g`` is usually a near relative: climbing
+    from ``g``'s parent to the first ancestor whose triangle holds the point
+    and descending from there visits a few nodes, where a search from the
+    root square visits one per level. A point in no ancestor (across the
+    root triangle's side) falls back to the search from the squares, which
+    also handles walls and periods. The answer is the same leaf either way:
+    the tests are the same exact signs.
+    """
+    if 0 <= x <= (nx << S) and 0 <= y <= (ny << S):
+        a = parent[g]
+        while a >= 0:
+            if _inside(a, x, y, nxd, nyd, exd, eyd, S, rx, ry, dirs, level):
+                return _descend(a, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child), 0, 0
+            a = parent[a]
+    return _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
 
 
 @_jit
@@ -128,7 +180,8 @@ def _param(ex, ey, x, y):
 
 
 @_jit
-def _across(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
+def _across(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+            parent):
     """The body just across a side at ``(x, y)``, looking along ``(ex, ey)``.
 
     Returns ``(body, side, t_far, fx, fy)``: the body (grain or wall), the
@@ -136,7 +189,8 @@ def _across(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, lev
     parameter of that side's far end and the far end itself. For a wall
     ``t_far`` is "nowhere" (the wall runs past any side).
     """
-    h, sx, sy = _locate(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
+    h, sx, sy = _locate_near(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag,
+                             rx, ry, dirs, level, child, parent)
     if h < 0:
         return h, -1, _NOWHERE, x, y
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(h, S, rx, ry, dirs, level)
@@ -198,7 +252,8 @@ def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
     raised = -1
     while True:
         h, side, t_far, fx, fy = _across(
-            x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+            g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+            parent,
         )
         n_pm += 1
         if h < 0:
@@ -262,7 +317,7 @@ def _split_all(
 
 
 @_jit
-def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, cnt, out):
+def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt, out):
     n = 0
     for g in leaf_ids:
         verts = _grain_vertices(g, S, rx, ry, dirs, level)
@@ -288,7 +343,8 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, cnt,
             found = 0
             while True:
                 h, hs, t_far, fx, fy = _across(
-                    x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                    g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level,
+                    child, parent,
                 )
                 if n < out.shape[0]:
                     out[n, 0] = g
@@ -331,7 +387,7 @@ def contact_pairs(state) -> np.ndarray:
     total = int(state.cnt[leaf_ids].sum())
     out = np.empty((total, 3), dtype=np.int64)
     n = _pairs(leaf_ids, *state.specimen_arrays, state.rx, state.ry, state.dirs,
-               state.level, state.child, state.cnt, out)
+               state.level, state.child, state.parent, state.cnt, out)
     if n < 0:
         raise AssertionError(f"contact walk disagrees with kept counts at grain {-1 - n}")
     if n != total:

@@ -24,7 +24,7 @@ _jit = nb.njit(cache=True, nogil=True)
 
 
 @_jit
-def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
+def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent):
     """Whether leaf ``g`` shares a side segment with a leaf of its own level."""
     k = level[g]
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
@@ -47,7 +47,8 @@ def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
         y = ay
         while True:
             h, hs, t_far, fx, fy = _across(
-                x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+                parent,
             )
             if h >= 0 and level[h] == k:
                 return True
@@ -59,13 +60,13 @@ def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child):
 
 
 @_jit
-def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, flags):
     for g in leaf_ids:
-        flags[g] = _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child)
+        flags[g] = _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent)
 
 
 @_jit
-def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, flags):
+def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, flags):
     """Refresh the flags the splits that made nodes ``first..n_nodes-1`` can change.
 
     A split of ``g`` (level ``k``) into grains of level ``k + 1`` changes
@@ -99,7 +100,8 @@ def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, ch
             y = ay
             while True:
                 h, hs, t_far, fx, fy = _across(
-                    x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
+                    c, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level,
+                    child, parent,
                 )
                 if h >= 0:
                     if level[h] == kc:
@@ -107,7 +109,7 @@ def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, ch
                         flags[h] = True
                     elif level[h] == kc - 1:
                         flags[h] = _has_equal(h, nx, ny, S, periodic, diag, rx, ry, dirs,
-                                              level, child)
+                                              level, child, parent)
                 if h < 0 or t_far >= tB:
                     break
                 x = fx
@@ -136,7 +138,7 @@ def equal_neighbours(state, finest: int) -> np.ndarray:
     made since the previous call and their neighbours.
     """
     sp = state.specimen_arrays
-    args = (state.rx, state.ry, state.dirs, state.level, state.child)
+    args = (state.rx, state.ry, state.dirs, state.level, state.child, state.parent)
     seen = state.memo.get("equal_level_nodes")
     if "equal_level" not in state.aux or seen is None or seen > state.n_nodes:
         flags = state.add_aux("equal_level", np.bool_)

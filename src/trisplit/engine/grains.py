@@ -12,7 +12,8 @@ own class lists instead and rebuilds ``leaves`` from them when it is read
 
 Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 ``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and
-``cnt`` 3 x int32 (12): 42 bytes per node, about 84 per live grain since a
+``cnt`` 3 x int32 (12): 42 bytes per node (the first six packed in one
+26-byte record per node, see ``_HOT``), about 84 per live grain since a
 tree with ``N`` leaves has ``2N - N0`` nodes, plus 4 for ``leaves``.
 Every growth is projected from these figures and checked against a memory
 :class:`~trisplit.engine.memory.Budget` first; :meth:`Grains.from_columns`
@@ -39,6 +40,14 @@ _NODE_COLUMNS = {
     "parent": np.int32,
     "birth": np.int32,
 }
+# The columns a point location reads, node by node down or up the tree, live
+# side by side in one packed (unaligned) record, so a visited node costs one
+# cache line instead of one per column: at 10^7 nodes this makes random node
+# visits about 3x cheaper. ``state.rx`` etc. are strided views of it, so to
+# numpy and numba they are still plain columns.
+_HOT = np.dtype([("rx", "<i8"), ("ry", "<i8"), ("child", "<i4"), ("parent", "<i4"),
+                 ("dirs", "i1"), ("level", "i1")])
+_COLD = [name for name in _NODE_COLUMNS if name not in _HOT.names]
 BYTES_PER_NODE = sum(np.dtype(t).itemsize for t in _NODE_COLUMNS.values()) + 3 * 4
 BYTES_PER_LEAF = 4
 # int32 node ids and int8 levels bound the tree
@@ -114,9 +123,16 @@ class Grains:
 
     # -- storage ---------------------------------------------------------
     def _alloc_nodes(self, n: int) -> None:
-        for name, dtype in _NODE_COLUMNS.items():
-            setattr(self, name, np.empty(n, dtype=dtype))
+        self._bind(np.empty(n, dtype=_HOT))
+        for name in _COLD:
+            setattr(self, name, np.empty(n, dtype=_NODE_COLUMNS[name]))
         self.cnt = np.empty((n, 3), dtype=np.int32)
+
+    def _bind(self, hot: np.ndarray) -> None:
+        """Hold the packed record array and expose its fields as columns."""
+        self._hot = hot
+        for name in _HOT.names:
+            setattr(self, name, hot[name])
 
     @property
     def node_capacity(self) -> int:
@@ -139,7 +155,8 @@ class Grains:
             new = min(_MAX_NODES, max(need_nodes, int(self.node_capacity * 1.5)))
             if not self.budget.fits(self._projected(new, max(need_leaves, leaf_cap))):
                 new = need_nodes  # grow only as far as the budget allows
-            for name in (*_NODE_COLUMNS, "cnt"):
+            self._bind(self._grow(self._hot, new))
+            for name in (*_COLD, "cnt"):
                 setattr(self, name, self._grow(getattr(self, name), new))
             for name, old in self.extra.items():
                 self.extra[name] = self._grow(old, new)
@@ -220,7 +237,7 @@ class Grains:
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        base = sum(getattr(self, n).nbytes for n in (*_NODE_COLUMNS, "cnt"))
+        base = self._hot.nbytes + sum(getattr(self, n).nbytes for n in (*_COLD, "cnt"))
         base += 0 if self._leaves is None else self._leaves.nbytes
         return (base + sum(a.nbytes for a in self.extra.values())
                 + sum(a.nbytes for a in self.aux.values()) + self.side_bytes)
