@@ -36,6 +36,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from trisplit.engine.classes import W, _cls
 from trisplit.engine.lattice import DIR_X as _DX_NP
 from trisplit.engine.lattice import DIR_Y as _DY_NP
 
@@ -317,6 +318,37 @@ def _split_all(
 
 
 @_jit
+def _split_all_tracked(
+    positions, leaves, n_leaves, n_nodes, increment,
+    nx, ny, S, periodic, diag,
+    rx, ry, dirs, level, child, parent, birth, cnt,
+    level_counts, level_splits, leaf_class, leaf_pos,
+):
+    """:func:`_split_all`, also keeping each live grain's class in ``leaves`` order.
+
+    ``leaf_class[i]`` is the (level, C) class of ``leaves[i]`` and
+    ``leaf_pos[g]`` the place of live grain ``g`` in ``leaves``: a split
+    sets both for its children and refreshes the class of the grain whose
+    count it raised.
+    """
+    for pos in positions:
+        g = leaves[pos]
+        h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+                       rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
+        leaves[pos] = n_nodes
+        leaves[n_leaves] = n_nodes + 1
+        leaf_pos[n_nodes] = pos
+        leaf_pos[n_nodes + 1] = n_leaves
+        leaf_class[pos] = _cls(n_nodes, level, cnt, W)
+        leaf_class[n_leaves] = _cls(n_nodes + 1, level, cnt, W)
+        if h >= 0:
+            leaf_class[leaf_pos[h]] = _cls(h, level, cnt, W)
+        n_nodes += 2
+        n_leaves += 1
+    return n_leaves, n_nodes
+
+
+@_jit
 def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt, out):
     n = 0
     for g in leaf_ids:
@@ -369,11 +401,14 @@ def apply_splits(state, positions: np.ndarray, increment: int) -> None:
     positions = np.ascontiguousarray(positions, dtype=np.int64)
     state.reserve(positions.size)
     sp = state.specimen_arrays
-    state.n_leaves, state.n_nodes = _split_all(
-        positions, state.leaves, state.n_leaves, state.n_nodes, np.int32(increment),
-        *sp, state.rx, state.ry, state.dirs, state.level, state.child,
-        state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
-    )
+    args = (positions, state.leaves, state.n_leaves, state.n_nodes, np.int32(increment),
+            *sp, state.rx, state.ry, state.dirs, state.level, state.child,
+            state.parent, state.birth, state.cnt, state.level_counts, state.level_splits)
+    if "leaf_class" in state.leaf_aux:  # the per-grain sampler's cache (selection.py)
+        state.n_leaves, state.n_nodes = _split_all_tracked(
+            *args, state.leaf_aux["leaf_class"], state.aux["leaf_pos"])
+    else:
+        state.n_leaves, state.n_nodes = _split_all(*args)
 
 
 def contact_pairs(state) -> np.ndarray:

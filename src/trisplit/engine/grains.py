@@ -85,6 +85,9 @@ class Grains:
         # per-node working arrays a sampler keeps (grown and budgeted with the
         # columns, never saved: derivable from them)
         self.aux: dict[str, np.ndarray] = {}
+        # per-live-grain working arrays, in ``leaves`` order (grown and budgeted
+        # with it, never saved): the per-grain sampler's class cache
+        self.leaf_aux: dict[str, np.ndarray] = {}
         # bytes held outside the per-node columns (a sampler's class lists)
         self.side_bytes = 0
         # small derived facts a rule caches between rounds (never saved)
@@ -165,15 +168,21 @@ class Grains:
         if self._leaf_source is not None:
             self._leaves = None  # detached: rebuilt from the sampler on demand
         elif need_leaves > self.leaves.shape[0]:
-            grown = np.empty(max(need_leaves, int(self.leaves.shape[0] * 1.5)), dtype=np.int32)
+            new_leaves = max(need_leaves, int(self.leaves.shape[0] * 1.5))
+            grown = np.empty(new_leaves, dtype=np.int32)
             grown[: self.n_leaves] = self.leaves[: self.n_leaves]
             self.leaves = grown
+            for name, old in self.leaf_aux.items():
+                col = np.empty(new_leaves, dtype=old.dtype)
+                col[: self.n_leaves] = old[: self.n_leaves]
+                self.leaf_aux[name] = col
 
     def _projected(self, nodes: int, leaves: int) -> int:
         """Bytes of the state's arrays at ``nodes`` node and ``leaves`` leaf capacity."""
         per_node = BYTES_PER_NODE + sum(a.dtype.itemsize for a in self.extra.values())
         per_node += sum(a.dtype.itemsize for a in self.aux.values())
-        return nodes * per_node + leaves * BYTES_PER_LEAF + self.side_bytes
+        per_leaf = BYTES_PER_LEAF + sum(a.dtype.itemsize for a in self.leaf_aux.values())
+        return nodes * per_node + leaves * per_leaf + self.side_bytes
 
     def _check_fits(self, nodes: int, leaves: int) -> None:
         need = self._projected(nodes, leaves)
@@ -206,6 +215,17 @@ class Grains:
             raise
         self.aux[name] = np.empty(self.node_capacity, dtype=dtype)
         return self.aux[name]
+
+    def add_leaf_aux(self, name: str, dtype) -> np.ndarray:
+        """A per-live-grain working array in :attr:`leaves` order, grown with it, never saved."""
+        self.leaf_aux[name] = np.empty(0, dtype=dtype)  # counted in the projection
+        try:
+            self._check_fits(self.node_capacity, self.leaves.shape[0])
+        except CapacityError:
+            del self.leaf_aux[name]
+            raise
+        self.leaf_aux[name] = np.empty(self.leaves.shape[0], dtype=dtype)
+        return self.leaf_aux[name]
 
     # -- the live-grain list ---------------------------------------------
     @property
@@ -240,7 +260,8 @@ class Grains:
         base = self._hot.nbytes + sum(getattr(self, n).nbytes for n in (*_COLD, "cnt"))
         base += 0 if self._leaves is None else self._leaves.nbytes
         return (base + sum(a.nbytes for a in self.extra.values())
-                + sum(a.nbytes for a in self.aux.values()) + self.side_bytes)
+                + sum(a.nbytes for a in self.aux.values())
+                + sum(a.nbytes for a in self.leaf_aux.values()) + self.side_bytes)
 
     # -- views of the live grains ---------------------------------------
     def leaf_ids(self) -> np.ndarray:

@@ -38,7 +38,7 @@ from trisplit.engine.contacts import apply_splits
 from trisplit.engine.grains import Grains
 from trisplit.engine.numerics import beyond
 from trisplit.engine.sampler import SAMPLERS, PerClassFresh, PerClassQuenched
-from trisplit.engine.selection import select_fresh, select_quenched
+from trisplit.engine.selection import select_fresh, select_quenched, track_classes
 from trisplit.errors import DepthLimitError, SceneError
 
 __all__ = ["Loading", "Increment", "Observer", "crush", "run_increment", "make_scheme",
@@ -132,6 +132,8 @@ class _Fresh(_ByPosition):
     def __init__(self, state, rule, rng):
         self.rule, self.rng = rule, rng
         self.custom = getattr(rule, "select", None)
+        if not self.custom:
+            track_classes(state)
 
     def at_stress(self, sigma, n_levels):
         self.sigma = sigma
@@ -160,6 +162,7 @@ class _Quenched(_ByPosition):
         if "ln_strength" not in state.extra:
             state.add_column("ln_strength", np.float64)
             self.born(state, 0)
+        track_classes(state)
 
     def born(self, state, first_node):
         if state.n_nodes == first_node:
