@@ -198,8 +198,6 @@ class ClassIndex:
         need = n + n // 4 + 8 * self.n_classes
         self.pool = np.empty(0, np.int32)
         self._resize(max(need, int(1.3 * hint)), keep=0)
-        if "class_slot" not in state.aux:
-            state.add_aux("class_slot", np.int32)
         self.meta[0] = _build(leaves, n, state.level, state.cnt, W, self.pool, self.start,
                               self.size, self.cap, self.slot)
         state.detach_leaves(self.leaves)
@@ -244,8 +242,8 @@ class ClassIndex:
 
     @property
     def slot(self) -> np.ndarray:
-        """Each live grain's place in its class block (per node; grown with the state)."""
-        return self.state.aux["class_slot"]
+        """Each live grain's place in its class block (the state's ``slot`` field)."""
+        return self.state.slot
 
     def arrays(self) -> tuple:
         """The arrays the compiled kernels take, in their order."""

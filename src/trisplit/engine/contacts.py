@@ -406,7 +406,7 @@ def apply_splits(state, positions: np.ndarray, increment: int) -> None:
             state.parent, state.birth, state.cnt, state.level_counts, state.level_splits)
     if "leaf_class" in state.leaf_aux:  # the per-grain sampler's cache (selection.py)
         state.n_leaves, state.n_nodes = _split_all_tracked(
-            *args, state.leaf_aux["leaf_class"], state.aux["leaf_pos"])
+            *args, state.leaf_aux["leaf_class"], state.slot)
     else:
         state.n_leaves, state.n_nodes = _split_all(*args)
 

@@ -12,8 +12,9 @@ own class lists instead and rebuilds ``leaves`` from them when it is read
 
 Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 ``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and
-``cnt`` 3 x int32 (12): 42 bytes per node (the first six packed in one
-26-byte record per node, see ``_HOT``), about 84 per live grain since a
+``cnt`` 3 x int32 (12), plus a sampler's ``slot`` int32 (4, never saved):
+46 bytes per node (all but ``birth`` and ``cnt`` packed in one 30-byte
+record per node, see ``_HOT``), about 92 per live grain since a
 tree with ``N`` leaves has ``2N - N0`` nodes, plus 4 for ``leaves``.
 Every growth is projected from these figures and checked against a memory
 :class:`~trisplit.engine.memory.Budget` first; :meth:`Grains.from_columns`
@@ -45,10 +46,13 @@ _NODE_COLUMNS = {
 # cache line instead of one per column: at 10^7 nodes this makes random node
 # visits about 3x cheaper. ``state.rx`` etc. are strided views of it, so to
 # numpy and numba they are still plain columns.
+# ``slot`` is a sampler's working field, never saved: a live grain's place in
+# the list the sampler draws from (its class block, or ``leaves``), kept
+# where a split already reads the grain.
 _HOT = np.dtype([("rx", "<i8"), ("ry", "<i8"), ("child", "<i4"), ("parent", "<i4"),
-                 ("dirs", "i1"), ("level", "i1")])
+                 ("dirs", "i1"), ("level", "i1"), ("slot", "<i4")])
 _COLD = [name for name in _NODE_COLUMNS if name not in _HOT.names]
-BYTES_PER_NODE = sum(np.dtype(t).itemsize for t in _NODE_COLUMNS.values()) + 3 * 4
+BYTES_PER_NODE = sum(np.dtype(t).itemsize for t in _NODE_COLUMNS.values()) + 3 * 4 + 4
 BYTES_PER_LEAF = 4
 # int32 node ids and int8 levels bound the tree
 _MAX_NODES = np.iinfo(np.int32).max - 2

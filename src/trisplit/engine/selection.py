@@ -77,21 +77,19 @@ def track_classes(state) -> bool:
     The per-grain sampler's round then reads one small array in order
     instead of each grain's level and counts at random places in the node
     columns (the selections are the same). Derived from the columns, never
-    saved; :func:`trisplit.engine.contacts.apply_splits` keeps it. Returns
-    False, keeping nothing, if the cache (2 bytes per grain and 4 per node)
-    does not fit the memory budget.
+    saved; :func:`trisplit.engine.contacts.apply_splits` keeps it, with each
+    grain's place in ``leaves`` in the state's ``slot`` field. Returns
+    False, keeping nothing, if the cache (2 bytes per grain) does not fit
+    the memory budget.
     """
     wide = state.level_counts.size * W >= np.iinfo(np.int16).max
     try:
-        if "leaf_pos" not in state.aux:
-            state.add_aux("leaf_pos", np.int32)
         if "leaf_class" not in state.leaf_aux:
             state.add_leaf_aux("leaf_class", np.int32 if wide else np.int16)
     except CapacityError:
-        state.aux.pop("leaf_pos", None)
         return False
     _fill_classes(state.leaves, state.n_leaves, state.level, state.cnt, W,
-                  state.leaf_aux["leaf_class"], state.aux["leaf_pos"])
+                  state.leaf_aux["leaf_class"], state.slot)
     return True
 
 
