@@ -39,6 +39,7 @@ import numpy as np
 from trisplit.engine.classes import W, _cls
 from trisplit.engine.lattice import DIR_X as _DX_NP
 from trisplit.engine.lattice import DIR_Y as _DY_NP
+from trisplit.engine.prefetch import prefetch
 
 __all__ = ["apply_splits", "contact_pairs", "locate_point"]
 
@@ -295,6 +296,36 @@ def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
     return raised
 
 
+# how far ahead a split loop asks for the nodes of the splits to come
+_AHEAD = 8
+
+
+@_jit
+def _ask_ahead(j, n, ids, leaves, rx, slot, parent, cnt):
+    """Prefetch what split ``j + _AHEAD`` and ``j + _AHEAD // 2`` will read first.
+
+    ``ids`` are leaf positions (``leaves`` given) or node ids (``leaves``
+    empty). The far split's node, then, once it has arrived, the near
+    split's parent and grandparent and its counts: the start of its climb.
+    """
+    far = j + _AHEAD
+    if far < n:
+        g = leaves[ids[far]] if leaves.shape[0] else ids[far]
+        prefetch(rx, g)
+        prefetch(slot, g)
+    near = j + _AHEAD // 2
+    if near < n:
+        g = leaves[ids[near]] if leaves.shape[0] else ids[near]
+        prefetch(cnt[g], 0)
+        p = parent[g]
+        if p >= 0:
+            prefetch(rx, p)
+            q = parent[p]
+            if q >= 0:
+                prefetch(rx, q)
+                prefetch(slot, q)
+
+
 # the same kernel as a plain call, for the class sampler's loop (measured faster there)
 _split_one_call = _jit(_split_one.py_func)
 
@@ -304,9 +335,11 @@ def _split_all(
     positions, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
     rx, ry, dirs, level, child, parent, birth, cnt,
-    level_counts, level_splits,
+    level_counts, level_splits, slot,
 ):
-    for pos in positions:
+    for j in range(positions.shape[0]):
+        _ask_ahead(j, positions.shape[0], positions, leaves, rx, slot, parent, cnt)
+        pos = positions[j]
         g = leaves[pos]
         _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
                    rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
@@ -331,7 +364,9 @@ def _split_all_tracked(
     sets both for its children and refreshes the class of the grain whose
     count it raised.
     """
-    for pos in positions:
+    for j in range(positions.shape[0]):
+        _ask_ahead(j, positions.shape[0], positions, leaves, rx, leaf_pos, parent, cnt)
+        pos = positions[j]
         g = leaves[pos]
         h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
                        rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
@@ -408,7 +443,7 @@ def apply_splits(state, positions: np.ndarray, increment: int) -> None:
         state.n_leaves, state.n_nodes = _split_all_tracked(
             *args, state.leaf_aux["leaf_class"], state.slot)
     else:
-        state.n_leaves, state.n_nodes = _split_all(*args)
+        state.n_leaves, state.n_nodes = _split_all(*args, state.slot)
 
 
 def contact_pairs(state) -> np.ndarray:

@@ -35,6 +35,7 @@ from trisplit.engine.classes import (
     _remove,
     _sift,
 )
+from trisplit.engine.contacts import _ask_ahead
 from trisplit.engine.contacts import _split_one_call as _split_one
 
 __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
@@ -42,6 +43,7 @@ __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 SAMPLERS = ("per-class", "per-grain")
 
 _jit = nb.njit(cache=True, nogil=True)
+_NO_LEAVES = np.zeros(0, np.int32)  # selections are node ids (contacts._ask_ahead)
 
 
 @_jit
@@ -140,6 +142,7 @@ def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
     n_sel = sel.shape[0]
     while i < n_sel:
         if op < 0:
+            _ask_ahead(i, n_sel, sel, _NO_LEAVES, rx, slot, parent, cnt)
             g = sel[i]
             _drop(_cls(g, level, cnt, w), g, heap, key, pool, start, size, slot)
             h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
