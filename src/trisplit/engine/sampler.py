@@ -246,7 +246,10 @@ class PerClassFresh:
         # locations then walk the same top of the tree (fewer cache misses)
         sel = np.asarray(sel, dtype=np.int32)
         sh = max(state.S - 4, 0)
-        key = (state.ry[sel] >> sh) * ((state.specimen.nx + 1) << 4) + (state.rx[sel] >> sh)
+        row = (state.specimen.nx + 1) << 4
+        key = (state.ry[sel] >> sh) * row + (state.rx[sel] >> sh)
+        if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
+            key = key.astype(np.uint16)  # the same stable order, by radix sort
         sel = sel[np.argsort(key, kind="stable")]
         state.reserve(sel.size)
         self._before_split(state, sel.size)
