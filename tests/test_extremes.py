@@ -192,11 +192,13 @@ def test_200_levels_cannot_be_held_and_say_so():
         Scene.from_dict({"loading": {"max_level": 120}})
 
 
-def test_depth_stop_in_the_cli_keeps_partial_files(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("sampler", ["per-grain", "per-class"])
+def test_depth_stop_in_the_cli_keeps_partial_files(tmp_path, capsys, monkeypatch, sampler):
     # a shallow stand-in for the lattice depth, so an ordinary run reaches it
     monkeypatch.setattr(Specimen, "max_level", property(lambda self: 9))
     out = tmp_path / "o"
     assert main(["run", "--out", str(out), "--quiet", "--set", "loading.sigma_max=3",
+                 "--set", f"loading.sampler={sampler}",
                  "--set", "output.checkpoint_every=10", "--set", "output.checkpoint_seconds=0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
@@ -212,10 +214,11 @@ def test_depth_stop_in_the_cli_keeps_partial_files(tmp_path, capsys, monkeypatch
 
 # -- comminution limit -------------------------------------------------------
 
+@pytest.mark.parametrize("sampler", ["per-grain", "per-class"])
 @pytest.mark.parametrize("keys, limit", [({"max_level": 6}, 6), ({"min_size": 0.1}, 6),
                                          ({"min_size": 0.125}, 6), ({"min_size": 0.3, "max_level": 9}, 3)])
-def test_comminution_limit_conserves_mass_and_piles_up(keys, limit):
-    scene = Scene.from_dict({"seed": 2, "loading": {"sigma_max": 12.0, **keys},
+def test_comminution_limit_conserves_mass_and_piles_up(keys, limit, sampler):
+    scene = Scene.from_dict({"seed": 2, "loading": {"sigma_max": 12.0, "sampler": sampler, **keys},
                              "output": {"snapshot_every": 60}})
     assert scene.loading.comminution_level == limit
     result = simulate(scene)
