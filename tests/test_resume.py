@@ -87,17 +87,62 @@ def test_resume_from_the_last_increment_ends_there(tmp_path):
     assert json.loads((cut / "summary.json").read_text())["increments"] == 14
 
 
-def test_checkpoints_by_time(tmp_path):
-    ticks = iter(range(1000))
-    saver = checkpoint.Checkpointer(tmp_path / "cp.npz", np.random.default_rng(0),
-                                    Recorder(),
-                                    every=0, seconds=3.0, clock=lambda: float(next(ticks)))
-    state = Grains(Specimen(1, 1))
-    row = type("Row", (), {"increment": 1})()
-    for i in range(1, 8):
-        row.increment = i
+class _Clock:
+    """A clock that moves only when told (``advance``) or while a checkpoint is saved."""
+
+    def __init__(self, save_cost=0.0):
+        self.t, self.save_cost = 0.0, save_cost
+
+    def __call__(self):
+        return self.t
+
+    def advance(self, dt):
+        self.t += dt
+
+
+def _tick(saver, clock, state, row, dt):
+    written = saver.written
+    clock.advance(dt)
+    row.increment += 1
+    real = checkpoint.save
+
+    def slow_save(*a, **k):
+        real(*a, **k)
+        clock.advance(clock.save_cost)
+
+    checkpoint.save = slow_save
+    try:
         saver.on_increment(state, row)
-    assert saver.written == 2 and (tmp_path / "cp.npz").exists()
+    finally:
+        checkpoint.save = real
+    return saver.written > written
+
+
+def test_checkpoints_by_time(tmp_path):
+    clock = _Clock()
+    saver = checkpoint.Checkpointer(tmp_path / "cp.npz", np.random.default_rng(0), Recorder(),
+                                    every=0, seconds=3.0, clock=clock)
+    state, row = Grains(Specimen(1, 1)), type("Row", (), {"increment": 0})()
+    saved = [_tick(saver, clock, state, row, 1.0) for _ in range(7)]
+    assert saved == [False, False, True, False, False, True, False]
+    assert (tmp_path / "cp.npz").exists()
+
+
+def test_a_slow_checkpoint_spaces_the_next_ones(tmp_path):
+    # a save that takes 10 s: the next by time waits 9 x 10 s, not 3 s,
+    # so saving a big state takes at most a tenth of the run
+    clock = _Clock(save_cost=10.0)
+    saver = checkpoint.Checkpointer(tmp_path / "cp.npz", np.random.default_rng(0), Recorder(),
+                                    every=0, seconds=3.0, clock=clock)
+    state, row = Grains(Specimen(1, 1)), type("Row", (), {"increment": 0})()
+    assert _tick(saver, clock, state, row, 3.0)
+    gaps = []
+    for _ in range(3):
+        waited = 0.0
+        while not _tick(saver, clock, state, row, 1.0):
+            waited += 1.0
+        gaps.append(waited + 1.0)
+    assert gaps == [90.0, 90.0, 90.0]
 
 
 def test_resume_cli_errors_are_one_line(tmp_path, capsys):

@@ -185,8 +185,8 @@ class Checkpointer:
     every : int
         Checkpoint after every ``every``-th increment; 0 = not by count.
     seconds : float
-        Checkpoint when this much wall time has passed since the last one;
-        0 = not by time.
+        Checkpoint when this much wall time has passed since the last one,
+        and 9 times what the last one took to write; 0 = not by time.
     elapsed : float
         Wall time of the run before this session (a resumed run).
     scene : dict, optional
@@ -204,6 +204,7 @@ class Checkpointer:
         self.clock, self.scene = clock, scene
         self.elapsed0 = float(elapsed)
         self.t0 = self.last = clock()
+        self.cost = 0.0  # seconds the last save took
         self.written = 0
         self.kill_after = int(os.environ.get(ENV_KILL_AFTER) or 0)
 
@@ -211,11 +212,15 @@ class Checkpointer:
         """Save a checkpoint if ``every`` increments or ``seconds`` have passed."""
         now = self.clock()
         by_count = self.every > 0 and row.increment % self.every == 0
-        by_time = self.seconds > 0 and now - self.last >= self.seconds
+        # by time: at least ``seconds`` apart, and at least 9x the last save's
+        # own time, so that saving a big state (~9 GB at 10^8 grains) never
+        # takes more than a tenth of the run
+        by_time = self.seconds > 0 and now - self.last >= max(self.seconds, 9 * self.cost)
         if by_count or by_time:
             save(self.path, state, self.rng, self.recorder, row.increment + 1,
                  self.elapsed0 + now - self.t0, self.scene, self.run_id)
             self.last = self.clock()
+            self.cost = self.last - now
             self.written += 1
             if self.written == self.kill_after:
                 os.kill(os.getpid(), signal.SIGKILL)  # ENV_KILL_AFTER: a crash, for tests

@@ -181,7 +181,8 @@ class OutputKeys:
     checkpoint_every: int = key(0, lo=0, unit="increments",
                                 meaning="increments between checkpoints (0 = only by time)")
     checkpoint_seconds: float = key(60.0, lo=0, unit="s",
-                                    meaning="seconds between checkpoints (0 = only by count)")
+                                    meaning="seconds between checkpoints, and at least 9x the last "
+                                            "one's writing time (0 = only by count)")
     max_memory_gb: float | None = key(None, lo=0, hi=1e9, lo_open=True, unit="GB",
                                       meaning="optional cap on what a run holds: grain state, "
                                               "records, snapshots (absent: MemAvailable)")
