@@ -253,3 +253,21 @@ def test_as_flags_keeps_the_error_type_and_passes_other_errors():
     with pytest.raises(SceneError, match="^--width: expected"):
         with as_flags(width="--width"):
             raise SceneError("width: expected an integer")
+
+
+def test_the_progress_bar_counts_grains_when_max_grains_stops_the_run(capsys):
+    from trisplit.cli._common import Progress
+
+    row = type("Row", (), {"sigma": 1.0, "increment": 1, "grains": 300})()
+    bar = Progress(500, True, max_grains=1000)
+    bar.on_increment(None, row)
+    assert (bar.bar.n, bar.bar.total, bar.bar.unit) == (300, 1000, "grain")
+    row.grains = 1200  # the last round may pass the cap (per-grain sampler)
+    bar.on_increment(None, row)
+    assert bar.bar.n == 1000
+    bar.on_end(None, "max_grains")
+    by_inc = Progress(500, True)
+    by_inc.on_increment(None, row)
+    assert (by_inc.bar.n, by_inc.bar.total, by_inc.bar.unit) == (1, 500, "inc")
+    by_inc.on_end(None, "sigma_max")
+    assert "crushing" in capsys.readouterr().err

@@ -93,18 +93,34 @@ def as_flags(**flags: str) -> Iterator[None]:
 
 
 class Progress:
-    """A tqdm bar over the stress increments, shown only on a terminal."""
+    """A tqdm bar, shown only on a terminal.
 
-    def __init__(self, total: int, enabled: bool):
+    Over the stress increments, or over the grains when the scene stops at
+    ``max_grains`` (a big run's real measure of work).
+    """
+
+    def __init__(self, total: int, enabled: bool, max_grains: int | None = None,
+                 grains: int = 0):
         self.bar = None
+        self.by_grains = max_grains is not None
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, unit="inc", desc="crushing", leave=True,
-                            dynamic_ncols=True)
+            if self.by_grains:
+                self.bar = tqdm(total=max_grains, initial=min(grains, max_grains),
+                                unit="grain", unit_scale=True, desc="crushing", leave=True,
+                                dynamic_ncols=True)
+            else:
+                self.bar = tqdm(total=total, unit="inc", desc="crushing", leave=True,
+                                dynamic_ncols=True)
 
     def on_increment(self, state, row):
-        if self.bar is not None:
+        if self.bar is None:
+            return
+        if self.by_grains:
+            self.bar.update(max(0, min(row.grains, self.bar.total) - self.bar.n))
+            self.bar.set_postfix(sigma=f"{row.sigma:.3g}", inc=row.increment, refresh=False)
+        else:
             self.bar.update(1)
             self.bar.set_postfix(sigma=f"{row.sigma:.3g}", grains=row.grains, refresh=False)
 

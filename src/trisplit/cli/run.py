@@ -45,7 +45,6 @@ def _cmd_run(args) -> int:
     warnings.filterwarnings("ignore", message="voids ratio below 0")
     from trisplit.engine.memory import Budget
     from trisplit.io.rundir import read_run_scene, resume_run, run_scene
-    from trisplit.model.run import n_increments
     from trisplit.model.scene import load_scene
 
     if args.resume is not None:
@@ -60,7 +59,7 @@ def _cmd_run(args) -> int:
         try:
             scene = read_run_scene(out)
             show = not args.quiet and sys.stderr.isatty()
-            result = resume_run(out, (Progress(n_increments(scene), show),))
+            result = resume_run(out, (_progress(scene, show),))
         except RunDirError as exc:
             # the library says "resume 'DIR': ..."; on the command line that is --resume
             msg = str(exc)
@@ -84,11 +83,18 @@ def _cmd_run(args) -> int:
     overwrite = _may_replace(out, args.overwrite, args.quiet)
     show = not args.quiet and sys.stderr.isatty()
     try:
-        result = run_scene(scene, out, (Progress(n_increments(scene), show),), overwrite)
+        result = run_scene(scene, out, (_progress(scene, show),), overwrite)
     except RunDirError as exc:
         raise RunDirError(str(exc).replace("overwrite=True", "--overwrite")
                           .replace("out '", "--out '", 1)) from None
     return _report(result, out, args.quiet)
+
+
+def _progress(scene, show: bool) -> Progress:
+    """The bar of a run: by grains when ``max_grains`` stops it, else by increments."""
+    from trisplit.model.run import n_increments
+
+    return Progress(n_increments(scene), show, scene.loading.max_grains)
 
 
 def _may_replace(out: Path, overwrite: bool, quiet: bool) -> bool:
