@@ -59,6 +59,9 @@ def _cmd_run(args) -> int:
         try:
             scene = read_run_scene(out)
             show = not args.quiet and sys.stderr.isatty()
+            if show and (out / "checkpoint.npz").is_file():
+                print(f"resuming {out}: checking the checkpoint first (its exact geometry and "
+                      f"every contact; a while for big runs)", file=sys.stderr)
             result = resume_run(out, (_progress(scene, show),))
         except RunDirError as exc:
             # the library says "resume 'DIR': ..."; on the command line that is --resume

@@ -41,7 +41,7 @@ from trisplit.engine.lattice import DIR_X as _DX_NP
 from trisplit.engine.lattice import DIR_Y as _DY_NP
 from trisplit.engine.prefetch import prefetch
 
-__all__ = ["apply_splits", "contact_pairs", "locate_point"]
+__all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point"]
 
 _DX = _DX_NP.copy()
 _DY = _DY_NP.copy()
@@ -386,7 +386,15 @@ def _split_all_tracked(
 @_jit
 def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt, out):
     n = 0
-    for g in leaf_ids:
+    n_ids = leaf_ids.shape[0]
+    for j in range(n_ids):
+        if j + _AHEAD < n_ids:  # the grain to come, and its parent (its climb's start)
+            f = leaf_ids[j + _AHEAD]
+            prefetch(rx, f)
+            p = parent[leaf_ids[j + _AHEAD // 2]]
+            if p >= 0:
+                prefetch(rx, p)
+        g = leaf_ids[j]
         verts = _grain_vertices(g, S, rx, ry, dirs, level)
         Rx, Ry, Px, Py, Qx, Qy = verts
         for side in range(3):
@@ -444,6 +452,45 @@ def apply_splits(state, positions: np.ndarray, increment: int) -> None:
             *args, state.leaf_aux["leaf_class"], state.slot)
     else:
         state.n_leaves, state.n_nodes = _split_all(*args, state.slot)
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _walk_counts(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt):
+    """:func:`_pairs` with no output, in parallel chunks: (contacts walked, first bad grain or -1)."""
+    n_chunks = 64
+    totals = np.zeros(n_chunks, np.int64)
+    bad = np.full(n_chunks, -1, np.int64)
+    size = (leaf_ids.shape[0] + n_chunks - 1) // n_chunks
+    none = np.empty((0, 3), np.int64)
+    for c in nb.prange(n_chunks):
+        lo = min(c * size, leaf_ids.shape[0])
+        hi = min(lo + size, leaf_ids.shape[0])
+        n = _pairs(leaf_ids[lo:hi], nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+                   parent, cnt, none)
+        if n < 0:
+            bad[c] = -1 - n
+        else:
+            totals[c] = n
+    first = -1
+    for c in range(n_chunks):
+        if bad[c] >= 0:
+            first = bad[c]
+            break
+    return totals.sum(), first
+
+
+def check_counts(state) -> None:
+    """Walk every side of every live grain and compare with the kept counts.
+
+    What :func:`contact_pairs` checks, without keeping the pairs (a 10^8-grain
+    state has about 4 x 10^8 of them), on all cores: the walks only read.
+    Raises ``AssertionError`` naming the first grain whose walk disagrees.
+    """
+    leaf_ids = np.ascontiguousarray(state.leaf_ids())
+    total, bad = _walk_counts(leaf_ids, *state.specimen_arrays, state.rx, state.ry, state.dirs,
+                              state.level, state.child, state.parent, state.cnt)
+    if bad >= 0:  # every side's walk matched its count otherwise, so the totals agree
+        raise AssertionError(f"contact walk disagrees with kept counts at grain {bad}")
 
 
 def contact_pairs(state) -> np.ndarray:

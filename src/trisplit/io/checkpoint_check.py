@@ -248,10 +248,10 @@ def check_arrays(path, z: dict, meta: dict, specimen, n_max: int) -> None:
 
 def check_contacts(path, state) -> None:
     """Every kept contact count against an exact walk of the sides (a sound tree only)."""
-    from trisplit.engine.contacts import contact_pairs
+    from trisplit.engine.contacts import check_counts
 
     try:
-        contact_pairs(state)
+        check_counts(state)
     except AssertionError as exc:
         raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of this run, "
                           f"got a damaged or crafted one (cnt: {exc})") from None
