@@ -118,12 +118,27 @@ def _separated(P, Q, T):
 
 
 @_jit
-def _touch(V, pcode, poff, a, b, P, Q):
+def _same_plane(code, oa, ob, box, periodic):
+    """Whether offsets ``oa, ob`` of two faces with normal ``code`` name one plane.
+
+    In a periodic specimen the planes ``x = 0`` and ``x = X`` (``y``, ``z``
+    likewise) are one: a face on one touches a face on the other.
+    """
+    if oa == ob:
+        return True
+    if not periodic or not (code == 22 or code == 16 or code == 14):
+        return False
+    top = box[_drop_of(code)]
+    return (oa == 0 and ob == top) or (oa == top and ob == 0)
+
+
+@_jit
+def _touch(V, pcode, poff, a, b, P, Q, box, periodic):
     for fa in range(4):
         ca = pcode[a, fa]
         oa = poff[a, fa]
         for fb in range(4):
-            if ca != pcode[b, fb] or oa != poff[b, fb]:
+            if ca != pcode[b, fb] or not _same_plane(ca, oa, poff[b, fb], box, periodic):
                 continue
             da = _drop_of(ca)
             _tri2(V, a, fa, da, P)
@@ -133,9 +148,18 @@ def _touch(V, pcode, poff, a, b, P, Q):
     return False
 
 
+def touch(V, a, b, box=None, periodic: bool = False) -> bool:
+    """Whether grains ``a`` and ``b`` share a face region of positive area.
+
+    With ``periodic``, faces on opposite sides of the ``box`` (the upper
+    corner, lattice units) touch too.
+    """
+    box = np.zeros(3, np.int64) if box is None else np.asarray(box, np.int64)
+    return bool(_touch_pair(V, a, b, box, bool(periodic)))
+
+
 @_jit
-def touch(V, a, b):
-    """Whether grains ``a`` and ``b`` share a face region of positive area."""
+def _touch_pair(V, a, b, box, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     pcode = np.empty((2, 4), np.int8)
@@ -145,13 +169,18 @@ def touch(V, a, b):
     W[1] = V[b]
     _set_planes(W, 0, pcode, poff)
     _set_planes(W, 1, pcode, poff)
-    return _touch(W, pcode, poff, 0, 1, P, Q)
+    return _touch(W, pcode, poff, 0, 1, P, Q, box, periodic)
 
 
 @_jit
-def _walls(pcode, poff, g, box):
-    """Walls touched by ``g``: faces in the planes ``x = 0, x = X, ...`` (ids -1 .. -6)."""
+def _walls(pcode, poff, g, box, periodic):
+    """Walls touched by ``g``: faces in the planes ``x = 0, x = X, ...`` (ids -1 .. -6).
+
+    None in a periodic specimen (no walls).
+    """
     n = 0
+    if periodic:
+        return 0
     for f in range(4):
         code = pcode[g, f]
         # axis normals: (1,0,0) -> 22, (0,1,0) -> 16, (0,0,1) -> 14
@@ -187,29 +216,48 @@ def _link(head, nxt, oth, twin, ptr, free, g, h):
 
 
 @_jit
-def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff, box):
+def _near(i, n, periodic, out):
+    """The distinct cube indices ``i - 1, i, i + 1`` along an axis of ``n`` (wrapped if periodic)."""
+    m = 0
+    for d in range(-1, 2):
+        j = i + d
+        if periodic:
+            j %= n
+        elif j < 0 or j >= n:
+            continue
+        seen = False
+        for r in range(m):
+            seen = seen or out[r] == j
+        if not seen:
+            out[m] = j
+            m += 1
+    return m
+
+
+@_jit
+def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff, box, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
+    xi = np.empty(3, np.int64)
+    yj = np.empty(3, np.int64)
+    zk = np.empty(3, np.int64)
     for g in range(n0):
         _set_planes(V, g, pcode, poff)
     for g in range(n0):
         c = g // 6
-        i = c % nx
-        j = (c // nx) % ny
-        k = c // (nx * ny)
-        for dk in range(-1, 2):
-            for dj in range(-1, 2):
-                for di in range(-1, 2):
-                    ii, jj, kk = i + di, j + dj, k + dk
-                    if ii < 0 or jj < 0 or kk < 0 or ii >= nx or jj >= ny or kk >= nz:
-                        continue
-                    c2 = (kk * ny + jj) * nx + ii
+        mi = _near(c % nx, nx, periodic, xi)
+        mj = _near((c // nx) % ny, ny, periodic, yj)
+        mk = _near(c // (nx * ny), nz, periodic, zk)
+        for rk in range(mk):
+            for rj in range(mj):
+                for ri in range(mi):
+                    c2 = (zk[rk] * ny + yj[rj]) * nx + xi[ri]
                     for h in range(6 * c2, 6 * c2 + 6):
-                        if h > g and _touch(V, pcode, poff, g, h, P, Q):
+                        if h > g and _touch(V, pcode, poff, g, h, P, Q, box, periodic):
                             _link(head, nxt, oth, twin, ptr, free, g, h)
                             cnt[g, 0] += 1
                             cnt[h, 0] += 1
-        cnt[g, 1] = _walls(pcode, poff, g, box)
+        cnt[g, 1] = _walls(pcode, poff, g, box, periodic)
         cnt[g, 2] = 0
 
 
@@ -218,13 +266,14 @@ def build_contacts(state) -> None:
     sp = state.specimen
     state.cnt[: sp.n_grains] = 0
     _build(state.V, sp.n_grains, sp.nx, sp.ny, sp.nz, state.head, state.nxt, state.oth,
-           state.twin, state.ptr, state.free, state.cnt, state.pcode, state.poff, sp.box)
+           state.twin, state.ptr, state.free, state.cnt, state.pcode, state.poff, sp.box,
+           sp.periodic)
 
 
 @_jit
 def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
                  cnt, pcode, poff, head, nxt, oth, twin, ptr, free, box, level_counts,
-                 level_splits):
+                 level_splits, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     for s in range(pos.shape[0]):
@@ -260,8 +309,8 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
         while e >= 0:
             h = oth[e]
             r = twin[e]  # h's entry for g
-            ta = _touch(V, pcode, poff, a, h, P, Q)
-            tb = _touch(V, pcode, poff, b, h, P, Q)
+            ta = _touch(V, pcode, poff, a, h, P, Q, box, periodic)
+            tb = _touch(V, pcode, poff, b, h, P, Q, box, periodic)
             if ta:
                 oth[r] = a
                 f = _push(head, nxt, oth, ptr, free, a, h)
@@ -285,8 +334,8 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
         head[g] = -1
         cnt[a, 0] = na
         cnt[b, 0] = nb_
-        cnt[a, 1] = _walls(pcode, poff, a, box)
-        cnt[b, 1] = _walls(pcode, poff, b, box)
+        cnt[a, 1] = _walls(pcode, poff, a, box, periodic)
+        cnt[b, 1] = _walls(pcode, poff, b, box, periodic)
         leaves[pos[s]] = a
         leaves[n_leaves] = b
         n_leaves += 1
@@ -312,7 +361,7 @@ def split_batch(state, pos: np.ndarray, increment: int) -> None:
         pos, state.leaves, state.n_leaves, state.n_nodes, increment, state.V, state.level,
         state.child, state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
         state.nxt, state.oth, state.twin, state.ptr, state.free, state.specimen.box,
-        state.level_counts, state.level_splits)
+        state.level_counts, state.level_splits, state.specimen.periodic)
 
 
 @_jit

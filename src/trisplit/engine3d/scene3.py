@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from trisplit.engine3d.lattice3 import max_level3, scale_exponent3
+from trisplit.engine3d.specimen3 import check_periodic3
 from trisplit.errors import SceneError
 
 __all__ = ["check_scene3"]
 
 
 def check_scene3(scene) -> None:
-    """Refuse what the 3D engine does not do, naming the key (``boundary = "periodic"`` too).
+    """Refuse what the 3D engine does not do, naming the key (thin periodic boxes too).
 
     Examples
     --------
@@ -22,9 +23,7 @@ def check_scene3(scene) -> None:
     trisplit.errors.SceneError: specimen.pattern: expected 'alike' when dim = 3 (every ...
     """
     sp, lo = scene.specimen, scene.loading
-    if sp.boundary != "walls":
-        raise SceneError(f"specimen.boundary: expected 'walls' when dim = 3 (periodic 3D "
-                         f"specimens are not implemented), got {sp.boundary!r}")
+    check_periodic3(sp.nx, sp.ny, sp.nz, sp.boundary)
     if sp.pattern != "alike":
         raise SceneError(f"specimen.pattern: expected 'alike' when dim = 3 (every cube is cut "
                          f"around the same diagonal), got {sp.pattern!r}")

@@ -8,8 +8,25 @@ tetrahedra form a conforming mesh: every interior face is shared whole by
 two grains and every grain starts with ``C = 4``.
 
 The boundary is six walls, contact bodies ``-1 .. -6`` (``x = 0``,
-``x = nx``, ``y = 0``, ``y = ny``, ``z = 0``, ``z = nz``). A periodic
-specimen is not available in 3D (the scene says so).
+``x = nx``, ``y = 0``, ``y = ny``, ``z = 0``, ``z = nz``), or periodic
+(``boundary = "periodic"``): no walls, the box tiles space, and a face on
+``x = 0`` touches the faces on ``x = nx`` it overlaps (``y``, ``z`` alike).
+
+Any periodic box, even a single cube (``1 x 1 x 1``), keeps ``C`` a count
+of distinct bodies with one body per contact plane (unlike 2D, which needs
+``3 x 3``, :func:`trisplit.engine.specimen.check_periodic`). The contact
+region of two grains lies in the boundaries of their level-0 ancestors, so
+a pair can touch in two planes (directly and across the box, or across two
+sides) only if two level-0 tetrahedra do, or one touches itself. Neither
+happens: a Kuhn tetrahedron has faces on two sides of its cube, on two
+different axes (``x_p0 = 1`` and ``x_p2 = 0``), so it never faces itself
+across the box, and the two tetrahedra whose faces meet across ``x`` in a
+one-cube box, ``(x, y, z) / (y, z, x)`` and ``(x, z, y) / (z, y, x)`` by
+axis order, share only the diagonal, not a face. The exact recompute
+(:mod:`trisplit.io.validate.three`, which flags ``double_contact`` and
+``self_contact``) agrees after every increment of ``1 x 1 x 1``,
+``1 x 1 x 2``, ``1 x 3 x 1``, ``1 x 2 x 2``, ``2 x 2 x 2`` and ``3 x 3 x 3``
+periodic runs (tests/test_3d_periodic.py).
 """
 
 from __future__ import annotations
@@ -21,7 +38,31 @@ import numpy as np
 from trisplit.engine3d.lattice3 import kuhn_cube, max_level3, scale_exponent3
 from trisplit.errors import SceneError
 
-__all__ = ["Specimen3", "WALLS3"]
+__all__ = ["Specimen3", "WALLS3", "MIN_PERIODIC3", "check_periodic3"]
+
+#: Least cubes along each axis of a periodic 3D specimen: one (module docstring).
+MIN_PERIODIC3 = 1
+
+
+def check_periodic3(nx: int, ny: int, nz: int, boundary: str) -> None:
+    """Refuse an unknown boundary, or a periodic box under :data:`MIN_PERIODIC3` cubes along an axis.
+
+    Every box of whole cubes qualifies (module docstring); the check is
+    kept so that the bound is stated and tested in one place.
+
+    Examples
+    --------
+    >>> check_periodic3(1, 1, 1, "periodic")
+    >>> check_periodic3(1, 3, 3, "tiled")
+    Traceback (most recent call last):
+    ...
+    trisplit.errors.SceneError: specimen.boundary: expected 'walls' or 'periodic', got 'tiled'
+    """
+    if boundary not in ("walls", "periodic"):
+        raise SceneError(f"specimen.boundary: expected 'walls' or 'periodic', got {boundary!r}")
+    if boundary == "periodic" and min(nx, ny, nz) < MIN_PERIODIC3:
+        raise SceneError(f"specimen.boundary: periodic with dim = 3 needs nx, ny, nz >= "
+                         f"{MIN_PERIODIC3}, got {nx} x {ny} x {nz}")
 
 WALLS3 = {-1: "x=0", -2: "x=max", -3: "y=0", -4: "y=max", -5: "z=0", -6: "z=max"}
 
@@ -47,9 +88,12 @@ class Specimen3:
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or v < 1:
                 raise SceneError(f"specimen.{name}: expected an integer >= 1, got {v!r}")
-        if self.boundary != "walls":
-            raise SceneError(f"specimen.boundary: expected 'walls' when dim = 3 (periodic "
-                             f"3D specimens are not implemented), got {self.boundary!r}")
+        check_periodic3(self.nx, self.ny, self.nz, self.boundary)
+
+    @property
+    def periodic(self) -> bool:
+        """Whether the box tiles space (no walls)."""
+        return self.boundary == "periodic"
 
     @property
     def S(self) -> int:

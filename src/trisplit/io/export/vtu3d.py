@@ -76,7 +76,8 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
     fields = {"TimeValue": float(sigma), "sigma": float(sigma),
               "sigma_MPa": float(sigma * mat["sigma0"]), "increment": int(increment),
               "d0_mm": float(mat["d0"]), "m": float(mat["m"]), "a": a, "nx": int(sp["nx"]),
-              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)), "periodic": 0, "dim": 3, "S": S,
+              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)),
+              "periodic": int(sp.get("boundary", "walls") == "periodic"), "dim": 3, "S": S,
               "max_level": -1 if rule.max_level is None else int(rule.max_level)}
     return Frame3(label, int(increment), float(sigma), np.asarray(cols["vertices"], np.int64),
                   S, fields, cells)

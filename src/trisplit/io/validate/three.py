@@ -21,6 +21,13 @@ integers and fractions.
 * **contacts**: two grains touch iff an opposite-side overlap has positive
   area; a face on a boundary plane touches that wall; ``C`` is the number
   of distinct bodies. The kept pairs and ``C`` must equal these.
+* **periodic** boxes: the planes ``x = 0`` and ``x = X`` are one plane (the
+  group of ``x = X`` is merged into that of ``x = 0``; ``y``, ``z`` alike), so
+  there are no walls and every face must be covered by the other side. Two
+  faults are added: a grain touching itself across the box
+  (``self_contact``), and a pair of grains touching through faces in two
+  different planes (``double_contact``), for which "C = distinct bodies"
+  no longer counts one body per face (the box is too thin).
 
 Examples
 --------
@@ -132,15 +139,31 @@ def _candidates(ids, tri2):
             yield int(ids[a]), int(ids[j])
 
 
-def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
+def _fold(groups, box) -> dict:
+    """Merge each upper boundary plane's faces into the lower one's (a periodic box)."""
+    out = defaultdict(list)
+    for (a, b, c, off), ids in groups.items():
+        axis = (a, b, c).index(1) if sorted((a, b, c)) == [0, 0, 1] else -1
+        if axis >= 0 and off == int(box[axis]):
+            off = 0
+        out[(a, b, c, off)].extend(ids)
+    return out
+
+
+def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[set, list, dict]:
     """Contacts from the geometry alone.
 
     Returns ``(pairs, bodies, faults)``: grain index pairs ``(i, j)``,
     ``i < j``, touching over positive area; per grain the set of bodies it
     touches (grain indices and walls ``-1 .. -6``); and the tiling faults
-    (``same_side`` overlaps, faces not ``covered``, walls not covered).
+    (``same_side`` overlaps, faces not ``covered``, walls not covered; in a
+    ``periodic`` box also ``self_contact`` and ``double_contact``, module
+    docstring).
     """
     groups, tri2, side = faces_by_plane(verts)
+    plane_of = {}
+    if periodic:
+        groups = _fold(groups, box)
     n_faces = len(tri2)
     area = [_area2(t) for t in tri2]
     opp = [Fraction(0)] * n_faces
@@ -152,6 +175,8 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
              (0, 0, 1, 0): -5, (0, 0, 1, Z): -6}
     wall_area = {-1: 2 * Y * Z, -2: 2 * Y * Z, -3: 2 * X * Z, -4: 2 * X * Z,
                  -5: 2 * X * Y, -6: 2 * X * Y}
+    if periodic:
+        walls = {}
     for key, ids in groups.items():
         wall = walls.get(key)
         if wall is not None:
@@ -162,11 +187,16 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
                 bodies[i // 4].add(wall)
         for i, j in _candidates(ids, tri2):
             gi, gj = i // 4, j // 4
-            if gi == gj:
+            if gi == gj and not periodic:
                 continue
             ov = overlap_area(tri2[i], tri2[j])
             if ov == 0:
                 continue
+            if gi == gj:
+                faults["self_contact"].append((gi, i % 4, j % 4))
+                continue
+            if periodic and plane_of.setdefault((min(gi, gj), max(gi, gj)), key) != key:
+                faults["double_contact"].append((min(gi, gj), max(gi, gj)))
             if side[i] == side[j]:
                 faults["same_side"].append((gi, gj))
                 continue
@@ -183,7 +213,7 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
 
 
 def check_tetrahedra(verts: np.ndarray, levels, S: int, box, coordination=None,
-                     kept_pairs=None) -> Report:
+                     kept_pairs=None, periodic: bool = False) -> Report:
     """All checks of the module docstring on exact vertices; ``kept_pairs`` index ``verts``."""
     report = Report()
     vl = np.asarray(verts, np.int64).tolist()
@@ -208,8 +238,10 @@ def check_tetrahedra(verts: np.ndarray, levels, S: int, box, coordination=None,
             wrong.append(i)
     report.add("shapes", f"{len(wrong)} grains not in their similarity class (first {wrong[:3]})"
                if wrong else None)
-    pairs, bodies, faults = recompute_contacts(verts, box)
-    for name in ("same_side", "covered", "walls"):
+    pairs, bodies, faults = recompute_contacts(verts, box, periodic)
+    names = ("same_side", "covered", "walls") + (("self_contact", "double_contact")
+                                                  if periodic else ())
+    for name in names:
         f = faults.get(name, [])
         report.add(f"tiling_{name}", f"{len(f)} faults, first {f[:2]}" if f else None)
     if kept_pairs is not None:
@@ -237,7 +269,7 @@ def check_state3(state) -> Report:
     kept = where[contact_pairs(state)]
     kept = np.sort(kept, axis=1)
     return check_tetrahedra(state.vertices(), state.levels(), state.S, state.specimen.box,
-                            state.coordination(), kept)
+                            state.coordination(), kept, state.specimen.boundary == "periodic")
 
 
 def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
@@ -256,7 +288,8 @@ def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
     box = np.array([sp["nx"], sp["ny"], sp.get("nz", 1)], np.int64) << S
     out = {}
     for f in load_frames3(run_dir, at):
-        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"])
+        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"],
+                               periodic=sp.get("boundary", "walls") == "periodic")
         if f.label == "last":
             have = np.bincount(np.asarray(f.cells["level"], np.int64)).tolist()
             same = len(f.vertices) == summary["grains"] and have == summary["level_counts"]
@@ -284,6 +317,7 @@ def validate_vtu3(mesh) -> Report:
                "points are not on the exact lattice (written deeper than float64 holds?)")
     cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
     box = np.array([fd["nx"], fd["ny"], fd["nz"]], np.int64) << S
-    sub = check_tetrahedra(snapped[tets], cells["level"], S, box, cells["coordination"])
+    sub = check_tetrahedra(snapped[tets], cells["level"], S, box, cells["coordination"],
+                           periodic=bool(fd.get("periodic", 0)))
     report.checks.update(sub.checks)
     return report
