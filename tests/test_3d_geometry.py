@@ -128,8 +128,9 @@ def test_kernel_split_equals_reference_bisection():
             assert state.level[ca] == k + 1 and state.parent[ca + 1] == g
 
 
-def test_specimen_refuses_periodic_and_bad_sizes():
-    with pytest.raises(SceneError, match="periodic"):
-        Specimen3(3, 3, 3, "periodic")
+def test_specimen_refuses_bad_boundaries_and_sizes():
+    assert Specimen3(1, 1, 1, "periodic").periodic and not Specimen3(1, 1, 1).periodic
+    with pytest.raises(SceneError, match="expected 'walls' or 'periodic', got 'tiled'"):
+        Specimen3(3, 3, 3, "tiled")
     with pytest.raises(SceneError, match="specimen.nz"):
         Specimen3(1, 1, 0)

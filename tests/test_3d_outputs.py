@@ -153,13 +153,14 @@ def test_validate_catches_a_corrupted_file(tmp_path):
     assert not rep.ok and "coordination" in rep.failures
 
 
-def test_resume_of_a_3d_run_is_refused_by_name(tmp_path):
-    from trisplit.errors import RunDirError
+def test_resume_of_a_3d_run_without_a_checkpoint_starts_again(tmp_path):
     from trisplit.io.rundir import RunDir
-    from trisplit.io.runner import resume_run
+    from trisplit.io.runner import resume_run, run_scene
 
+    ref = run_scene(Scene.from_dict(SMALL), tmp_path / "ref").path
     d = RunDir(tmp_path / "r")
     d.start()
     d.write_scene(Scene.from_dict(SMALL))
-    with pytest.raises(RunDirError, match="specimen.dim = 3"):
-        resume_run(d.path)
+    resume_run(d.path)
+    assert (d.path / "summary.json").read_bytes() == (ref / "summary.json").read_bytes()
+    assert (d.path / "grains.npz").read_bytes() == (ref / "grains.npz").read_bytes()

@@ -51,7 +51,8 @@ from trisplit.errors import RunDirError
 from trisplit.io import checkpoint_check
 from trisplit.io.files import read_npz, write_npz
 
-__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER"]
+__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER",
+           "recorder_arrays", "restore_recorder", "rng_of"]
 
 CHECKPOINT = "checkpoint.npz"
 # Test hook: a Checkpointer kills its own process (SIGKILL, no clean-up, like
@@ -64,16 +65,8 @@ _FORMATS = (1, 2)
 _ROWS = ("increment", "sigma", "grains", "splits", "rounds", "level_splits", "level_counts")
 
 
-def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
-         elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None) -> Path:
-    """Write a checkpoint of a run between increments (atomically).
-
-    ``meta`` holds a SHA-256 digest of the scene, the run id and every
-    array (:func:`trisplit.io.checkpoint_check.digest`), checked on load.
-    """
-    arrays = {f"g_{k}": v for k, v in state.columns().items()}
-    arrays["g_level_counts"] = state.level_counts
-    arrays["g_level_splits"] = state.level_splits
+def recorder_arrays(recorder: Recorder, arrays: dict) -> list[dict]:
+    """Put the recorder's rows and snapshots into ``arrays``; the snapshots' ``meta`` entries."""
     rows = recorder.arrays()
     arrays.update({f"r_{k}": rows[k] for k in _ROWS})
     snaps = []
@@ -83,6 +76,54 @@ def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
             arrays[f"s{i}_geom_{k}"] = v
         snaps.append({"label": sn.label, "increment": sn.increment, "sigma": sn.sigma,
                       "geometry": sn.geometry is not None})
+    return snaps
+
+
+def restore_recorder(z: dict, meta: dict, recorder: Recorder | None) -> Recorder:
+    """The recorder of :func:`recorder_arrays`' arrays (into ``recorder`` if given)."""
+    rec = recorder if recorder is not None else Recorder()
+    for k in _ROWS:
+        rows = z[f"r_{k}"]
+        getattr(rec, k)[:] = [r.copy() for r in rows] if rows.ndim == 2 else rows.tolist()
+    rec.snapshots = []
+    for i, sn in enumerate(meta["snapshots"]):
+        geometry = None
+        if sn["geometry"]:
+            prefix = f"s{i}_geom_"
+            geometry = {k[len(prefix):]: v for k, v in z.items() if k.startswith(prefix)}
+        rec.snapshots.append(Snapshot(sn["label"], sn["increment"], sn["sigma"],
+                                      z[f"s{i}_level_counts"], geometry))
+    rec.recount()
+    return rec
+
+
+def rng_of(path: Path, meta: dict) -> np.random.Generator:
+    """The random generator whose state ``meta["rng"]`` holds."""
+    try:
+        bitgen = getattr(np.random, meta["rng"]["bit_generator"])()  # one of RNG_NAMES
+        bitgen.state = meta["rng"]
+    except (TypeError, ValueError, KeyError, OverflowError, AttributeError) as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a random generator state, "
+                          f"got {type(exc).__name__}: {exc}") from None
+    return np.random.Generator(bitgen)
+
+
+def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
+         elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None) -> Path:
+    """Write a checkpoint of a run between increments (atomically).
+
+    ``meta`` holds a SHA-256 digest of the scene, the run id and every
+    array (:func:`trisplit.io.checkpoint_check.digest`), checked on load.
+    """
+    if getattr(state, "dim", 2) == 3:  # tetrahedra: their split history (checkpoint3)
+        from trisplit.io import checkpoint3
+
+        return checkpoint3.save(path, state, rng, recorder, next_increment, elapsed, scene,
+                                run_id)
+    arrays = {f"g_{k}": v for k, v in state.columns().items()}
+    arrays["g_level_counts"] = state.level_counts
+    arrays["g_level_splits"] = state.level_splits
+    snaps = recorder_arrays(recorder, arrays)
     meta = {
         "format": _FORMAT, "next_increment": int(next_increment),
         "rng": rng.bit_generator.state, "elapsed": float(elapsed),
@@ -144,6 +185,10 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
         checkpoint.
     """
     path = Path(path)
+    if getattr(specimen, "dim", 2) == 3:  # tetrahedra (checkpoint3)
+        from trisplit.io import checkpoint3
+
+        return checkpoint3.load(path, specimen, recorder, budget)
     z, meta = _read(path, budget)
     checkpoint_check.check_arrays(path, z, meta, specimen, _MAX_NODES)
     columns = {k[2:]: v for k, v in z.items()
@@ -151,26 +196,9 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
     state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
                                 budget)
     checkpoint_check.check_contacts(path, state)
-    bitgen = getattr(np.random, meta["rng"]["bit_generator"])()  # one of RNG_NAMES
-    try:
-        bitgen.state = meta["rng"]
-    except (TypeError, ValueError, KeyError, OverflowError) as exc:
-        raise RunDirError(f"checkpoint {str(path)!r}: expected a random generator state, "
-                          f"got {type(exc).__name__}: {exc}") from None
-    rec = recorder if recorder is not None else Recorder()
-    for k in _ROWS:
-        rows = z[f"r_{k}"]
-        getattr(rec, k)[:] = [r.copy() for r in rows] if rows.ndim == 2 else rows.tolist()
-    rec.snapshots = []
-    for i, sn in enumerate(meta["snapshots"]):
-        geometry = None
-        if sn["geometry"]:
-            prefix = f"s{i}_geom_"
-            geometry = {k[len(prefix):]: v for k, v in z.items() if k.startswith(prefix)}
-        rec.snapshots.append(Snapshot(sn["label"], sn["increment"], sn["sigma"],
-                                      z[f"s{i}_level_counts"], geometry))
-    rec.recount()
-    return Checkpoint(state, np.random.Generator(bitgen), rec, int(meta["next_increment"]),
+    rng = rng_of(path, meta)
+    rec = restore_recorder(z, meta, recorder)
+    return Checkpoint(state, rng, rec, int(meta["next_increment"]),
                       float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"))
 
 

@@ -149,9 +149,6 @@ def _resume(d: RunDir, scene: Scene, observers: tuple) -> Run:
     if d.summary.exists():
         raise RunDirError(f"resume {str(d.path)!r}: expected an unfinished run, got a complete "
                           f"one (summary.json exists)")
-    if scene.specimen.dim == 3:
-        raise RunDirError(f"resume {str(d.path)!r}: expected a 2D run, got one with "
-                          f"specimen.dim = 3 (3D runs cannot be resumed yet; run the scene again)")
     d.clean_partial()
     sim = Simulation(scene, observers)
     if d.checkpoint.exists():

@@ -1,0 +1,135 @@
+"""3D checkpoints and --resume: a killed 3D run resumes to the same bytes (as tests/test_resume.py)."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trisplit.cli.main import main
+from trisplit.engine3d.contacts3 import contact_pairs, split_batch
+from trisplit.engine3d.grains3 import Grains3
+from trisplit.engine3d.replay3 import ReplayError, replay, split_history
+from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.errors import RunDirError
+from trisplit.io import checkpoint
+from trisplit.io.checkpoint import CHECKPOINT
+from trisplit.io.runner import resume_run, run_scene
+from trisplit.model.scene import Scene
+
+RULES3 = ("paper", "weibull", "epstein", "palmer-sanderson", "sammis")
+SELECTING3 = ("epstein", "palmer-sanderson", "sammis")
+PAIRS3 = [(r, s) for r in RULES3 for s in ("paper", "quenched") if s == "paper" or r not in SELECTING3]
+
+
+def _tree(d: Path) -> dict[str, bytes]:
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*"))
+            if p.is_file() and p.name != "timing.json"}
+
+
+def _cli(*args, **env):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), **env}
+    return [sys.executable, "-m", "trisplit.cli.main", "run", *args], env
+
+
+def _args(rule, scheme, boundary="walls"):
+    return ["--set", "specimen.dim=3", "--set", "specimen.nx=2", "--set", "specimen.ny=2",
+            "--set", "specimen.nz=2", "--set", f"specimen.boundary={boundary}",
+            "--set", "loading.sigma_max=1.6", "--set", "loading.max_grains=1500",
+            "--set", "loading.max_increments=70", "--set", "output.checkpoint_every=1",
+            "--set", "output.checkpoint_seconds=0", "--set", "output.snapshot_every=10",
+            "--set", "output.geometry=true",
+            "--set", f"breakage.rule={rule}", "--set", f"loading.scheme={scheme}",
+            "--seed", "3", "--quiet"]
+
+
+def test_replay_rebuilds_the_state_entry_for_entry():
+    rng = np.random.default_rng(0)
+    g = Grains3(Specimen3(2, 1, 1))
+    for inc in range(1, 30):
+        split_batch(g, np.flatnonzero(rng.random(g.n_leaves) < 0.1), inc)
+    h = replay(Grains3(Specimen3(2, 1, 1)), *split_history(g))
+    n = g.n_nodes
+    assert h.n_nodes == n and h.n_leaves == g.n_leaves
+    for name in ("V", "level", "child", "parent", "birth", "cnt", "head"):
+        assert np.array_equal(getattr(h, name)[:n], getattr(g, name)[:n]), name
+    assert np.array_equal(h.leaf_ids(), g.leaf_ids())
+    assert np.array_equal(contact_pairs(h), contact_pairs(g))
+    used = int(g.ptr[0])
+    assert np.array_equal(h.oth[:used], g.oth[:used]) and np.array_equal(h.ptr, g.ptr)
+    assert np.array_equal(h.level_counts, g.level_counts)
+    parents, births = split_history(g)
+    bad = parents.copy()
+    bad[5] = bad[4]  # the same grain twice
+    with pytest.raises(ReplayError, match="split 5: its parent had already split"):
+        replay(Grains3(Specimen3(2, 1, 1)), bad, births)
+    with pytest.raises(ReplayError, match="not a node"):
+        replay(Grains3(Specimen3(2, 1, 1)), np.array([10**6]), np.array([1]))
+
+
+@pytest.mark.parametrize(("rule", "scheme"), PAIRS3)
+def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
+    args = _args(rule, scheme)
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", "--out", str(ref), *args]) == 0
+    n = json.loads((ref / "summary.json").read_text())["increments"]
+    assert n >= 3
+    kill_after = random.Random(f"3d/{rule}/{scheme}").randint(1, n - 1)
+    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
+    assert not (cut / "summary.json").exists()
+    cp = checkpoint.load(cut / CHECKPOINT, Specimen3(2, 2, 2))
+    assert cp.next_increment == kill_after + 1 and cp.state.n_leaves > 48
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 0
+    assert _tree(cut) == _tree(ref)
+    assert not (cut / CHECKPOINT).exists()
+
+
+@pytest.mark.parametrize("scheme", ["paper", "quenched"])
+def test_periodic_3d_resume_is_byte_identical(tmp_path, scheme):
+    args = _args("paper", scheme, "periodic")
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", "--out", str(ref), *args]) == 0
+    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: "9"})
+    assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 0
+    assert _tree(cut) == _tree(ref)
+
+
+class _CrashAt:
+    def __init__(self, n):
+        self.n = n
+
+    def on_increment(self, state, row):
+        if row.increment == self.n:
+            raise KeyboardInterrupt
+
+    def on_end(self, state, reason):
+        pass
+
+
+def test_a_crafted_3d_checkpoint_is_refused_in_one_line(tmp_path, capsys):
+    scene = Scene.from_dict({"seed": 2, "specimen": {"dim": 3, "nx": 2, "ny": 1, "nz": 1},
+                             "loading": {"sigma_max": 1.5},
+                             "output": {"checkpoint_every": 5, "checkpoint_seconds": 0}})
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, cut, (_CrashAt(40),))
+    z = dict(np.load(cut / CHECKPOINT))
+    meta = json.loads(z["meta"].item())
+    z["t_parent"] = z["t_parent"].copy()
+    z["t_parent"][-1] = z["t_parent"][0]
+    meta["digest"] = checkpoint.checkpoint_check.digest(z, meta)  # a consistent digest: crafted
+    z["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    np.savez(cut / CHECKPOINT, **z)
+    with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a split "
+                                          "history no run makes"):
+        resume_run(cut)
+    assert main(["run", "--resume", str(cut), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
