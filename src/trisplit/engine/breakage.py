@@ -43,16 +43,19 @@ __all__ = [
 _LN2 = float(np.log(2.0))
 
 
-def log_load(levels, coordination, sigma: float, m: float, a: float) -> np.ndarray:
+def log_load(levels, coordination, sigma: float, m: float, a: float, w: int = 2) -> np.ndarray:
     """``ln x`` of eq. (13) for grains of the given levels and ``C``.
 
     ``d/d0 = 2**(-k/2)``, so ``2 ln(d/d0) = -k ln 2``. ``sigma`` is normalised
-    by ``sigma0``.
+    by ``sigma0``. ``w`` is the dimension (eq. 5): with ``w = 3`` (tetrahedra,
+    :mod:`trisplit.engine3d`) ``(d/d0)**3 = 2**-k`` by the 3D size convention,
+    so the size term is the same, and the least ``C`` is ``w + 1 = 4``, so the
+    coordination term is ``(C - w)**a``: ``C - 3`` in 3D as ``C - 2`` in 2D.
     """
     k = np.asarray(levels, dtype=np.float64)
     c = np.asarray(coordination, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        coord_term = np.where(a == 0, 0.0, a * np.log(c - 2.0))
+        coord_term = np.where(a == 0, 0.0, a * np.log(c - float(w)))
     return -k * _LN2 + m * np.log(sigma) - coord_term
 
 
@@ -103,13 +106,14 @@ class BreakageRule(Protocol):
         """``ln x`` per (level, C) at ``sigma``."""
 
 
-def _grid(fn, sigma: float, n_levels: int, n_coord: int, fill: float) -> np.ndarray:
+def _grid(fn, sigma: float, n_levels: int, n_coord: int, fill: float,
+          w: int = 2) -> np.ndarray:
     k = np.arange(n_levels)[:, None]
     c = np.arange(n_coord)[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        p = fn(k, np.maximum(c, 3), sigma)
+        p = fn(k, np.maximum(c, w + 1), sigma)
     p = np.broadcast_to(p, (n_levels, n_coord)).copy()
-    p[:, :3] = fill  # C < 3 cannot occur
+    p[:, : w + 1] = fill  # C < w + 1 cannot occur
     return p
 
 
@@ -118,12 +122,14 @@ class PaperRule:
     """The paper's rule, eq. (13) with ``a = alpha m`` (eq. 14).
 
     ``max_level`` is the comminution limit: grains at or below it in size
-    (level >= max_level) no longer split.
+    (level >= max_level) no longer split. ``w`` is the dimension
+    (:func:`log_load`; 3 for :mod:`trisplit.engine3d`).
     """
 
     m: float = 5.0
     a: float = 5.0
     max_level: int | None = None
+    w: int = 2
 
     def start_stress(self, survival: float = 0.98) -> float:
         """Eq. (21) for this rule's ``m``."""
@@ -131,7 +137,7 @@ class PaperRule:
 
     def log_load(self, levels, coordination, sigma: float) -> np.ndarray:
         """``ln x`` of eq. (13); ``-inf`` at and below the comminution limit."""
-        lnx = log_load(levels, coordination, sigma, self.m, self.a)
+        lnx = log_load(levels, coordination, sigma, self.m, self.a, self.w)
         if self.max_level is not None:
             lnx = np.where(np.asarray(levels) >= self.max_level, -np.inf, lnx)
         return lnx
@@ -144,10 +150,10 @@ class PaperRule:
     def table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
         """``Pf[level, C]`` for ``0 <= level < n_levels``, ``0 <= C < n_coord``.
 
-        Entries for ``C < 3`` (which cannot occur) are NaN.
+        Entries for ``C < w + 1`` (which cannot occur) are NaN.
         """
-        return _grid(self.probability, sigma, n_levels, n_coord, np.nan)
+        return _grid(self.probability, sigma, n_levels, n_coord, np.nan, self.w)
 
     def log_table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
         """``ln x[level, C]`` on the same grid as :meth:`table`."""
-        return _grid(self.log_load, sigma, n_levels, n_coord, np.nan)
+        return _grid(self.log_load, sigma, n_levels, n_coord, np.nan, self.w)

@@ -1,17 +1,46 @@
-"""Eq. (13) with ``w = 3``: the paper's rule for tetrahedral grains.
+"""The breakage rules on tetrahedral grains (``[specimen] dim = 3``).
 
-    Ps = exp(-(d/d0)**3 (sigma/sigma0)**m / (C - 3)**a)
+``paper``: eq. (13) with ``w = 3``,
+
+    Ps = exp(-(d/d0)**3 (sigma/sigma0)**m / (C - 3)**a).
 
 In 3D the minimum coordination of a grain is 4 (four faces, each touching
 a grain or a wall), the counterpart of 3 for triangles, so ``C - 3`` plays
 the part of the 2D ``C - 2``: an initial grain has ``(C - 3)**a = 1`` and the
 start stress of eq. (21) is unchanged, ``(ln(1/0.98))**(1/m)``. With the
 size convention ``(d/d0)**3 = 2**-k`` (:mod:`trisplit.engine3d.lattice3`) the
-rule is evaluated in log space as in :mod:`trisplit.engine.breakage`:
+rule is the 2D :class:`~trisplit.engine.breakage.PaperRule` with ``w = 3``
+(one log-space function for both, :func:`trisplit.engine.breakage.log_load`):
 
     ln x = -k ln 2 + m ln sigma - a ln(C - 3),    Pf = -expm1(-exp(ln x)).
 
-``a = 0`` is the unconstrained Weibull rule (eq. 5 with ``w = 3``).
+``weibull``: ``a = 0`` (eq. 5 with ``w = 3``: size and stress, no neighbours).
+
+The rules of section 1 that choose their grains themselves read, in 3D:
+
+``epstein``
+    Unchanged: every grain splits with probability ``p`` once per
+    increment, whatever its size, coordination or history (the rule knows
+    no dimension). A split halves the volume, so after ``g`` generations the
+    mass by level is ``Binomial(g, p)`` as in 2D.
+``palmer-sanderson``
+    Unchanged: each grain of the finest order present splits with
+    probability ``p`` per generation; an order is a level (half the volume
+    of the one before), so ``n = 2`` fragments per split and eq. (29) with
+    ``w = 3`` gives ``D = 3 (1 + ln p / ln 2)``.
+``sammis``
+    A grain splits when it touches a grain of its own size: in 3D, a grain
+    sharing a face region of positive area (a contact of
+    :mod:`trisplit.engine3d.contacts3`; edge or corner contacts do not count)
+    with a grain *of the same level*, i.e. the same volume and the same one of
+    the three similarity classes (``k mod 3``), whatever its orientation. The
+    stress sets the finest loaded order with ``(d/d0)**3 sigma**m >=
+    ln(1/start_survival)``, i.e. ``2**-k sigma**m >= f`` as in 2D (eq. 31 with
+    ``w = 3`` and the 3D size convention). As in 2D the two halves of a split
+    are equal neighbours (they share the new face).
+
+``max_level`` is the comminution limit; ``min_size`` maps to the deepest
+level whose size ``d0 2**(-k/3)`` is still ``>= min_size`` (as in 2D).
 
 Examples
 --------
@@ -24,78 +53,103 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 
-from trisplit.engine.breakage import start_stress
+from trisplit.engine.breakage import PaperRule, log_load
+from trisplit.engine.numerics import floor_count
+from trisplit.engine.rules import DEFAULT_P, EpsteinRule, PalmerSandersonRule, SammisRule
 from trisplit.errors import SceneError
 
-__all__ = ["PaperRule3", "log_load3", "make_rule3", "MIN_COORD3"]
+__all__ = ["PaperRule3", "SammisRule3", "log_load3", "make_rule3", "min_size_level3",
+           "MIN_COORD3", "RULES3"]
 
-_LN2 = float(np.log(2.0))
 #: The least ``C`` of a tetrahedral grain (module docstring).
 MIN_COORD3 = 4
+#: The rules the 3D engine runs (module docstring).
+RULES3 = ("paper", "weibull", "epstein", "palmer-sanderson", "sammis")
 
 
 def log_load3(levels, coordination, sigma: float, m: float, a: float) -> np.ndarray:
     """``ln x`` of eq. (13) with ``w = 3``: ``-k ln 2 + m ln sigma - a ln(C - 3)``."""
-    k = np.asarray(levels, dtype=np.float64)
-    c = np.asarray(coordination, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        coord = np.where(a == 0, 0.0, a * np.log(c - 3.0))
-    return -k * _LN2 + m * np.log(sigma) - coord
+    return log_load(levels, coordination, sigma, m, a, 3)
 
 
 @dataclass(frozen=True)
-class PaperRule3:
+class PaperRule3(PaperRule):
     """Eq. (13) with ``w = 3`` and ``C - 3``; ``max_level`` the comminution limit."""
 
-    m: float = 5.0
-    a: float = 5.0
-    max_level: int | None = None
-
-    def start_stress(self, survival: float = 0.98) -> float:
-        """Eq. (21): a full-size grain with ``C = 4`` survives with ``survival``."""
-        return start_stress(self.m, survival)
-
-    def log_load(self, levels, coordination, sigma: float) -> np.ndarray:
-        """``ln x``; ``-inf`` at and below the comminution limit."""
-        lnx = log_load3(levels, coordination, sigma, self.m, self.a)
-        if self.max_level is not None:
-            lnx = np.where(np.asarray(levels) >= self.max_level, -np.inf, lnx)
-        return lnx
-
-    def probability(self, levels, coordination, sigma: float) -> np.ndarray:
-        """``Pf = 1 - Ps`` per grain."""
-        with np.errstate(over="ignore"):
-            return -np.expm1(-np.exp(self.log_load(levels, coordination, sigma)))
-
-    def _grid(self, fn, sigma, n_levels, n_coord):
-        k = np.arange(n_levels)[:, None]
-        c = np.maximum(np.arange(n_coord)[None, :], MIN_COORD3)
-        out = np.broadcast_to(fn(k, c, sigma), (n_levels, n_coord)).copy()
-        out[:, :MIN_COORD3] = np.nan  # C < 4 cannot occur
-        return out
-
-    def table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
-        """``Pf[level, C]`` on a grid (NaN for ``C < 4``)."""
-        return self._grid(self.probability, sigma, n_levels, n_coord)
-
-    def log_table(self, sigma: float, n_levels: int, n_coord: int) -> np.ndarray:
-        """``ln x[level, C]`` on the grid of :meth:`table`."""
-        return self._grid(self.log_load, sigma, n_levels, n_coord)
+    w: int = field(default=3, init=False)
 
 
-def make_rule3(scene) -> PaperRule3:
-    """The 3D rule of a scene: ``paper`` (eq. 13, w = 3) or ``weibull`` (``a = 0``)."""
+@nb.njit(cache=True, nogil=True)
+def _equal3(leaves, n_leaves, finest, level, head, nxt, oth, out):
+    n = 0
+    for p in range(n_leaves):
+        g = leaves[p]
+        k = level[g]
+        if k > finest:
+            continue
+        e = head[g]
+        while e >= 0:
+            if level[oth[e]] == k:
+                out[n] = p
+                n += 1
+                break
+            e = nxt[e]
+    return n
+
+
+def equal_neighbours3(state, finest: int) -> np.ndarray:
+    """Positions of live grains at level ``<= finest`` with a face neighbour of their level."""
+    out = np.empty(state.n_leaves, np.int64)
+    n = _equal3(state.leaves, state.n_leaves, np.int64(finest), state.level, state.head,
+                state.nxt, state.oth, out)
+    return out[:n]
+
+
+@dataclass(frozen=True)
+class SammisRule3(SammisRule):
+    """Sammis et al. on tetrahedra: equal neighbours are face neighbours of the same level."""
+
+    def endangered(self, state, sigma: float) -> np.ndarray:
+        """Positions of loaded grains touching a grain of the same level (module docstring)."""
+        return equal_neighbours3(state, self.finest_loaded(sigma))
+
+
+def min_size_level3(min_size: float) -> int:
+    """Deepest level ``k`` whose size ``2**(-k/3)`` (in ``d0``) is ``>= min_size``.
+
+    Examples
+    --------
+    >>> min_size_level3(1.0), min_size_level3(0.5), min_size_level3(0.49)
+    (0, 3, 3)
+    """
+    k = floor_count(-3.0 * math.log2(min_size))
+    while k > 0 and 2.0 ** (-k / 3) < min_size:  # guard the float floor
+        k -= 1
+    return max(k, 0)
+
+
+def make_rule3(scene):
+    """The 3D rule of a scene's ``[breakage] rule`` (module docstring)."""
     rule = scene.breakage.rule
     mat, lo = scene.material, scene.loading
-    if rule not in ("paper", "weibull"):
-        raise SceneError(f"breakage.rule: expected 'paper' or 'weibull' when dim = 3, got {rule!r}")
-    max_level = lo.max_level
+    if rule not in RULES3:
+        raise SceneError(f"breakage.rule: expected one of {list(RULES3)} when dim = 3, "
+                         f"got {rule!r}")
+    levels = [] if lo.max_level is None else [lo.max_level]
     if lo.min_size is not None:
-        # d = d0 2**(-k/3) <= min_size  <=>  k >= -3 log2(min_size)
-        k = int(np.ceil(-3.0 * np.log2(lo.min_size) - 1e-9))
-        max_level = k if max_level is None else min(max_level, k)
+        levels.append(min_size_level3(lo.min_size))
+    max_level = min(levels) if levels else None
+    p = DEFAULT_P.get(rule) if scene.breakage.p is None else scene.breakage.p
+    if rule == "epstein":
+        return EpsteinRule(p, mat.m, max_level)
+    if rule == "palmer-sanderson":
+        return PalmerSandersonRule(p, mat.m, max_level)
+    if rule == "sammis":
+        return SammisRule3(p, mat.m, lo.start_survival, max_level)
     return PaperRule3(mat.m, 0.0 if rule == "weibull" else mat.a, max_level)

@@ -61,7 +61,7 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
     level = np.asarray(cols["level"], np.int64)
     C = np.asarray(cols["coordination"], np.int64)
     rule = make_rule3(Scene.from_dict(scene))  # the run's rule, comminution limit included
-    a = rule.a
+    a = float(getattr(rule, "a", mat.get("a", 0.0)))  # the selecting rules have none
     birth = np.asarray(cols["birth"], np.int64)
     s0, dl = float(summary["sigma_start"]), float(lo.get("dlnsigma", 0.01))
     cells = {
@@ -69,8 +69,9 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
         "size_mm": sizes3(int(level.max()) + 1 if level.size else 1, float(mat["d0"]))[level],
         "coordination": C, "parent_id": np.asarray(cols["parent"], np.int64),
         "birth_stress": np.where(birth > 0, stress_at(np.maximum(birth, 1), s0, dl), 0.0),
-        "failure_probability": rule.probability(level, C, sigma),
     }
+    if hasattr(rule, "probability"):  # rules with a per-grain Pf only, as in 2D
+        cells["failure_probability"] = rule.probability(level, C, sigma)
     sp = scene["specimen"]
     S = int(summary["lattice_scale_exponent"])
     fields = {"TimeValue": float(sigma), "sigma": float(sigma),
@@ -132,7 +133,8 @@ def frame_mesh3(frame: Frame3) -> meshio.Mesh:
     neg = np.linalg.det(d) < 0
     tets[neg, 1], tets[neg, 2] = tets[neg, 2], tets[neg, 1].copy()
     scale = frame.fields["d0_mm"] / float(1 << frame.S)
-    cell_data = {n: [np.asarray(frame.cells[n], dtype=_DTYPES[n])] for n in CELL_FIELDS}
+    cell_data = {n: [np.asarray(frame.cells[n], dtype=_DTYPES[n])] for n in CELL_FIELDS
+                 if n in frame.cells}
     return meshio.Mesh(pts.astype(np.float64) * scale, [("tetra", tets)], cell_data=cell_data)
 
 
