@@ -51,6 +51,8 @@ class Grains3:
         self.S = specimen.S
         self.budget = budget if budget is not None else Budget()
         self.extra: dict[str, np.ndarray] = {}
+        self.aux: dict[str, np.ndarray] = {}       # always empty (add_aux)
+        self.leaf_aux: dict[str, np.ndarray] = {}
         self.increment, self.round = 1, 0
         n0 = specimen.n_grains
         cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))
@@ -136,6 +138,18 @@ class Grains3:
                 grown = np.empty(new, old.dtype)
                 grown[:used] = old[:used]
                 setattr(self, name, grown)
+
+    def add_aux(self, name: str, dtype) -> np.ndarray:
+        """Refuse a per-node working array of the 2D loop (a cache its 2D split kernel keeps).
+
+        The 3D split kernel does not update such caches, so none is held:
+        the ``CapacityError`` makes the loop fall back to reading each grain's
+        level and ``C`` (the same selections). ``aux`` and ``leaf_aux`` stay
+        empty.
+        """
+        raise CapacityError(f"aux {name!r}: the 3D state keeps no 2D working arrays")
+
+    add_leaf_aux = add_aux
 
     def add_column(self, name: str, dtype) -> np.ndarray:
         """A per-node column only some schemes need (quenched strengths)."""
