@@ -73,7 +73,7 @@ class SpecimenKeys:
                        meaning="diagonals: all '/' (alike) or a '/' '\\' checkerboard (alternating)")
     boundary: str = key("walls", choices=BOUNDARIES,
                         meaning="four walls, or periodic (the array tiles the plane; "
-                                "needs nx, ny >= 3)")
+                                "needs nx, ny >= 3; in 3D six walls, or any box tiling space)")
     dim: int = key(2, lo=2, hi=3, meaning="2: triangles (the paper); 3: cubes of six Kuhn "
                                           "tetrahedra (trisplit.engine3d, docs/3d.md)")
     nz: int = key(1, lo=1, unit="cubes", meaning="cubes along z when dim = 3 (nx, ny count "

@@ -45,8 +45,9 @@ CROSS_CHECKS = (
     "`gamma / ((1 - mu) sigma0 d0)` finite and non-zero.",
     "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
     "recorded in the run's scene.toml.",
-    "`specimen.dim = 3` needs `boundary = \"walls\"`, `pattern = \"alike\"`, rule `paper` or "
-    "`weibull`, and `loading.max_level` at most the 3D lattice depth (75 for 10 x 10 x 10).",
+    "`specimen.dim = 3` needs `pattern = \"alike\"`, `loading.sampler = \"per-grain\"` and "
+    "`loading.max_level` at most the 3D lattice depth (75 for 10 x 10 x 10); every rule and "
+    "a periodic box of any size (even 1 x 1 x 1) run in 3D (docs/3d.md).",
 )
 
 
