@@ -7,7 +7,7 @@ tetrahedra. ``D levels`` is the slope of the per-level counts against the 3D
 sizes ``2**(-k/3)`` over the orders coarser than the most populous one (the
 estimator of eq. 29 for Palmer-Sanderson); ``D tail`` fits eq. (25)'s
 cumulative ``N(L >= d)`` over the six levels just coarser than the most
-populous one. Theory: eq. (29) with ``w = 3`` for Palmer-Sanderson, Sammis
+populous one, shown only if ``0 < D <= 3``. Theory: eq. (29) with ``w = 3`` for Palmer-Sanderson, Sammis
 et al.'s 2.58 for their rule. The load average is printed with the timing.
 """
 
@@ -41,7 +41,8 @@ def tail_D(counts, window: int = 6) -> float:
     cum = np.cumsum(c)[lo:top]
     if (cum == 0).any():
         return float("nan")
-    return float(-np.polyfit(np.log(sizes3(top)[lo:]), np.log(cum), 1)[0])
+    D = float(-np.polyfit(np.log(sizes3(top)[lo:]), np.log(cum), 1)[0])
+    return D if 0.0 < D <= 3.0 else float("nan")  # outside (0, 3]: no power law
 
 
 CASES = [("paper", None), ("weibull", None), ("epstein", 0.5), ("palmer-sanderson", 0.6),

@@ -108,3 +108,18 @@ def test_sampled_increments_of_a_larger_run_are_exact():
     report = check_state3(sim.state)
     assert report.ok, report.failures
     assert checked == 2 and sim.state.n_leaves > 4000
+
+
+def test_the_validators_integer_overlaps_equal_the_rational_clipping():
+    from trisplit.io.validate.three import _overlaps, overlap_area
+
+    rng = np.random.default_rng(5)
+    # random small triangles (partial overlaps, containment, apart, shared edges, degenerate)
+    T = rng.integers(0, 6, size=(400, 3, 2)).astype(np.int64) << 20
+    T[1::7] = T[0::7][: T[1::7].shape[0]]           # identical pairs
+    ia, ib = np.arange(0, 400, 2), np.arange(1, 400, 2)
+    fast = _overlaps(T, ia, ib)
+    slow = [overlap_area([tuple(map(int, p)) for p in T[i]], [tuple(map(int, p)) for p in T[j]])
+            for i, j in zip(ia, ib)]
+    assert fast == slow
+    assert sum(1 for f in fast if f) > 50  # the cases are not all empty

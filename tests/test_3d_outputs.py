@@ -32,8 +32,16 @@ def test_scene_keys_and_2d_dicts_unchanged():
     assert Scene.from_dict(s3.to_dict()) == s3
     with pytest.raises(SceneError, match="specimen.dim"):
         Scene.from_dict({"specimen": {"dim": 4}})
-    with pytest.raises(SceneError, match="breakage.rule"):
-        Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "sammis"}})
+    # every built-in rule runs in 3D; a rule registered for 2D grains is refused by name
+    from trisplit.engine.rules import RULE_SOURCES, RULES, register_rule
+
+    register_rule("only-2d", RULES["paper"], "a 2D-only test rule")
+    try:
+        with pytest.raises(SceneError, match="breakage.rule: expected one of .* when dim = 3"):
+            Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "only-2d"}})
+    finally:
+        RULES.pop("only-2d")
+        RULE_SOURCES.pop("only-2d")
     with pytest.raises(SceneError, match="loading.max_level"):
         Scene.from_dict({"specimen": {"dim": 3}, "loading": {"max_level": 127}})
 

@@ -123,6 +123,66 @@ def overlap_area(t1, t2) -> Fraction:
     return _area2(poly)
 
 
+# |coordinates| up to this keep every orientation product of _overlaps below 2**61 in int64
+_FAST_COORD = 1 << 29
+
+
+def _orient(a, b, c):
+    """Twice the signed area of ``(a, b, c)``, row-wise (int64 arrays ``(n, 2)``)."""
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+def _inside_counts(A, B, sa):
+    """Per pair, how many of ``B``'s vertices lie on the inner side (or on) each edge of ``A``.
+
+    Returns ``(n, 3 edges)`` counts of ``>= 0`` and of ``<= 0`` (sides signed by ``sa``).
+    """
+    ge = np.zeros((A.shape[0], 3), np.int64)
+    le = np.zeros_like(ge)
+    for e in range(3):
+        a, b = A[:, e], A[:, (e + 1) % 3]
+        for v in range(3):
+            s = _orient(a, b, B[:, v]) * sa
+            ge[:, e] += s >= 0
+            le[:, e] += s <= 0
+    return ge, le
+
+
+def _overlaps(T2: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> list:
+    """Twice the overlap area of triangles ``T2[ia]`` and ``T2[ib]``, exact, per pair.
+
+    Integer cases first (int64, bounded by :data:`_FAST_COORD`): one triangle
+    inside the other (closed containment: the overlap is the smaller one's
+    area) or an edge line of either with the other wholly on its outer side
+    (no overlap). The rest (partial overlaps) are clipped in rationals by
+    :func:`overlap_area`. On a bisection lattice the coplanar faces of two
+    grains are nested or apart, so the rational path is rare.
+    """
+    A, B = T2[ia], T2[ib]
+    oa = _orient(A[:, 0], A[:, 1], A[:, 2])
+    ob = _orient(B[:, 0], B[:, 1], B[:, 2])
+    ge_ab, le_ab = _inside_counts(A, B, np.sign(oa))
+    ge_ba, le_ba = _inside_counts(B, A, np.sign(ob))
+    b_in_a = (ge_ab == 3).all(axis=1) & (oa != 0)
+    a_in_b = (ge_ba == 3).all(axis=1) & (ob != 0)
+    apart = (le_ab == 3).any(axis=1) | (le_ba == 3).any(axis=1)
+    out = []
+    for n in range(ia.size):
+        if apart[n] or oa[n] == 0 or ob[n] == 0:
+            out.append(0)
+        elif b_in_a[n]:
+            out.append(abs(int(ob[n])))
+        elif a_in_b[n]:
+            out.append(abs(int(oa[n])))
+        else:
+            out.append(overlap_area(_tri(T2[ia[n]]), _tri(T2[ib[n]])))
+    return out
+
+
+def _tri(t) -> tuple:
+    return tuple((int(x), int(y)) for x, y in t)
+
+
 def _candidates(ids, tri2):
     """Pairs of faces in one plane whose bounding boxes overlap with positive area."""
     box = np.array([[min(p[0] for p in tri2[i]), max(p[0] for p in tri2[i]),
@@ -165,8 +225,13 @@ def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[
     if periodic:
         groups = _fold(groups, box)
     n_faces = len(tri2)
-    area = [_area2(t) for t in tri2]
-    opp = [Fraction(0)] * n_faces
+    T2 = np.array(tri2, np.int64).reshape(n_faces, 3, 2)
+    fast = n_faces == 0 or int(np.abs(T2).max()) <= _FAST_COORD
+    if fast:
+        area = np.abs(_orient(T2[:, 0], T2[:, 1], T2[:, 2])).tolist()
+    else:
+        area = [_area2(t) for t in tri2]
+    opp = [0] * n_faces
     faults = defaultdict(list)
     pairs = set()
     bodies = [set() for _ in range(n_faces // 4)]
@@ -185,11 +250,14 @@ def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[
                 faults["walls"].append(f"wall {wall}: faces cover {covered} of {wall_area[wall]}")
             for i in ids:
                 bodies[i // 4].add(wall)
-        for i, j in _candidates(ids, tri2):
+        cand = [(i, j) for i, j in _candidates(ids, tri2) if periodic or i // 4 != j // 4]
+        if fast and cand:
+            ia, ib = np.array(cand, np.int64).T
+            ovs = _overlaps(T2, ia, ib)
+        else:
+            ovs = [overlap_area(tri2[i], tri2[j]) for i, j in cand]
+        for (i, j), ov in zip(cand, ovs):
             gi, gj = i // 4, j // 4
-            if gi == gj and not periodic:
-                continue
-            ov = overlap_area(tri2[i], tri2[j])
             if ov == 0:
                 continue
             if gi == gj:
