@@ -138,8 +138,8 @@ def test_cli_run_export_validate(tmp_path):
     level = vtk_to_numpy(grid.GetCellData().GetArray("level"))
     assert np.allclose(size, d0 * 2.0 ** (-level / 3))
     assert np.allclose(vol, d0 ** 3 / 6 * 2.0 ** -level.astype(float), rtol=1e-9)
-    # another format is refused by name
-    assert main(["export", str(out), "--format", "png"]) == 2
+    # a 2D-only format is refused by name
+    assert main(["export", str(out), "--format", "svg"]) == 2
     # figures of a 3D run: the outside view and plane cuts
     assert main(["figures", str(out)]) == 0
     pngs = sorted((out / "figures").glob("sections_*.png"))

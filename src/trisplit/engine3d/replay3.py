@@ -21,7 +21,7 @@ Examples
 >>> g = Grains3(Specimen3(1, 1, 1))
 >>> split_batch(g, np.array([0, 3]), 1); split_batch(g, np.array([6]), 2)
 >>> h = replay(Grains3(Specimen3(1, 1, 1)), *split_history(g))
->>> (h.V[:h.n_nodes] == g.V[:g.n_nodes]).all(), h.leaf_ids().tolist() == g.leaf_ids().tolist()
+>>> bool((h.V[:h.n_nodes] == g.V[:g.n_nodes]).all()), h.leaf_ids().tolist() == g.leaf_ids().tolist()
 (True, True)
 """
 

@@ -152,12 +152,39 @@ def write_frames3(frames: list[Frame3], out) -> list[Path]:
     return written
 
 
-def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None, **ignored) -> list[Path]:
-    """Export a 3D run (VTU/PVD only); other formats are 2D and refused by name."""
-    if fmt not in (None, "vtu") or (out is not None and Path(out).suffix.lower() not in (".vtu", ".pvd")):
-        raise ExportError(f"fmt={fmt or Path(out).suffix!r}: expected vtu (.vtu/.pvd) for a 3D "
-                          f"run; the other formats draw 2D grains")
-    frames = load_frames3(run_dir, at or "all")
-    target = Path(out) if out is not None else Path(run_dir) / "export" / "crushing.pvd"
+_FORMATS3 = {"vtu": (".vtu", ".pvd"), "png": (".png",), "stl": (".stl",), "ply": (".ply",),
+             "glb": (".glb",)}
+
+
+def _format3(fmt: str | None, out) -> str:
+    if fmt is None and out is not None:
+        ext = Path(out).suffix.lower()
+        fmt = next((k for k, exts in _FORMATS3.items() if ext in exts), ext or None)
+    fmt = fmt or "vtu"
+    if fmt not in _FORMATS3 or (out is not None and Path(out).suffix.lower() not in
+                                _FORMATS3[fmt] + ("",)):
+        got = fmt if fmt not in _FORMATS3 else Path(out).suffix
+        raise ExportError(f"fmt={got!r}: expected one of {sorted(_FORMATS3)} for a 3D run "
+                          f"(with a matching --out extension); the other formats draw 2D grains")
+    return fmt
+
+
+def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None,
+             **ignored) -> list[Path]:
+    """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
+
+    PNG, STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`;
+    the 2D-only formats are refused by name.
+    """
+    fmt = _format3(fmt, out)
+    frames = load_frames3(run_dir, at or ("all" if fmt == "vtu" else "last"))
+    ext = ".pvd" if fmt == "vtu" else f".{fmt}"
+    target = Path(out) if out is not None else Path(run_dir) / "export" / f"crushing{ext}"
     target.parent.mkdir(parents=True, exist_ok=True)
-    return write_frames3(frames, target)
+    if fmt == "vtu":
+        return write_frames3(frames, target)
+    from trisplit.io.export import mesh3d
+
+    if fmt == "png":
+        return mesh3d.write_png3(run_dir, frames, target)
+    return mesh3d.write_mesh3(frames, target, fmt)

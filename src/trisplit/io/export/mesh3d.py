@@ -1,0 +1,87 @@
+"""3D exports besides VTU: the grains as a triangle mesh (STL, PLY, GLB) and PNG figures.
+
+``trisplit export RUN3D --format stl|ply|glb`` writes every tetrahedron of
+a frame as four outward triangles with its own vertices (grains stay
+separate solids, as in the 2D meshes of :mod:`trisplit.io.export.meshes`),
+points in mm, faces coloured by grain size on the shared log scale of
+:func:`trisplit.io.export._colors.size_scale` (PLY and GLB; STL has no
+colour). ``--format png`` writes the figure of
+:func:`trisplit.plots.sections.write_section_figures` per frame: the outside
+of the specimen and plane cuts through x, y and z coloured by size.
+
+Examples
+--------
+>>> import numpy as np
+>>> from trisplit.engine3d.lattice3 import kuhn_cube
+>>> m = tetra_mesh(kuhn_cube((0, 0, 0), 4).astype(float), np.ones(6))
+>>> len(m.faces), round(float(m.volume), 6)   # six grains of a 4 x 4 x 4 cube
+(24, 64.0)
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from trisplit.io.files import atomic_write
+
+__all__ = ["tetra_mesh", "write_mesh3", "write_png3", "MESH_FORMATS3"]
+
+MESH_FORMATS3 = ("stl", "ply", "glb")
+# outward faces of a positively oriented tetrahedron (v0, v1, v2, v3)
+_OUT = np.array([(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)])
+
+
+def tetra_mesh(verts_mm: np.ndarray, sizes_mm: np.ndarray) -> trimesh.Trimesh:
+    """Four outward triangles per tetrahedron ``(n, 4, 3)``, coloured by ``sizes_mm``.
+
+    Each grain's four faces are closed and outward, so the mesh's signed
+    volume is the specimen's; faces between grains appear twice (once per
+    grain, opposite normals).
+    """
+    from trisplit.io.export._colors import size_scale
+
+    v = np.asarray(verts_mm, np.float64).copy()
+    d = v[:, 1:] - v[:, :1]
+    neg = np.linalg.det(d) < 0
+    v[neg, 1], v[neg, 2] = v[neg, 2], v[neg, 1].copy()
+    n = v.shape[0]
+    faces = (np.arange(n, dtype=np.int64)[:, None, None] * 4 + _OUT[None]).reshape(-1, 3)
+    norm, cmap, _ = size_scale(sizes_mm)
+    rgba = (np.asarray(cmap(norm(np.asarray(sizes_mm, np.float64)))) * 255).round()
+    return trimesh.Trimesh(v.reshape(-1, 3), faces,
+                           face_colors=np.repeat(rgba.astype(np.uint8), 4, axis=0),
+                           process=False)
+
+
+def _targets(frames, out: Path, ext: str) -> list[Path]:
+    if len(frames) == 1 and out.suffix.lower() == ext:
+        return [out]
+    return [out.with_name(f"{out.stem}_{f.label}{ext}") for f in frames]
+
+
+def write_mesh3(frames, out, file_type: str) -> list[Path]:
+    """One mesh file per frame (``out`` itself for one frame with the format's extension)."""
+    written = []
+    for f, path in zip(frames, _targets(frames, Path(out), f".{file_type}")):
+        v = f.vertices.astype(np.float64) * (f.fields["d0_mm"] / float(1 << f.S))
+        mesh = tetra_mesh(v, np.asarray(f.cells["size_mm"], np.float64))
+        written.append(atomic_write(path, mesh.export(file_type=file_type)))
+    return written
+
+
+def write_png3(run_dir, frames, out) -> list[Path]:
+    """The outside view and three plane cuts per frame (:mod:`trisplit.plots.sections`)."""
+    from trisplit.plots.sections import write_section_figures  # matplotlib only when asked for
+
+    out = Path(out)
+    written = []
+    for f, path in zip(frames, _targets(frames, out, ".png")):
+        tmp = path.with_name(f".{path.stem}")
+        (made,) = write_section_figures(run_dir, tmp, at=f.label)  # tmp_<label>.png
+        os.replace(made, path)  # a rename: the figure was written atomically
+        written.append(path)
+    return written
