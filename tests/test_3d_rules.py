@@ -5,11 +5,11 @@ import pytest
 
 from trisplit.engine.rules import epstein_levels
 from trisplit.engine3d.lattice3 import sizes3
-from trisplit.engine3d.rules3 import PaperRule3, SammisRule3, make_rule3, min_size_level3
+from trisplit.engine3d.rules3 import PaperRule3, SammisRule3, make_rule3
 from trisplit.errors import SceneError
 from trisplit.io.validate.three import check_state3, recompute_contacts
 from trisplit.model.run import simulate
-from trisplit.model.scene import Scene
+from trisplit.model.scene import Scene, min_size_level
 from trisplit.model.simulation import Simulation
 
 SELECTING = ("epstein", "palmer-sanderson", "sammis")
@@ -64,7 +64,7 @@ def test_3d_scene_checks_of_the_selecting_rules():
     with pytest.raises(SceneError, match="loading.sampler: expected 'per-grain' when dim = 3"):
         _scene("paper", sampler="per-class")
     # min_size as in 2D: the deepest level still at least that size
-    assert min_size_level3(0.5) == 3 and min_size_level3(0.4) == 3
+    assert min_size_level(0.5, 3) == 3 and min_size_level(0.4, 3) == 3
     assert make_rule3(_scene("paper", min_size=0.4)).max_level == 3
 
 

@@ -53,19 +53,16 @@ Examples
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
 
 from trisplit.engine.breakage import PaperRule, log_load
-from trisplit.engine.numerics import floor_count
 from trisplit.engine.rules import DEFAULT_P, EpsteinRule, PalmerSandersonRule, SammisRule
 from trisplit.errors import SceneError
 
-__all__ = ["PaperRule3", "SammisRule3", "log_load3", "make_rule3", "min_size_level3",
-           "MIN_COORD3", "RULES3"]
+__all__ = ["PaperRule3", "SammisRule3", "log_load3", "make_rule3", "MIN_COORD3", "RULES3"]
 
 #: The least ``C`` of a tetrahedral grain (module docstring).
 MIN_COORD3 = 4
@@ -120,20 +117,6 @@ class SammisRule3(SammisRule):
         return equal_neighbours3(state, self.finest_loaded(sigma))
 
 
-def min_size_level3(min_size: float) -> int:
-    """Deepest level ``k`` whose size ``2**(-k/3)`` (in ``d0``) is ``>= min_size``.
-
-    Examples
-    --------
-    >>> min_size_level3(1.0), min_size_level3(0.5), min_size_level3(0.49)
-    (0, 3, 3)
-    """
-    k = floor_count(-3.0 * math.log2(min_size))
-    while k > 0 and 2.0 ** (-k / 3) < min_size:  # guard the float floor
-        k -= 1
-    return max(k, 0)
-
-
 def make_rule3(scene):
     """The 3D rule of a scene's ``[breakage] rule`` (module docstring)."""
     rule = scene.breakage.rule
@@ -141,10 +124,7 @@ def make_rule3(scene):
     if rule not in RULES3:
         raise SceneError(f"breakage.rule: expected one of {list(RULES3)} when dim = 3, "
                          f"got {rule!r}")
-    levels = [] if lo.max_level is None else [lo.max_level]
-    if lo.min_size is not None:
-        levels.append(min_size_level3(lo.min_size))
-    max_level = min(levels) if levels else None
+    max_level = lo.comminution_level_in(3)  # min_size with the 3D sizes 2**(-k/3)
     p = DEFAULT_P.get(rule) if scene.breakage.p is None else scene.breakage.p
     if rule == "epstein":
         return EpsteinRule(p, mat.m, max_level)

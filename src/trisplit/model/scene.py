@@ -152,9 +152,19 @@ class LoadingKeys:
         >>> LoadingKeys(min_size=0.1).comminution_level   # d_6 = 0.125, d_7 = 0.088
         6
         """
+        return self.comminution_level_in(2)
+
+    def comminution_level_in(self, w: int) -> int | None:
+        """:attr:`comminution_level` with sizes ``2**(-k/w)`` (``w = 3``: tetrahedra).
+
+        Examples
+        --------
+        >>> LoadingKeys(min_size=0.1).comminution_level_in(3)   # d_9 = 0.125, d_10 = 0.099
+        9
+        """
         levels = [] if self.max_level is None else [self.max_level]
         if self.min_size is not None:
-            levels.append(min_size_level(self.min_size))
+            levels.append(min_size_level(self.min_size, w))
         return min(levels) if levels else None
 
 
@@ -199,16 +209,20 @@ def scene_keys() -> dict[str, list[Key]]:
     return {"": [SEED], **{name: keys_of(cls) for name, cls in SECTIONS.items()}}
 
 
-def min_size_level(min_size: float) -> int:
-    """Deepest level ``k`` whose size ``d_k = 2**(-k/2)`` (in ``d0``) is ``>= min_size``.
+def min_size_level(min_size: float, w: int = 2) -> int:
+    """Deepest level ``k`` whose size ``d_k = 2**(-k/w)`` (in ``d0``) is ``>= min_size``.
+
+    ``w`` is the dimension (3 for tetrahedra, :mod:`trisplit.engine3d`).
 
     Examples
     --------
     >>> min_size_level(1.0), min_size_level(0.5), min_size_level(0.4)
     (0, 2, 2)
+    >>> min_size_level(0.5, 3), min_size_level(0.49, 3)
+    (3, 3)
     """
-    k = floor_count(-2.0 * math.log2(min_size))
-    while k > 0 and 2.0 ** (-k / 2) < min_size:  # guard the float floor
+    k = floor_count(-w * math.log2(min_size))
+    while k > 0 and 2.0 ** (-k / w) < min_size:  # guard the float floor
         k -= 1
     return max(k, 0)
 
