@@ -6,8 +6,8 @@
 ``snapshots/<label>.npz`` (``vertices`` ``(n, 4, 3)`` exact lattice integers,
 ``level``, ``coordination``, ``parent``, ``birth``, ``node``), ``grains.npz``
 (the same columns of the final grains, plus ``specimen = [nx, ny, nz, S]``
-and ``dim = 3``) and ``summary.json`` last. Resuming a 3D run from a
-checkpoint is not supported.
+and ``dim = 3``) and ``summary.json`` last. Checkpoints of a 3D run hold its
+split history (:mod:`trisplit.io.checkpoint3`); ``--resume`` works as in 2D.
 """
 
 from __future__ import annotations

@@ -6,8 +6,11 @@ data names (:data:`~trisplit.io.export.CELL_FIELDS`): ``size_mm`` is
 ``failure_probability`` is eq. (13) with ``w = 3``. Points are in mm,
 merged on the exact lattice coordinates (neighbouring tetrahedra share
 points); a frame is a snapshot with geometry or the final state
-(``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``.
-``trisplit export`` and :func:`trisplit.export` come here for a 3D run.
+(``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``
+(``periodic`` 1 for a periodic box). ``failure_probability`` only for the
+rules with a per-grain Pf, as in 2D. ``trisplit export`` and
+:func:`trisplit.export` come here for a 3D run (:func:`export3d`), which also
+writes PNG, STL, PLY and GLB through :mod:`trisplit.io.export.mesh3d`.
 """
 
 from __future__ import annotations
