@@ -21,10 +21,11 @@ counts). A resumed run then draws the same numbers on the same grains as
 the uninterrupted one: its files are byte-identical (``timing.json``
 apart; tests/test_3d_resume.py kills a real ``trisplit run``).
 
-The file is about 8 bytes per split (plus 8 per node for the quenched
-scheme) instead of the state's 165 bytes per node and its contact pool; the
-replay costs about what the splits cost in the run (no selection, no
-drawing).
+The history is 8 bytes per split (plus 8 per node for the quenched
+scheme) instead of the state's 165 bytes per node and its contact pool
+(snapshots with geometry, as in 2D, usually outweigh it). At 10^6
+tetrahedra (4 x 4 x 4 cubes, load 1.9) the run took 10.2 s, the save 0.3 s
+and the load (the replay) 6.8 s.
 """
 
 from __future__ import annotations
