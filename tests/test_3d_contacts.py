@@ -123,3 +123,36 @@ def test_the_validators_integer_overlaps_equal_the_rational_clipping():
             for i, j in zip(ia, ib)]
     assert fast == slow
     assert sum(1 for f in fast if f) > 50  # the cases are not all empty
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_the_validator_finds_overlaps_gaps_and_wrong_contacts(periodic):
+    sp = Specimen3(2, 1, 1, "periodic" if periodic else "walls")
+    g = Grains3(sp)
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        split_batch(g, np.flatnonzero(rng.random(g.n_leaves) < 0.4), 1)
+    V, lv, box = g.vertices().copy(), g.levels(), sp.box
+
+    def check(verts, levels=lv, **kw):
+        return check_tetrahedra(verts, levels, g.S, box, periodic=periodic, **kw)
+
+    assert check(V, coordination=g.coordination()).ok
+    # a grain twice: the same faces on the same side
+    dup = check(np.concatenate([V, V[:1]]), np.concatenate([lv, lv[:1]]))
+    assert "tiling_same_side" in dup.failures and "volume_sum" in dup.failures
+    # a grain removed: a hole, faces not covered
+    assert "tiling_covered" in check(V[1:], lv[1:]).failures
+    # a grain mirrored in its own plane (same volume, same shape): the tiling breaks
+    moved = V.copy()
+    i = int(np.argmax(lv))
+    moved[i] = moved[i, [1, 0, 2, 3]]  # the same tetrahedron, reordered: still a tiling
+    assert check(moved).ok
+    c = moved[i].mean(axis=0, dtype=np.int64)
+    moved[i] = 2 * c - moved[i]  # point reflection through its centroid: overlaps neighbours
+    bad = check(moved)
+    assert not bad.ok and "tiling_covered" in bad.failures
+    # one wrong C is named
+    C = g.coordination().copy()
+    C[3] += 1
+    assert "coordination" in check(V, coordination=C).failures

@@ -65,8 +65,9 @@ def faces_by_plane(verts: np.ndarray):
 
     Returns ``(groups, tri2, side)``: ``groups`` maps ``(n0, n1, n2, offset)``
     to the face indices in it (face ``4 g + f`` is the face of grain ``g``
-    without vertex ``f``), ``tri2`` the faces projected to 2D (Python int
-    tuples), ``side`` +1/-1 as the grain lies on the normal's side or not.
+    without vertex ``f``; ascending int64 arrays), ``tri2`` the faces
+    projected to 2D (``(4 n, 3, 2)`` int64: the normal's first non-zero axis
+    dropped), ``side`` +1/-1 as the grain lies on the normal's side or not.
     """
     verts = np.asarray(verts, np.int64)
     tri = verts[:, _FACES, :].reshape(-1, 3, 3)              # (4n, 3, 3)
@@ -79,13 +80,14 @@ def faces_by_plane(verts: np.ndarray):
     off = np.einsum("ij,ij->i", n, tri[:, 0])
     opp = verts[:, [0, 1, 2, 3], :].reshape(-1, 3)            # vertex f of grain g is not on face 4g+f
     side = np.sign(np.einsum("ij,ij->i", n, opp) - off)
-    tri2 = []
-    for i in range(tri.shape[0]):
-        axes = [a for a in range(3) if a != first[i]]
-        tri2.append(tuple((int(p[axes[0]]), int(p[axes[1]])) for p in tri[i]))
-    groups = defaultdict(list)
-    for i, key in enumerate(map(tuple, np.column_stack([n, off]).tolist())):
-        groups[key].append(i)
+    keep = np.array([[1, 2], [0, 2], [0, 1]])[first]           # the two axes kept
+    tri2 = np.take_along_axis(tri, keep[:, None, :], axis=2)
+    groups = {}
+    if tri.shape[0]:
+        planes, inv = np.unique(np.column_stack([n, off]), axis=0, return_inverse=True)
+        order = np.argsort(inv.reshape(-1), kind="stable")
+        ends = np.cumsum(np.bincount(inv.reshape(-1), minlength=planes.shape[0]))[:-1]
+        groups = dict(zip(map(tuple, planes.tolist()), np.split(order, ends)))
     return groups, tri2, side
 
 
@@ -183,20 +185,25 @@ def _tri(t) -> tuple:
     return tuple((int(x), int(y)) for x, y in t)
 
 
-def _candidates(ids, tri2):
-    """Pairs of faces in one plane whose bounding boxes overlap with positive area."""
-    box = np.array([[min(p[0] for p in tri2[i]), max(p[0] for p in tri2[i]),
-                     min(p[1] for p in tri2[i]), max(p[1] for p in tri2[i])] for i in ids],
-                   dtype=np.int64)
-    order = np.argsort(box[:, 0], kind="stable")
-    box = box[order]
-    ids = np.asarray(ids)[order]
-    for a in range(len(ids)):
-        hi = np.searchsorted(box[:, 0], box[a, 1], side="left")
-        b = np.arange(a + 1, hi)
-        b = b[(box[b, 1] > box[a, 0]) & (box[b, 2] < box[a, 3]) & (box[b, 3] > box[a, 2])]
-        for j in b:
-            yield int(ids[a]), int(ids[j])
+def _candidates(ids, tri2) -> list[tuple[int, int]]:
+    """Pairs of faces in one plane whose bounding boxes overlap with positive area.
+
+    Sweep along the first coordinate: faces sorted by their lowest ``u``; face
+    ``a`` meets the later faces starting before its highest ``u``, kept if
+    their boxes overlap in both coordinates (all in numpy).
+    """
+    ids = np.asarray(ids, np.int64)
+    t = tri2[ids]
+    lo, hi = t.min(axis=1), t.max(axis=1)
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo, hi, ids = lo[order], hi[order], ids[order]
+    m = ids.size
+    end = np.searchsorted(lo[:, 0], hi[:, 0], side="left")
+    cnt = np.maximum(end - np.arange(m) - 1, 0)
+    a = np.repeat(np.arange(m), cnt)
+    b = a + 1 + np.arange(a.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    ok = (hi[b, 0] > lo[a, 0]) & (lo[b, 1] < hi[a, 1]) & (hi[b, 1] > lo[a, 1])
+    return list(zip(ids[a[ok]].tolist(), ids[b[ok]].tolist()))
 
 
 def _fold(groups, box) -> dict:
@@ -206,8 +213,8 @@ def _fold(groups, box) -> dict:
         axis = (a, b, c).index(1) if sorted((a, b, c)) == [0, 0, 1] else -1
         if axis >= 0 and off == int(box[axis]):
             off = 0
-        out[(a, b, c, off)].extend(ids)
-    return out
+        out[(a, b, c, off)].extend(ids.tolist())
+    return {k: np.asarray(v, np.int64) for k, v in out.items()}
 
 
 def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[set, list, dict]:
@@ -225,12 +232,12 @@ def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[
     if periodic:
         groups = _fold(groups, box)
     n_faces = len(tri2)
-    T2 = np.array(tri2, np.int64).reshape(n_faces, 3, 2)
+    T2 = tri2
     fast = n_faces == 0 or int(np.abs(T2).max()) <= _FAST_COORD
     if fast:
         area = np.abs(_orient(T2[:, 0], T2[:, 1], T2[:, 2])).tolist()
     else:
-        area = [_area2(t) for t in tri2]
+        area = [_area2(_tri(t)) for t in T2]
     opp = [0] * n_faces
     faults = defaultdict(list)
     pairs = set()
@@ -245,17 +252,17 @@ def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[
     for key, ids in groups.items():
         wall = walls.get(key)
         if wall is not None:
-            covered = sum(area[i] for i in ids)
+            covered = sum(area[i] for i in ids.tolist())
             if covered != wall_area[wall]:
                 faults["walls"].append(f"wall {wall}: faces cover {covered} of {wall_area[wall]}")
-            for i in ids:
+            for i in ids.tolist():
                 bodies[i // 4].add(wall)
         cand = [(i, j) for i, j in _candidates(ids, tri2) if periodic or i // 4 != j // 4]
         if fast and cand:
             ia, ib = np.array(cand, np.int64).T
             ovs = _overlaps(T2, ia, ib)
         else:
-            ovs = [overlap_area(tri2[i], tri2[j]) for i, j in cand]
+            ovs = [overlap_area(_tri(T2[i]), _tri(T2[j])) for i, j in cand]
         for (i, j), ov in zip(cand, ovs):
             gi, gj = i // 4, j // 4
             if ov == 0:
@@ -273,7 +280,7 @@ def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[
             pairs.add((min(gi, gj), max(gi, gj)))
             bodies[gi].add(gj)
             bodies[gj].add(gi)
-        for i in ids:
+        for i in ids.tolist():
             want = 0 if wall is not None else area[i]
             if opp[i] != want:
                 faults["covered"].append((i // 4, i % 4))
