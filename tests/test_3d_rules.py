@@ -114,3 +114,13 @@ def test_sammis_3d_equal_neighbours_match_the_recompute():
     assert equal_neighbours3(st, finest).tolist() == want and want
     # at the end of an increment (rounds until none is endangered) no loaded grain has one
     assert rule.endangered(st, sim.recorder.sigma[-1]).size == 0
+
+
+def test_compare_refuses_a_3d_scene_in_one_line(tmp_path, capsys):
+    from trisplit.cli.main import main
+
+    assert main(["compare", "--grains", "200", "--seeds", "1", "--out", str(tmp_path / "c"),
+                 "--set", "specimen.dim=3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "specimen.dim: expected 2 for trisplit compare" in err
+    assert not (tmp_path / "c").exists()

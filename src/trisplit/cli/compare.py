@@ -27,6 +27,9 @@ def _cmd_compare(args) -> int:
     from trisplit.studies.compare import compare_rules, table, write_comparison
 
     scene = load_scene(args.scene, args.set)
+    if scene.specimen.dim != 2:  # its D fits and figure use the 2D sizes 2**(-k/2)
+        raise ArgumentError("specimen.dim: expected 2 for trisplit compare (its fits use 2D "
+                            "sizes), got 3; scripts/rules_3d.py compares the rules in 3D")
     if args.seeds < 1:
         raise ArgumentError(f"--seeds: expected an integer >= 1, got {args.seeds}")
     rules = args.rules.split(",") if args.rules else None
