@@ -4,8 +4,12 @@ The 3D scene (``[specimen] dim = 3``, 4 x 4 x 4 cubes = 384 Kuhn tetrahedra,
 m = 5, a = 5, paper scheme) run to a grain count with statistics only (no
 geometry snapshots, no state file), each size in a fresh subprocess so the
 peak resident memory is that run's. Bytes per grain are
-(peak RSS - RSS after imports) / grains. The load average is printed with
-the table: on a shared machine the times scale with it.
+(peak RSS - RSS after imports) / grains, measured before the checkpoint
+steps. Then the final state is saved as a checkpoint (``save s``) and read
+back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint3`),
+and, up to ``--validate-max`` grains, checked by the independent exact
+validator (``validate s``, :mod:`trisplit.io.validate.three`). The load
+average is printed with the table: on a shared machine the times scale with it.
 
     python scripts/bench_3d.py                      # 1e4 1e5 1e6
     python scripts/bench_3d.py --sizes 1e6 --n 6
@@ -23,7 +27,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
-import json, resource, sys, time
+import json, os, resource, sys, tempfile, time
+import numpy
+from trisplit.io import checkpoint
+from trisplit.io.validate.three import check_state3
 from trisplit.model.scene import load_scene
 from trisplit.model.run import simulate
 def rss():
@@ -31,7 +38,7 @@ def rss():
         for line in fh:
             if line.startswith("VmRSS"):
                 return int(line.split()[1]) * 1024
-n, c = int(float(sys.argv[1])), int(sys.argv[2])
+n, c, vmax = int(float(sys.argv[1])), int(sys.argv[2]), int(float(sys.argv[3]))
 geo = [f"specimen.dim=3", f"specimen.nx={c}", f"specimen.ny={c}", f"specimen.nz={c}",
        "output.geometry=false", "output.state=false"]
 simulate(load_scene(None, geo + ["loading.sigma_max=0.6"]))  # compiled kernels loaded
@@ -41,9 +48,25 @@ t = time.perf_counter()
 r = simulate(scene)
 wall = time.perf_counter() - t
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+path = os.path.join(tempfile.mkdtemp(), "checkpoint.npz")
+t = time.perf_counter()
+checkpoint.save(path, r.state, numpy.random.default_rng(0), r.recorder,
+                r.summary["increments"] + 1)
+save = time.perf_counter() - t
+t = time.perf_counter()
+cp = checkpoint.load(path, r.state.specimen)
+load = time.perf_counter() - t
+assert cp.state.n_leaves == r.state.n_leaves
+os.remove(path)
+check = None
+if r.state.n_leaves <= vmax:
+    t = time.perf_counter()
+    assert check_state3(r.state).ok
+    check = time.perf_counter() - t
 print(json.dumps({"target": n, "grains": r.state.n_leaves, "wall": wall,
                   "bytes_per_grain": (peak - base) / r.state.n_leaves,
-                  "increments": r.summary["increments"]}))
+                  "increments": r.summary["increments"], "save": save, "load": load,
+                  "validate": check}))
 """
 
 
@@ -51,19 +74,25 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", nargs="+", default=["1e4", "1e5", "1e6"])
     p.add_argument("--n", type=int, default=4, help="cubes per side of the specimen")
+    p.add_argument("--validate-max", default="2e5",
+                   help="validate the final state up to this many grains")
     args = p.parse_args(argv)
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
     env.setdefault("TRISPLIT_MAX_MEMORY_GB", "6")
     print(f"load average before: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} "
           f"{os.getloadavg()[2]:.2f}; specimen {args.n}^3 cubes = {6 * args.n ** 3} tetrahedra")
-    print("| grains | increments | wall s | grains/s | bytes/grain | load (1 min) |")
-    print("| ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| grains | increments | wall s | grains/s | bytes/grain | save s | load s | "
+          "validate s | load (1 min) |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for size in args.sizes:
-        out = subprocess.run([sys.executable, "-c", CHILD, size, str(args.n)], env=env,
+        out = subprocess.run([sys.executable, "-c", CHILD, size, str(args.n),
+                              args.validate_max], env=env,
                              capture_output=True, text=True, check=True).stdout
         r = json.loads(out.strip().splitlines()[-1])
         print(f"| {r['grains']} | {r['increments']} | {r['wall']:.2f} | "
               f"{r['grains'] / r['wall']:.3g} | {r['bytes_per_grain']:.0f} | "
+              f"{r['save']:.2f} | {r['load']:.2f} | "
+              f"{'-' if r['validate'] is None else format(r['validate'], '.2f')} | "
               f"{os.getloadavg()[0]:.2f} |", flush=True)
     return 0
 

@@ -23,9 +23,10 @@ apart; tests/test_3d_resume.py kills a real ``trisplit run``).
 
 The history is 8 bytes per split (plus 8 per node for the quenched
 scheme) instead of the state's 165 bytes per node and its contact pool
-(snapshots with geometry, as in 2D, usually outweigh it). At 10^6
-tetrahedra (4 x 4 x 4 cubes, load 1.9) the run took 10.2 s, the save 0.3 s
-and the load (the replay) 6.8 s.
+(snapshots with geometry, as in 2D, usually outweigh it). Loading costs
+about what the run's splits cost, since it makes them again:
+``scripts/bench_3d.py`` measured, at 10^6 tetrahedra (load 2.8), a run of
+8.6 s, a save of 0.06 s and a load of 10.0 s.
 """
 
 from __future__ import annotations
