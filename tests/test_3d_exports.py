@@ -51,3 +51,16 @@ def test_2d_formats_and_wrong_extensions_are_refused_by_name(run3):
         export3d(run3, "svg")
     with pytest.raises(ExportError, match="fmt='.vtu'"):
         export3d(run3, "stl", None, run3 / "x.vtu")
+
+
+def test_the_outer_surface_covers_the_box_exactly(run3, tmp_path):
+    from trisplit.io.export.mesh3d import write_mesh3
+    from trisplit.io.export.vtu3d import load_frames3
+
+    (frame,) = load_frames3(run3, "last")
+    (path,) = write_mesh3([frame], tmp_path / "s.stl", "stl", surface=True)
+    mesh = trimesh.load(path, force="mesh", process=False)
+    d0 = 0.5
+    # a 2 x 1 x 1 box of side d0: area 2 (2 + 1 + 2) d0**2
+    assert float(mesh.area) == pytest.approx(10 * d0 ** 2, rel=1e-9)
+    assert len(mesh.faces) < 4 * read_npz(run3 / "grains.npz")["level"].size

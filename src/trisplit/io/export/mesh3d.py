@@ -28,7 +28,7 @@ import trimesh
 
 from trisplit.io.files import atomic_write
 
-__all__ = ["tetra_mesh", "write_mesh3", "write_png3", "MESH_FORMATS3"]
+__all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_png3", "MESH_FORMATS3"]
 
 MESH_FORMATS3 = ("stl", "ply", "glb")
 # outward faces of a positively oriented tetrahedron (v0, v1, v2, v3)
@@ -57,18 +57,50 @@ def tetra_mesh(verts_mm: np.ndarray, sizes_mm: np.ndarray) -> trimesh.Trimesh:
                            process=False)
 
 
+def surface_faces(vertices: np.ndarray, box) -> np.ndarray:
+    """``(n, 3, 3)`` lattice triangles of the faces lying on the box's six sides.
+
+    The outer surface of a specimen with walls (the faces a camera sees),
+    exact: a face is on a side when its three vertices share the coordinate
+    ``0`` or ``box[axis]`` along one axis.
+
+    Examples
+    --------
+    >>> from trisplit.engine3d.lattice3 import kuhn_cube
+    >>> surface_faces(kuhn_cube((0, 0, 0), 2), [2, 2, 2]).shape   # two triangles per side
+    (12, 3, 3)
+    """
+    v = np.asarray(vertices, np.int64)
+    tri = v[:, [(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)], :].reshape(-1, 3, 3)
+    box = np.asarray(box, np.int64)
+    on = ((tri == 0).all(axis=1) | (tri == box[None, None, :]).all(axis=1)).any(axis=1)
+    return tri[on]
+
+
 def _targets(frames, out: Path, ext: str) -> list[Path]:
     if len(frames) == 1 and out.suffix.lower() == ext:
         return [out]
     return [out.with_name(f"{out.stem}_{f.label}{ext}") for f in frames]
 
 
-def write_mesh3(frames, out, file_type: str) -> list[Path]:
-    """One mesh file per frame (``out`` itself for one frame with the format's extension)."""
+def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path]:
+    """One mesh file per frame (``out`` itself for one frame with the format's extension).
+
+    ``surface``: only the outer surface (:func:`surface_faces`), uncoloured,
+    for CAD and meshing tools, instead of every grain (library only; the
+    ``trisplit export`` command writes the grains).
+    """
     written = []
     for f, path in zip(frames, _targets(frames, Path(out), f".{file_type}")):
-        v = f.vertices.astype(np.float64) * (f.fields["d0_mm"] / float(1 << f.S))
-        mesh = tetra_mesh(v, np.asarray(f.cells["size_mm"], np.float64))
+        scale = f.fields["d0_mm"] / float(1 << f.S)
+        if surface:
+            box = np.array([f.fields["nx"], f.fields["ny"], f.fields["nz"]], np.int64) << f.S
+            tri = surface_faces(f.vertices, box).astype(np.float64) * scale
+            mesh = trimesh.Trimesh(tri.reshape(-1, 3), np.arange(tri.shape[0] * 3).reshape(-1, 3),
+                                   process=False)
+        else:
+            v = f.vertices.astype(np.float64) * scale
+            mesh = tetra_mesh(v, np.asarray(f.cells["size_mm"], np.float64))
         written.append(atomic_write(path, mesh.export(file_type=file_type)))
     return written
 
