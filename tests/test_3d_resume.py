@@ -133,3 +133,21 @@ def test_a_crafted_3d_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     assert main(["run", "--resume", str(cut), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_a_3d_checkpoint_with_a_foreign_column_is_refused(tmp_path):
+    scene = Scene.from_dict({"seed": 2, "specimen": {"dim": 3, "nx": 2, "ny": 1, "nz": 1},
+                             "loading": {"sigma_max": 1.5, "scheme": "quenched"},
+                             "output": {"checkpoint_every": 5, "checkpoint_seconds": 0}})
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, cut, (_CrashAt(30),))
+    z = dict(np.load(cut / CHECKPOINT))
+    assert z["x_ln_strength"].dtype == np.float64
+    z["x_ln_strength"] = z["x_ln_strength"].astype(np.float32)
+    meta = json.loads(z["meta"].item())
+    meta["digest"] = checkpoint.checkpoint_check.digest(z, meta)
+    z["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    np.savez(cut / CHECKPOINT, **z)
+    with pytest.raises(RunDirError, match="column 'x_ln_strength' of .* float32 entries"):
+        resume_run(cut)

@@ -46,6 +46,9 @@ from trisplit.io.files import write_npz
 
 __all__ = ["save", "load"]
 
+# the per-node columns a scheme adds (trisplit.engine.loading): name -> dtype
+_EXTRA = {"ln_strength": np.dtype(np.float64)}
+
 
 def save(path, state: Grains3, rng, recorder, next_increment: int, elapsed: float = 0.0,
          scene: dict | None = None, run_id: str | None = None) -> Path:
@@ -100,8 +103,9 @@ def load(path, specimen, recorder=None, budget: Budget | None = None) -> Checkpo
         raise _bad(path, f"a split history no run makes ({exc})") from None
     for k, v in z.items():
         if k.startswith("x_"):
-            if v.ndim != 1 or v.size != state.n_nodes:
-                raise _bad(path, f"column {k!r} of {v.size} entries for {state.n_nodes} nodes")
+            if _EXTRA.get(k[2:]) != v.dtype or v.ndim != 1 or v.size != state.n_nodes:
+                raise _bad(path, f"column {k!r} of {v.size} {v.dtype} entries for "
+                                 f"{state.n_nodes} nodes")
             state.add_column(k[2:], v.dtype)[: state.n_nodes] = v
     try:
         rec = restore_recorder(z, meta, recorder)
