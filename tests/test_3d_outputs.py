@@ -32,8 +32,16 @@ def test_scene_keys_and_2d_dicts_unchanged():
     assert Scene.from_dict(s3.to_dict()) == s3
     with pytest.raises(SceneError, match="specimen.dim"):
         Scene.from_dict({"specimen": {"dim": 4}})
-    with pytest.raises(SceneError, match="breakage.rule"):
-        Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "sammis"}})
+    # every built-in rule runs in 3D; a rule registered for 2D grains is refused by name
+    from trisplit.engine.rules import RULE_SOURCES, RULES, register_rule
+
+    register_rule("only-2d", RULES["paper"], "a 2D-only test rule")
+    try:
+        with pytest.raises(SceneError, match="breakage.rule: expected one of .* when dim = 3"):
+            Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "only-2d"}})
+    finally:
+        RULES.pop("only-2d")
+        RULE_SOURCES.pop("only-2d")
     with pytest.raises(SceneError, match="loading.max_level"):
         Scene.from_dict({"specimen": {"dim": 3}, "loading": {"max_level": 127}})
 
@@ -130,8 +138,8 @@ def test_cli_run_export_validate(tmp_path):
     level = vtk_to_numpy(grid.GetCellData().GetArray("level"))
     assert np.allclose(size, d0 * 2.0 ** (-level / 3))
     assert np.allclose(vol, d0 ** 3 / 6 * 2.0 ** -level.astype(float), rtol=1e-9)
-    # another format is refused by name
-    assert main(["export", str(out), "--format", "png"]) == 2
+    # a 2D-only format is refused by name
+    assert main(["export", str(out), "--format", "svg"]) == 2
     # figures of a 3D run: the outside view and plane cuts
     assert main(["figures", str(out)]) == 0
     pngs = sorted((out / "figures").glob("sections_*.png"))
@@ -153,13 +161,14 @@ def test_validate_catches_a_corrupted_file(tmp_path):
     assert not rep.ok and "coordination" in rep.failures
 
 
-def test_resume_of_a_3d_run_is_refused_by_name(tmp_path):
-    from trisplit.errors import RunDirError
+def test_resume_of_a_3d_run_without_a_checkpoint_starts_again(tmp_path):
     from trisplit.io.rundir import RunDir
-    from trisplit.io.runner import resume_run
+    from trisplit.io.runner import resume_run, run_scene
 
+    ref = run_scene(Scene.from_dict(SMALL), tmp_path / "ref").path
     d = RunDir(tmp_path / "r")
     d.start()
     d.write_scene(Scene.from_dict(SMALL))
-    with pytest.raises(RunDirError, match="specimen.dim = 3"):
-        resume_run(d.path)
+    resume_run(d.path)
+    assert (d.path / "summary.json").read_bytes() == (ref / "summary.json").read_bytes()
+    assert (d.path / "grains.npz").read_bytes() == (ref / "grains.npz").read_bytes()

@@ -6,8 +6,11 @@ data names (:data:`~trisplit.io.export.CELL_FIELDS`): ``size_mm`` is
 ``failure_probability`` is eq. (13) with ``w = 3``. Points are in mm,
 merged on the exact lattice coordinates (neighbouring tetrahedra share
 points); a frame is a snapshot with geometry or the final state
-(``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``.
-``trisplit export`` and :func:`trisplit.export` come here for a 3D run.
+(``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``
+(``periodic`` 1 for a periodic box). ``failure_probability`` only for the
+rules with a per-grain Pf, as in 2D. ``trisplit export`` and
+:func:`trisplit.export` come here for a 3D run (:func:`export3d`), which also
+writes PNG, STL, PLY and GLB through :mod:`trisplit.io.export.mesh3d`.
 """
 
 from __future__ import annotations
@@ -61,7 +64,7 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
     level = np.asarray(cols["level"], np.int64)
     C = np.asarray(cols["coordination"], np.int64)
     rule = make_rule3(Scene.from_dict(scene))  # the run's rule, comminution limit included
-    a = rule.a
+    a = float(getattr(rule, "a", mat.get("a", 0.0)))  # the selecting rules have none
     birth = np.asarray(cols["birth"], np.int64)
     s0, dl = float(summary["sigma_start"]), float(lo.get("dlnsigma", 0.01))
     cells = {
@@ -69,14 +72,16 @@ def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
         "size_mm": sizes3(int(level.max()) + 1 if level.size else 1, float(mat["d0"]))[level],
         "coordination": C, "parent_id": np.asarray(cols["parent"], np.int64),
         "birth_stress": np.where(birth > 0, stress_at(np.maximum(birth, 1), s0, dl), 0.0),
-        "failure_probability": rule.probability(level, C, sigma),
     }
+    if hasattr(rule, "probability"):  # rules with a per-grain Pf only, as in 2D
+        cells["failure_probability"] = rule.probability(level, C, sigma)
     sp = scene["specimen"]
     S = int(summary["lattice_scale_exponent"])
     fields = {"TimeValue": float(sigma), "sigma": float(sigma),
               "sigma_MPa": float(sigma * mat["sigma0"]), "increment": int(increment),
               "d0_mm": float(mat["d0"]), "m": float(mat["m"]), "a": a, "nx": int(sp["nx"]),
-              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)), "periodic": 0, "dim": 3, "S": S,
+              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)),
+              "periodic": int(sp.get("boundary", "walls") == "periodic"), "dim": 3, "S": S,
               "max_level": -1 if rule.max_level is None else int(rule.max_level)}
     return Frame3(label, int(increment), float(sigma), np.asarray(cols["vertices"], np.int64),
                   S, fields, cells)
@@ -131,7 +136,8 @@ def frame_mesh3(frame: Frame3) -> meshio.Mesh:
     neg = np.linalg.det(d) < 0
     tets[neg, 1], tets[neg, 2] = tets[neg, 2], tets[neg, 1].copy()
     scale = frame.fields["d0_mm"] / float(1 << frame.S)
-    cell_data = {n: [np.asarray(frame.cells[n], dtype=_DTYPES[n])] for n in CELL_FIELDS}
+    cell_data = {n: [np.asarray(frame.cells[n], dtype=_DTYPES[n])] for n in CELL_FIELDS
+                 if n in frame.cells}
     return meshio.Mesh(pts.astype(np.float64) * scale, [("tetra", tets)], cell_data=cell_data)
 
 
@@ -149,12 +155,39 @@ def write_frames3(frames: list[Frame3], out) -> list[Path]:
     return written
 
 
-def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None, **ignored) -> list[Path]:
-    """Export a 3D run (VTU/PVD only); other formats are 2D and refused by name."""
-    if fmt not in (None, "vtu") or (out is not None and Path(out).suffix.lower() not in (".vtu", ".pvd")):
-        raise ExportError(f"fmt={fmt or Path(out).suffix!r}: expected vtu (.vtu/.pvd) for a 3D "
-                          f"run; the other formats draw 2D grains")
-    frames = load_frames3(run_dir, at or "all")
-    target = Path(out) if out is not None else Path(run_dir) / "export" / "crushing.pvd"
+_FORMATS3 = {"vtu": (".vtu", ".pvd"), "png": (".png",), "stl": (".stl",), "ply": (".ply",),
+             "glb": (".glb",)}
+
+
+def _format3(fmt: str | None, out) -> str:
+    if fmt is None and out is not None:
+        ext = Path(out).suffix.lower()
+        fmt = next((k for k, exts in _FORMATS3.items() if ext in exts), ext or None)
+    fmt = fmt or "vtu"
+    if fmt not in _FORMATS3 or (out is not None and Path(out).suffix.lower() not in
+                                _FORMATS3[fmt] + ("",)):
+        got = fmt if fmt not in _FORMATS3 else Path(out).suffix
+        raise ExportError(f"fmt={got!r}: expected one of {sorted(_FORMATS3)} for a 3D run "
+                          f"(with a matching --out extension); the other formats draw 2D grains")
+    return fmt
+
+
+def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None,
+             **ignored) -> list[Path]:
+    """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
+
+    PNG, STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`;
+    the 2D-only formats are refused by name.
+    """
+    fmt = _format3(fmt, out)
+    frames = load_frames3(run_dir, at or ("all" if fmt == "vtu" else "last"))
+    ext = ".pvd" if fmt == "vtu" else f".{fmt}"
+    target = Path(out) if out is not None else Path(run_dir) / "export" / f"crushing{ext}"
     target.parent.mkdir(parents=True, exist_ok=True)
-    return write_frames3(frames, target)
+    if fmt == "vtu":
+        return write_frames3(frames, target)
+    from trisplit.io.export import mesh3d
+
+    if fmt == "png":
+        return mesh3d.write_png3(run_dir, frames, target)
+    return mesh3d.write_mesh3(frames, target, fmt)

@@ -21,6 +21,13 @@ integers and fractions.
 * **contacts**: two grains touch iff an opposite-side overlap has positive
   area; a face on a boundary plane touches that wall; ``C`` is the number
   of distinct bodies. The kept pairs and ``C`` must equal these.
+* **periodic** boxes: the planes ``x = 0`` and ``x = X`` are one plane (the
+  group of ``x = X`` is merged into that of ``x = 0``; ``y``, ``z`` alike), so
+  there are no walls and every face must be covered by the other side. Two
+  faults are added: a grain touching itself across the box
+  (``self_contact``), and a pair of grains touching through faces in two
+  different planes (``double_contact``), for which "C = distinct bodies"
+  no longer counts one body per face (the box is too thin).
 
 Examples
 --------
@@ -58,8 +65,9 @@ def faces_by_plane(verts: np.ndarray):
 
     Returns ``(groups, tri2, side)``: ``groups`` maps ``(n0, n1, n2, offset)``
     to the face indices in it (face ``4 g + f`` is the face of grain ``g``
-    without vertex ``f``), ``tri2`` the faces projected to 2D (Python int
-    tuples), ``side`` +1/-1 as the grain lies on the normal's side or not.
+    without vertex ``f``; ascending int64 arrays), ``tri2`` the faces
+    projected to 2D (``(4 n, 3, 2)`` int64: the normal's first non-zero axis
+    dropped), ``side`` +1/-1 as the grain lies on the normal's side or not.
     """
     verts = np.asarray(verts, np.int64)
     tri = verts[:, _FACES, :].reshape(-1, 3, 3)              # (4n, 3, 3)
@@ -72,13 +80,14 @@ def faces_by_plane(verts: np.ndarray):
     off = np.einsum("ij,ij->i", n, tri[:, 0])
     opp = verts[:, [0, 1, 2, 3], :].reshape(-1, 3)            # vertex f of grain g is not on face 4g+f
     side = np.sign(np.einsum("ij,ij->i", n, opp) - off)
-    tri2 = []
-    for i in range(tri.shape[0]):
-        axes = [a for a in range(3) if a != first[i]]
-        tri2.append(tuple((int(p[axes[0]]), int(p[axes[1]])) for p in tri[i]))
-    groups = defaultdict(list)
-    for i, key in enumerate(map(tuple, np.column_stack([n, off]).tolist())):
-        groups[key].append(i)
+    keep = np.array([[1, 2], [0, 2], [0, 1]])[first]           # the two axes kept
+    tri2 = np.take_along_axis(tri, keep[:, None, :], axis=2)
+    groups = {}
+    if tri.shape[0]:
+        planes, inv = np.unique(np.column_stack([n, off]), axis=0, return_inverse=True)
+        order = np.argsort(inv.reshape(-1), kind="stable")
+        ends = np.cumsum(np.bincount(inv.reshape(-1), minlength=planes.shape[0]))[:-1]
+        groups = dict(zip(map(tuple, planes.tolist()), np.split(order, ends)))
     return groups, tri2, side
 
 
@@ -116,34 +125,120 @@ def overlap_area(t1, t2) -> Fraction:
     return _area2(poly)
 
 
-def _candidates(ids, tri2):
-    """Pairs of faces in one plane whose bounding boxes overlap with positive area."""
-    box = np.array([[min(p[0] for p in tri2[i]), max(p[0] for p in tri2[i]),
-                     min(p[1] for p in tri2[i]), max(p[1] for p in tri2[i])] for i in ids],
-                   dtype=np.int64)
-    order = np.argsort(box[:, 0], kind="stable")
-    box = box[order]
-    ids = np.asarray(ids)[order]
-    for a in range(len(ids)):
-        hi = np.searchsorted(box[:, 0], box[a, 1], side="left")
-        b = np.arange(a + 1, hi)
-        b = b[(box[b, 1] > box[a, 0]) & (box[b, 2] < box[a, 3]) & (box[b, 3] > box[a, 2])]
-        for j in b:
-            yield int(ids[a]), int(ids[j])
+# |coordinates| up to this keep every orientation product of _overlaps below 2**61 in int64
+_FAST_COORD = 1 << 29
 
 
-def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
+def _orient(a, b, c):
+    """Twice the signed area of ``(a, b, c)``, row-wise (int64 arrays ``(n, 2)``)."""
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+def _inside_counts(A, B, sa):
+    """Per pair, how many of ``B``'s vertices lie on the inner side (or on) each edge of ``A``.
+
+    Returns ``(n, 3 edges)`` counts of ``>= 0`` and of ``<= 0`` (sides signed by ``sa``).
+    """
+    ge = np.zeros((A.shape[0], 3), np.int64)
+    le = np.zeros_like(ge)
+    for e in range(3):
+        a, b = A[:, e], A[:, (e + 1) % 3]
+        for v in range(3):
+            s = _orient(a, b, B[:, v]) * sa
+            ge[:, e] += s >= 0
+            le[:, e] += s <= 0
+    return ge, le
+
+
+def _overlaps(T2: np.ndarray, ia: np.ndarray, ib: np.ndarray) -> list:
+    """Twice the overlap area of triangles ``T2[ia]`` and ``T2[ib]``, exact, per pair.
+
+    Integer cases first (int64, bounded by :data:`_FAST_COORD`): one triangle
+    inside the other (closed containment: the overlap is the smaller one's
+    area) or an edge line of either with the other wholly on its outer side
+    (no overlap). The rest (partial overlaps) are clipped in rationals by
+    :func:`overlap_area`. On a bisection lattice the coplanar faces of two
+    grains are nested or apart, so the rational path is rare.
+    """
+    A, B = T2[ia], T2[ib]
+    oa = _orient(A[:, 0], A[:, 1], A[:, 2])
+    ob = _orient(B[:, 0], B[:, 1], B[:, 2])
+    ge_ab, le_ab = _inside_counts(A, B, np.sign(oa))
+    ge_ba, le_ba = _inside_counts(B, A, np.sign(ob))
+    b_in_a = (ge_ab == 3).all(axis=1) & (oa != 0)
+    a_in_b = (ge_ba == 3).all(axis=1) & (ob != 0)
+    apart = (le_ab == 3).any(axis=1) | (le_ba == 3).any(axis=1)
+    out = []
+    for n in range(ia.size):
+        if apart[n] or oa[n] == 0 or ob[n] == 0:
+            out.append(0)
+        elif b_in_a[n]:
+            out.append(abs(int(ob[n])))
+        elif a_in_b[n]:
+            out.append(abs(int(oa[n])))
+        else:
+            out.append(overlap_area(_tri(T2[ia[n]]), _tri(T2[ib[n]])))
+    return out
+
+
+def _tri(t) -> tuple:
+    return tuple((int(x), int(y)) for x, y in t)
+
+
+def _candidates(ids, tri2) -> list[tuple[int, int]]:
+    """Pairs of faces in one plane whose bounding boxes overlap with positive area.
+
+    Sweep along the first coordinate: faces sorted by their lowest ``u``; face
+    ``a`` meets the later faces starting before its highest ``u``, kept if
+    their boxes overlap in both coordinates (all in numpy).
+    """
+    ids = np.asarray(ids, np.int64)
+    t = tri2[ids]
+    lo, hi = t.min(axis=1), t.max(axis=1)
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo, hi, ids = lo[order], hi[order], ids[order]
+    m = ids.size
+    end = np.searchsorted(lo[:, 0], hi[:, 0], side="left")
+    cnt = np.maximum(end - np.arange(m) - 1, 0)
+    a = np.repeat(np.arange(m), cnt)
+    b = a + 1 + np.arange(a.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    ok = (hi[b, 0] > lo[a, 0]) & (lo[b, 1] < hi[a, 1]) & (hi[b, 1] > lo[a, 1])
+    return list(zip(ids[a[ok]].tolist(), ids[b[ok]].tolist()))
+
+
+def _fold(groups, box) -> dict:
+    """Merge each upper boundary plane's faces into the lower one's (a periodic box)."""
+    out = defaultdict(list)
+    for (a, b, c, off), ids in groups.items():
+        axis = (a, b, c).index(1) if sorted((a, b, c)) == [0, 0, 1] else -1
+        if axis >= 0 and off == int(box[axis]):
+            off = 0
+        out[(a, b, c, off)].extend(ids.tolist())
+    return {k: np.asarray(v, np.int64) for k, v in out.items()}
+
+
+def recompute_contacts(verts: np.ndarray, box, periodic: bool = False) -> tuple[set, list, dict]:
     """Contacts from the geometry alone.
 
     Returns ``(pairs, bodies, faults)``: grain index pairs ``(i, j)``,
     ``i < j``, touching over positive area; per grain the set of bodies it
     touches (grain indices and walls ``-1 .. -6``); and the tiling faults
-    (``same_side`` overlaps, faces not ``covered``, walls not covered).
+    (``same_side`` overlaps, faces not ``covered``, walls not covered; in a
+    ``periodic`` box also ``self_contact`` and ``double_contact``, module
+    docstring).
     """
     groups, tri2, side = faces_by_plane(verts)
+    plane_of = {}
+    if periodic:
+        groups = _fold(groups, box)
     n_faces = len(tri2)
-    area = [_area2(t) for t in tri2]
-    opp = [Fraction(0)] * n_faces
+    T2 = tri2
+    fast = n_faces == 0 or int(np.abs(T2).max()) <= _FAST_COORD
+    if fast:
+        area = np.abs(_orient(T2[:, 0], T2[:, 1], T2[:, 2])).tolist()
+    else:
+        area = [_area2(_tri(t)) for t in T2]
+    opp = [0] * n_faces
     faults = defaultdict(list)
     pairs = set()
     bodies = [set() for _ in range(n_faces // 4)]
@@ -152,21 +247,31 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
              (0, 0, 1, 0): -5, (0, 0, 1, Z): -6}
     wall_area = {-1: 2 * Y * Z, -2: 2 * Y * Z, -3: 2 * X * Z, -4: 2 * X * Z,
                  -5: 2 * X * Y, -6: 2 * X * Y}
+    if periodic:
+        walls = {}
     for key, ids in groups.items():
         wall = walls.get(key)
         if wall is not None:
-            covered = sum(area[i] for i in ids)
+            covered = sum(area[i] for i in ids.tolist())
             if covered != wall_area[wall]:
                 faults["walls"].append(f"wall {wall}: faces cover {covered} of {wall_area[wall]}")
-            for i in ids:
+            for i in ids.tolist():
                 bodies[i // 4].add(wall)
-        for i, j in _candidates(ids, tri2):
+        cand = [(i, j) for i, j in _candidates(ids, tri2) if periodic or i // 4 != j // 4]
+        if fast and cand:
+            ia, ib = np.array(cand, np.int64).T
+            ovs = _overlaps(T2, ia, ib)
+        else:
+            ovs = [overlap_area(_tri(T2[i]), _tri(T2[j])) for i, j in cand]
+        for (i, j), ov in zip(cand, ovs):
             gi, gj = i // 4, j // 4
-            if gi == gj:
-                continue
-            ov = overlap_area(tri2[i], tri2[j])
             if ov == 0:
                 continue
+            if gi == gj:
+                faults["self_contact"].append((gi, i % 4, j % 4))
+                continue
+            if periodic and plane_of.setdefault((min(gi, gj), max(gi, gj)), key) != key:
+                faults["double_contact"].append((min(gi, gj), max(gi, gj)))
             if side[i] == side[j]:
                 faults["same_side"].append((gi, gj))
                 continue
@@ -175,7 +280,7 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
             pairs.add((min(gi, gj), max(gi, gj)))
             bodies[gi].add(gj)
             bodies[gj].add(gi)
-        for i in ids:
+        for i in ids.tolist():
             want = 0 if wall is not None else area[i]
             if opp[i] != want:
                 faults["covered"].append((i // 4, i % 4))
@@ -183,7 +288,7 @@ def recompute_contacts(verts: np.ndarray, box) -> tuple[set, list, dict]:
 
 
 def check_tetrahedra(verts: np.ndarray, levels, S: int, box, coordination=None,
-                     kept_pairs=None) -> Report:
+                     kept_pairs=None, periodic: bool = False) -> Report:
     """All checks of the module docstring on exact vertices; ``kept_pairs`` index ``verts``."""
     report = Report()
     vl = np.asarray(verts, np.int64).tolist()
@@ -208,8 +313,10 @@ def check_tetrahedra(verts: np.ndarray, levels, S: int, box, coordination=None,
             wrong.append(i)
     report.add("shapes", f"{len(wrong)} grains not in their similarity class (first {wrong[:3]})"
                if wrong else None)
-    pairs, bodies, faults = recompute_contacts(verts, box)
-    for name in ("same_side", "covered", "walls"):
+    pairs, bodies, faults = recompute_contacts(verts, box, periodic)
+    names = ("same_side", "covered", "walls") + (("self_contact", "double_contact")
+                                                  if periodic else ())
+    for name in names:
         f = faults.get(name, [])
         report.add(f"tiling_{name}", f"{len(f)} faults, first {f[:2]}" if f else None)
     if kept_pairs is not None:
@@ -237,7 +344,7 @@ def check_state3(state) -> Report:
     kept = where[contact_pairs(state)]
     kept = np.sort(kept, axis=1)
     return check_tetrahedra(state.vertices(), state.levels(), state.S, state.specimen.box,
-                            state.coordination(), kept)
+                            state.coordination(), kept, state.specimen.boundary == "periodic")
 
 
 def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
@@ -256,7 +363,8 @@ def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
     box = np.array([sp["nx"], sp["ny"], sp.get("nz", 1)], np.int64) << S
     out = {}
     for f in load_frames3(run_dir, at):
-        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"])
+        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"],
+                               periodic=sp.get("boundary", "walls") == "periodic")
         if f.label == "last":
             have = np.bincount(np.asarray(f.cells["level"], np.int64)).tolist()
             same = len(f.vertices) == summary["grains"] and have == summary["level_counts"]
@@ -284,6 +392,7 @@ def validate_vtu3(mesh) -> Report:
                "points are not on the exact lattice (written deeper than float64 holds?)")
     cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
     box = np.array([fd["nx"], fd["ny"], fd["nz"]], np.int64) << S
-    sub = check_tetrahedra(snapped[tets], cells["level"], S, box, cells["coordination"])
+    sub = check_tetrahedra(snapped[tets], cells["level"], S, box, cells["coordination"],
+                           periodic=bool(fd.get("periodic", 0)))
     report.checks.update(sub.checks)
     return report
