@@ -233,3 +233,17 @@ def test_an_unregistered_rule_is_refused_after_cleanup(user_rule):
     rules.RULES.pop(user_rule)
     with pytest.raises(SceneError, match=f"breakage.rule: expected one of .*got '{user_rule}'"):
         Scene.from_dict({"breakage": {"rule": user_rule}})
+
+
+def test_an_integral_float_is_the_integer_for_integer_keys(tmp_path):
+    # 1e6 is a float in TOML and in --set; for a count it can only mean 1000000
+    scene = load_scene(None, ["loading.max_grains=1e6", "specimen.nx=4.0"])
+    assert scene.loading.max_grains == 1_000_000 and type(scene.loading.max_grains) is int
+    assert scene.specimen.nx == 4 and type(scene.specimen.nx) is int
+    path = tmp_path / "s.toml"
+    path.write_text("[loading]\nmax_grains = 2e5\n")
+    assert load_scene(path).loading.max_grains == 200_000
+    with pytest.raises(SceneError, match=r"specimen.nx: expected an integer >= 1, got 2.5"):
+        load_scene(None, ["specimen.nx=2.5"])
+    with pytest.raises(SceneError, match=r"loading.max_grains: expected an integer"):
+        load_scene(None, ["loading.max_grains=1e300"])

@@ -143,6 +143,8 @@ def check(where: str, value, k: Key):
             return None
         raise SceneError(f"{where}: expected {k.describe()}, got nothing")
     integer = k.kind is int
+    if integer and isinstance(value, float) and value.is_integer() and abs(value) <= 2**53:
+        value = int(value)  # 1e8 in a TOML file or --set means the integer 100000000
     ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
     bad = isinstance(value, bool) or not ok_type
     bad = bad or (isinstance(value, float) and not math.isfinite(value))
