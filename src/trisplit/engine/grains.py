@@ -300,12 +300,15 @@ class Grains:
     @classmethod
     def from_columns(cls, specimen: Specimen, columns: dict[str, np.ndarray],
                      level_counts: np.ndarray, level_splits: np.ndarray,
-                     budget: Budget | None = None) -> Grains:
+                     budget: Budget | None = None, capacity: int | None = None) -> Grains:
         """Rebuild a state saved with :meth:`columns` (a checkpoint).
 
         Columns not among the node columns and ``leaves`` become
         :attr:`extra` columns. The rebuilt state equals the saved one in
         every column, so a run continued from it draws and splits the same.
+        ``capacity`` (live grains, a hint as in :class:`Grains`) reserves
+        room up front, so a resumed run does not regrow, holding old and new
+        columns at once, on its way there.
 
         Examples
         --------
@@ -326,14 +329,22 @@ class Grains:
                               f"least {specimen.n_grains} nodes, got mismatched columns")
         state = cls(specimen, budget=budget)
         state._check_fits(n, n_leaves)
-        state._alloc_nodes(n)
+        cap = min(int(capacity or 0), _MAX_NODES // 2)
+        extra = [c.dtype.itemsize for k, c in columns.items() if k not in names]
+        room = (2 * cap) * (BYTES_PER_NODE + sum(extra)) + cap * BYTES_PER_LEAF
+        if cap <= n_leaves or not state.budget.fits(room):
+            cap = n_leaves
+        nodes = max(n, 2 * cap)
+        state._alloc_nodes(nodes)
         for name in (*_NODE_COLUMNS, "cnt"):
-            getattr(state, name)[:] = columns[name]
-        state.leaves = np.array(columns["leaves"], dtype=np.int32)
+            getattr(state, name)[:n] = columns[name]
+        state.leaves = np.empty(max(n_leaves, cap), dtype=np.int32)
+        state.leaves[:n_leaves] = columns["leaves"]
         state.n_nodes, state.n_leaves = n, n_leaves
         for name, col in columns.items():
             if name not in names:
-                state.extra[name] = np.array(col)
+                state.extra[name] = np.empty(nodes, dtype=col.dtype)
+                state.extra[name][:n] = col
         state.level_counts = np.array(level_counts, dtype=np.int64)
         state.level_splits = np.array(level_splits, dtype=np.int64)
         return state

@@ -170,8 +170,11 @@ def _read(path: Path, budget: Budget | None) -> tuple[dict, dict]:
 
 
 def load(path, specimen: Specimen, recorder: Recorder | None = None,
-         budget: Budget | None = None) -> Checkpoint:
+         budget: Budget | None = None, capacity: int | None = None) -> Checkpoint:
     """Read a checkpoint written by :func:`save`, check it, and rebuild the run from it.
+
+    ``capacity`` (live grains, e.g. the scene's ``max_grains``) reserves
+    room in the rebuilt state (:meth:`Grains.from_columns`).
 
     Every array is checked before it is used
     (:func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
@@ -194,7 +197,7 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
     columns = {k[2:]: v for k, v in z.items()
                if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
     state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
-                                budget)
+                                budget, capacity)
     checkpoint_check.check_contacts(path, state)
     rng = rng_of(path, meta)
     rec = restore_recorder(z, meta, recorder)

@@ -152,7 +152,8 @@ def _resume(d: RunDir, scene: Scene, observers: tuple) -> Run:
     d.clean_partial()
     sim = Simulation(scene, observers)
     if d.checkpoint.exists():
-        cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget)
+        cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget,
+                             scene.loading.max_grains)
         if not _same_scene(cp.scene, scene) or cp.run_id not in (None, d.run_id()):
             raise RunDirError(f"resume {str(d.path)!r}: expected checkpoint.npz of the scene in "
                               f"scene.toml, got one of a different scene")
