@@ -6,8 +6,8 @@ loading.max_grains=N --set loading.sigma_max=1e9 --set output.geometry=false``
 (as ``scripts/bench_engine.py`` does), then times each step in a fresh
 subprocess, so its peak resident memory is its own. Bytes per grain are
 (peak RSS - RSS after imports) / grains; cpu s is the step's user + system
-time including imports and reading the run (a fairer number than wall time
-on a loaded machine; threads can make it exceed wall time). The issue-12
+time, reading the run included, imports not (a fairer number than wall
+time on a loaded machine; threads can make it exceed wall time). The issue-12
 targets and the times measured before it (issue 4's benchmark, 10^6 grains)
 are printed beside.
 
@@ -55,9 +55,13 @@ def rss():
             if line.startswith("VmRSS"):
                 return int(line.split()[1]) * 1024
 step, run, work, profile = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3]), sys.argv[4] == "1"
-if step == "png":  # compile the rasteriser on a tiny frame first (numba caches it on disk)
-    export(run, "png", at="last", roi=(0, 0, 0.01, 0.01), out=work / "warm.png")
+if step == "png":  # load the compiled rasteriser first (numba caches it on disk)
+    import numpy as np
+    from trisplit.io.export.raster import rasterize
+    rasterize(np.zeros((1, 3, 2), np.int64), np.zeros((1, 3)), (0, 0, 1, 1), 4, 4, (1, 1),
+              index=np.zeros(1, np.int32), S=0)
 base = rss()
+ru0 = resource.getrusage(resource.RUSAGE_SELF)
 def go():
     if step == "validate":
         return validate_path(run, "last"), []
@@ -74,7 +78,7 @@ reports, paths = go()
 if prof: prof.disable()
 wall = time.perf_counter() - t
 ru = resource.getrusage(resource.RUSAGE_SELF)
-peak, cpu = ru.ru_maxrss * 1024, ru.ru_utime + ru.ru_stime
+peak, cpu = ru.ru_maxrss * 1024, ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime
 top = []
 if prof:
     st = pstats.Stats(prof, stream=io.StringIO()).sort_stats("tottime")

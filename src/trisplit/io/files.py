@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import stat
 import struct
@@ -125,12 +124,14 @@ def read_text(path, max_bytes: int = 64 << 20) -> str:
     return data.decode("utf-8")
 
 
-def read_npz(path, max_bytes: int | None = None) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz``, read without pickles, checked before it is allocated.
+def read_npz(path, max_bytes: int | None = None, keys=None) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` (only ``keys`` if given), read without pickles, checked first.
 
     The file must be a regular file; the arrays' declared sizes must agree
     with the stored sizes and (with ``max_bytes``) fit in it together, so a
-    small crafted file cannot ask for a huge allocation.
+    small crafted file cannot ask for a huge allocation. Members are inflated
+    in parallel, by libdeflate where installed (:mod:`trisplit.io.npz`); the
+    arrays are those :func:`numpy.load` gives, in the file's order.
 
     Raises
     ------
@@ -142,29 +143,11 @@ def read_npz(path, max_bytes: int | None = None) -> dict[str, np.ndarray]:
     MemoryError
         The arrays would not fit in ``max_bytes``.
     """
+    from trisplit.io.npz import read_members
+
     check_regular(path)
-    out = {}
     try:
-        with zipfile.ZipFile(path) as zf:
-            infos = [i for i in zf.infolist() if i.filename.endswith(".npy")]
-            total = sum(i.file_size for i in infos)
-            if max_bytes is not None and total > max_bytes:
-                raise MemoryError(f"{total} bytes of arrays, more than {max_bytes}")
-            for info in infos:
-                with zf.open(info) as fh:
-                    version = np.lib.format.read_magic(fh)
-                    header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                              else np.lib.format.read_array_header_2_0)
-                    shape, _, dtype = header(fh)
-                    if dtype.hasobject:
-                        raise ValueError(f"{info.filename}: object arrays are not read")
-                    need = math.prod(shape) * dtype.itemsize
-                    if need > info.file_size:
-                        raise ValueError(f"{info.filename}: header asks for {need} bytes, "
-                                         f"{info.file_size} stored")
-                with zf.open(info) as fh:
-                    out[info.filename[:-4]] = np.lib.format.read_array(fh, allow_pickle=False)
+        return read_members(path, keys, max_bytes)
     except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError,
             struct.error, UnicodeDecodeError, SyntaxError, TypeError, KeyError) as exc:
         raise ValueError(f"{type(exc).__name__}: {exc}") from None
-    return out

@@ -79,6 +79,9 @@ _SUMMARY_KEYS = ("grains", "increments", "stop_reason", "sigma_start", "scene", 
 _MAX_FILE = 16 << 30
 # the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
 GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
+# the arrays of grains.npz; the final grains need all but child
+_GRAIN_KEYS = ("leaves", "rx", "ry", "dirs", "level", "cnt", "child", "parent", "birth", "specimen")
+_FINAL_KEYS = ("leaves", "rx", "ry", "dirs", "level", "cnt", "parent", "birth")
 
 
 def snapshot_order(label: str) -> tuple[int, str]:
@@ -231,17 +234,19 @@ class RunDir:
         self.check_run_id(z.get("run_id"), f"{self.SNAPSHOTS}/{label}.npz")
         return out
 
-    def read_grains(self) -> dict[str, np.ndarray]:
-        """Every array of ``grains.npz`` (the split tree and ``specimen``)."""
+    def read_grains(self, keys=None) -> dict[str, np.ndarray]:
+        """The arrays of ``grains.npz`` (the split tree and ``specimen``; only ``keys`` if given)."""
+        need = _GRAIN_KEYS if keys is None else tuple(keys)
         try:
-            z = read_npz(self.grains, _MAX_FILE)
+            z = read_npz(self.grains, _MAX_FILE,
+                         None if keys is None else {*need, "specimen", "run_id"})
             if z["specimen"].shape != (4,) or z["specimen"].dtype.kind != "i" \
-                    or z["leaves"].ndim != 1:
+                    or "leaves" in need and z["leaves"].ndim != 1:
                 raise ValueError("specimen: expected 4 integers; leaves: node ids")
-            n = z["level"].shape[0]
-            if any(z[k].shape[:1] != (n,) for k in ("rx", "ry", "dirs", "child", "parent",
-                                                     "birth", "cnt")) \
-                    or z["leaves"].size and not (0 <= z["leaves"].min() <= z["leaves"].max() < n):
+            nodes = [k for k in _GRAIN_KEYS if k in need and k not in ("leaves", "specimen")]
+            n = z[nodes[0]].shape[0] if nodes else None
+            if any(z[k].shape[:1] != (n,) for k in nodes) or "leaves" in need and n is not None \
+                    and z["leaves"].size and not (0 <= z["leaves"].min() <= z["leaves"].max() < n):
                 raise ValueError("node columns of unequal length or leaves out of range")
         except (OSError, ValueError, KeyError, TypeError, MemoryError,
                 zipfile.BadZipFile) as exc:
@@ -253,12 +258,14 @@ class RunDir:
 
     def final_grains(self) -> dict[str, np.ndarray]:
         """The live grains of ``grains.npz`` as snapshot columns (:data:`GRAIN_COLUMNS`)."""
-        z = self.read_grains()
+        z = self.read_grains(_FINAL_KEYS)
         try:
-            ids = z["leaves"]
-            return {"node": ids, "rx": z["rx"][ids], "ry": z["ry"][ids], "dirs": z["dirs"][ids],
-                    "level": z["level"][ids], "coordination": z["cnt"][ids].sum(axis=1),
-                    "parent": z["parent"][ids], "birth": z["birth"][ids]}
+            ids = z.pop("leaves")
+            out = {"node": ids}
+            for k in ("rx", "ry", "dirs", "level", "parent", "birth"):
+                out[k] = z.pop(k)[ids]  # each node column freed once its rows are taken
+            out["coordination"] = z.pop("cnt")[ids].sum(axis=1)
+            return {k: out[k] for k in GRAIN_COLUMNS}
         except (KeyError, IndexError) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the final grain columns, got "
                               f"{type(exc).__name__}: {exc}") from None
@@ -266,7 +273,7 @@ class RunDir:
     def specimen(self, scene: dict | None = None) -> tuple[int, int, int, bool]:
         """``(nx, ny, S, periodic)`` of the run: from ``grains.npz`` if there, else the scene."""
         if self.grains.is_file():
-            nx, ny, S, periodic = (int(v) for v in self.read_grains()["specimen"])
+            nx, ny, S, periodic = (int(v) for v in self.read_grains(("specimen",))["specimen"])
             return nx, ny, S, bool(periodic)
         sp = (scene if scene is not None else self.read_scene_dict()).get("specimen", {})
         nx, ny = int(sp.get("nx", 5)), int(sp.get("ny", 5))

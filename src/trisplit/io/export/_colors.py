@@ -13,9 +13,10 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib import colors as mcolors
 
+from trisplit.engine.lattice import leg_length
 from trisplit.io.export._load import Frame
 
-__all__ = ["SIZE_LABEL", "size_scale", "color_scale", "face_rgba"]
+__all__ = ["SIZE_LABEL", "size_scale", "color_scale", "color_table", "face_rgba"]
 
 SIZE_LABEL = "grain size d [mm] (log scale)"
 
@@ -38,6 +39,18 @@ def size_scale(sizes_mm):
 _CMAPS = {"size": "viridis", "coordination": "plasma", "birth": "magma"}
 
 
+def _c_scale(cmap, lo: int, hi: int):
+    """``(norm, cmap)``: one colour per integer ``C`` in ``lo..hi``.
+
+    Past 256 values (a coarse grain among 10^6 fines can touch 700) the map
+    is resampled to one colour per value; BoundaryNorm refuses more bins
+    than colours.
+    """
+    if hi - lo + 1 > cmap.N:
+        cmap = cmap.resampled(hi - lo + 1)
+    return mcolors.BoundaryNorm(np.arange(lo, hi + 2) - 0.5, cmap.N), cmap
+
+
 def color_scale(frame: Frame, color: str):
     """``(values, norm, cmap, label)`` for colouring ``frame`` by ``color``.
 
@@ -53,8 +66,7 @@ def color_scale(frame: Frame, color: str):
     if color == "coordination":
         v = np.asarray(frame.cells["coordination"], dtype=np.float64)
         lo, hi = (int(v.min()), int(v.max())) if v.size else (3, 3)
-        bounds = np.arange(lo, hi + 2) - 0.5
-        return v, mcolors.BoundaryNorm(bounds, cmap.N), cmap, "coordination number C"
+        return v, *_c_scale(cmap, lo, hi), "coordination number C"
     v = np.asarray(frame.cells["birth_stress"], dtype=np.float64)
     return v, mcolors.Normalize(0.0, max(float(frame.sigma), 1e-300)), cmap, \
         "birth stress sigma/sigma0 (0 = initial grain)"
@@ -64,3 +76,45 @@ def face_rgba(frame: Frame, color: str) -> np.ndarray:
     """``(n, 4)`` uint8 RGBA colours of the grains of ``frame``."""
     v, norm, cmap, _ = color_scale(frame, color)
     return (cmap(norm(v)) * 255).round().astype(np.uint8)
+
+
+def _present(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct small non-negative integers of ``codes`` and each one's index among them."""
+    codes = np.asarray(codes)
+    if codes.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int32)
+    lo = int(codes.min())
+    count = np.bincount((codes - lo).astype(np.intp, copy=False))
+    have = np.flatnonzero(count)
+    where = np.full(count.size, -1, dtype=np.int32)
+    where[have] = np.arange(have.size, dtype=np.int32)
+    return have + lo, where[(codes - lo).astype(np.intp, copy=False)]
+
+
+def color_table(frame: Frame, color: str):
+    """``(index, rgba, norm, cmap, label)``: grain ``i`` has colour ``rgba[index[i]]``.
+
+    A grain's colour is a function of one of few values (its level for size,
+    ``C`` for coordination, its birth increment's stress for birth), so the
+    colour map is evaluated once per value present instead of once per
+    grain: ``rgba[index]`` equals ``cmap(norm(values))`` of :func:`color_scale`
+    row for row, in a fraction of the memory (an int32 per grain).
+    """
+    cmap = colormaps[_CMAPS[color]]
+    if color == "size":
+        have, index = _present(frame.cells["level"])
+        v = leg_length(have, frame.d0)
+        norm, cmap, label = size_scale(v if v.size else np.array([frame.d0]))
+    elif color == "coordination":
+        have, index = _present(frame.cells["coordination"])
+        v = have.astype(np.float64)
+        lo, hi = (int(v.min()), int(v.max())) if v.size else (3, 3)
+        (norm, cmap), label = _c_scale(cmap, lo, hi), "coordination number C"
+    else:
+        v, index = np.unique(np.asarray(frame.cells["birth_stress"], dtype=np.float64),
+                             return_inverse=True)
+        index = index.astype(np.int32).reshape(-1)
+        norm = mcolors.Normalize(0.0, max(float(frame.sigma), 1e-300))
+        label = "birth stress sigma/sigma0 (0 = initial grain)"
+    rgba = cmap(norm(v)) if v.size else np.zeros((0, 4))
+    return index, np.asarray(rgba, dtype=np.float64), norm, cmap, label

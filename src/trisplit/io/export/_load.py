@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from trisplit.engine.lattice import leg_length, to_float
 from trisplit.errors import RunDirError, TrisplitError
 from trisplit.io.rundir import RunDir
 
-__all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
+__all__ = ["Frame", "LazyCells", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
            "LENGTH_UNIT", "CELL_FIELDS", "unique_points"]
 
 LENGTH_UNIT = "mm"
@@ -38,6 +39,39 @@ CELL_FIELDS = {
     "birth_stress": "sigma/sigma0 of the increment the grain was made in (0 initially)",
     "failure_probability": "Pf of eq. (13) at this frame's stress (rules with a per-grain Pf only)",
 }
+
+
+class LazyCells(Mapping):
+    """Cell data computed on first access: ``name -> array`` from ``name -> factory``.
+
+    A PNG needs one of the seven arrays and a VTU all of them; at 10^7 grains
+    each is 80 MB, so none is made before it is asked for (then it is kept).
+
+    Examples
+    --------
+    >>> c = LazyCells({"level": lambda: np.arange(3)})
+    >>> "level" in c, c["level"].tolist(), list(c)
+    (True, [0, 1, 2], ['level'])
+    """
+
+    def __init__(self, factories: dict[str, Callable[[], np.ndarray]]):
+        self._make = dict(factories)
+        self._have: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._have:
+            self._have[name] = self._make[name]()  # KeyError for an unknown name
+        return self._have[name]
+
+    def __iter__(self):
+        return iter(self._make)
+
+    def __len__(self) -> int:
+        return len(self._make)
+
+    def subset(self, keep) -> LazyCells:
+        """The same cells restricted to ``keep``, each still made on first access."""
+        return LazyCells({k: (lambda k=k: self[k][keep]) for k in self._make})
 
 
 @dataclass
@@ -123,7 +157,8 @@ class Frame:
 
     def subset(self, keep: np.ndarray) -> Frame:
         """The same frame restricted to grains ``keep`` (bool mask or indices)."""
-        cells = {k: v[keep] for k, v in self.cells.items()}
+        cells = self.cells.subset(keep) if isinstance(self.cells, LazyCells) else \
+            {k: v[keep] for k, v in self.cells.items()}
         return Frame(self.label, self.increment, self.sigma, self.lattice[keep], self.S,
                      self.nx, self.ny, self.periodic, self.d0, self.m, self.a, self.sigma0,
                      self.max_level, cells)
@@ -178,24 +213,28 @@ def read_run(run_dir: str | Path) -> RunInfo:
 def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
            spec: tuple[int, int, int, bool]) -> Frame:
     nx, ny, S, periodic = spec
-    level = np.asarray(cols["level"], dtype=np.int64)
     lattice = RunDir.lattice(cols, S)
-    coordination = np.asarray(cols["coordination"], dtype=np.int64)
     mat = info.scene["material"]
     rule = info.rule()
+    level = lambda: np.asarray(cols["level"], dtype=np.int64)  # noqa: E731
+    coordination = lambda: np.asarray(cols["coordination"], dtype=np.int64)  # noqa: E731
     cells = {
-        "grain_id": np.asarray(cols["node"], dtype=np.int64),
+        "grain_id": lambda: np.asarray(cols["node"], dtype=np.int64),
         "level": level,
-        "size_mm": leg_length(level, info.d0),
+        "size_mm": lambda: leg_length(cells["level"], info.d0),
         "coordination": coordination,
-        "parent_id": np.asarray(cols["parent"], dtype=np.int64),
-        "birth_stress": info.birth_stress(cols["birth"]),
+        "parent_id": lambda: np.asarray(cols["parent"], dtype=np.int64),
+        "birth_stress": lambda: info.birth_stress(cols["birth"]),
     }
+    info.birth_stress(np.array([cols["birth"].min(), cols["birth"].max()]) if cols["birth"].size
+                      else cols["birth"])  # a bad birth column is refused now, not at first use
     # rules that choose grains themselves (Epstein, Palmer-Sanderson, Sammis) have
     # no per-grain Pf: the array is left out (an all-NaN array shows in ParaView
     # as the range 1e+299..-1e+299), never filled with a made-up value
     if hasattr(rule, "probability"):
-        cells["failure_probability"] = rule.probability(level, coordination, sigma)
+        cells["failure_probability"] = lambda: rule.probability(cells["level"], cells["coordination"],
+                                                                sigma)
+    cells = LazyCells(cells)
     return Frame(label, increment, sigma, lattice, S, nx, ny, periodic, info.d0,
                  float(getattr(rule, "m", mat["m"])), float(getattr(rule, "a", mat["a"])),
                  float(mat["sigma0"]), getattr(rule, "max_level", None), cells)

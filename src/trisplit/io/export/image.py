@@ -24,7 +24,7 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from trisplit.io.export._colors import color_scale
+from trisplit.io.export._colors import color_table
 from trisplit.io.export._load import LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export.raster import rasterize
@@ -50,16 +50,18 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
     FigureCanvasAgg(fig)
     ax = fig.add_axes((_MARGIN["left"] / W, _MARGIN["bottom"] / H, ax_w / W, ax_h / H))
     cax = fig.add_axes(((_MARGIN["left"] + ax_w + 16) / W, _MARGIN["bottom"] / H, 18 / W, ax_h / H))
-    values, norm, cmap, label = color_scale(frame, options.color)
-    rgba = cmap(norm(values)) if values.size else np.zeros((0, 4))
+    # one colour per value present (level, C or birth stress), not per grain
+    index, table, norm, cmap, label = color_table(frame, options.color)
     px = (x1 - x0) / ax_w
-    verts = frame.verts_mm()
+    img = None
     if fmt == "svg" and frame.n <= SVG_VECTOR_MAX:
         line = 0.6 if frame.n < 2000 else 0.25
-        ax.add_collection(PolyCollection(verts, facecolors=rgba, edgecolors="0.1", linewidths=line))
-    elif frame.n:
-        img = rasterize(verts, rgba, (x0, y0, x1, y1), ax_w, ax_h,
-                        (frame.nx * frame.d0, frame.ny * frame.d0))
+        ax.add_collection(PolyCollection(frame.verts_mm(), facecolors=table[index], edgecolors="0.1",
+                                         linewidths=line))
+    elif frame.n:  # straight from the integer lattice: no float copy of the vertices
+        img = rasterize(frame.lattice, table, (x0, y0, x1, y1), ax_w, ax_h,
+                        (frame.nx * frame.d0, frame.ny * frame.d0), index=index, S=frame.S,
+                        d0=frame.d0)
         # row 0 is the top; the raster may pass y1 by under a pixel (rounded axes height)
         # "none": Agg draws the pixels as they are, no resampling
         ax.imshow(img, extent=(x0, x0 + ax_w * px, y0, y0 + ax_h * px), origin="upper",

@@ -30,19 +30,22 @@ _jit = nb.njit(cache=True, nogil=True)
 
 
 @_jit
-def _draw(verts, rgb, x0, y0, px, W, H, splat_below, outline_above, grey):
+def _draw(verts, scale, d0, index, rgb, x0, y0, px, W, H, splat_below, outline_above, grey):
+    # a vertex is (verts * scale) * d0: to_float's ldexp(lattice, -S) * d0 exactly
+    # (scale = 2**-S), or the float vertices themselves (scale = d0 = 1)
     acc = np.zeros((H, W, 3))
     wsum = np.zeros((H, W))
     line = np.zeros((H, W), dtype=np.bool_)
     inv = 1.0 / px
     for t in range(verts.shape[0]):
+        c = index[t]
         # vertices in pixel units, y pointing down
-        ax = (verts[t, 0, 0] - x0) * inv
-        ay = H - (verts[t, 0, 1] - y0) * inv
-        bx = (verts[t, 1, 0] - x0) * inv
-        by = H - (verts[t, 1, 1] - y0) * inv
-        cx = (verts[t, 2, 0] - x0) * inv
-        cy = H - (verts[t, 2, 1] - y0) * inv
+        ax = (verts[t, 0, 0] * scale * d0 - x0) * inv
+        ay = H - (verts[t, 0, 1] * scale * d0 - y0) * inv
+        bx = (verts[t, 1, 0] * scale * d0 - x0) * inv
+        by = H - (verts[t, 1, 1] * scale * d0 - y0) * inv
+        cx = (verts[t, 2, 0] * scale * d0 - x0) * inv
+        cy = H - (verts[t, 2, 1] * scale * d0 - y0) * inv
         lo_x, hi_x = min(ax, bx, cx), max(ax, bx, cx)
         lo_y, hi_y = min(ay, by, cy), max(ay, by, cy)
         span = max(hi_x - lo_x, hi_y - lo_y)
@@ -52,7 +55,7 @@ def _draw(verts, rgb, x0, y0, px, W, H, splat_below, outline_above, grey):
             if 0 <= i < W and 0 <= j < H:
                 w = abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax)) * 0.5
                 for ch in range(3):
-                    acc[j, i, ch] += w * rgb[t, ch]
+                    acc[j, i, ch] += w * rgb[c, ch]
                 wsum[j, i] += w
             continue
         area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
@@ -68,7 +71,7 @@ def _draw(verts, rgb, x0, y0, px, W, H, splat_below, outline_above, grey):
                 e2 = sgn * ((ax - cx) * (qy - cy) - (ay - cy) * (qx - cx))
                 if e0 >= 0 and e1 >= 0 and e2 >= 0:
                     for ch in range(3):
-                        acc[j, i, ch] += rgb[t, ch]
+                        acc[j, i, ch] += rgb[c, ch]
                     wsum[j, i] += 1.0
         if span > outline_above:
             for (px0, py0, px1, py1) in ((ax, ay, bx, by), (bx, by, cx, cy), (cx, cy, ax, ay)):
@@ -123,18 +126,26 @@ def _fill(img, inside, passes):
 
 
 def rasterize(verts: np.ndarray, rgb: np.ndarray, box: tuple[float, float, float, float],
-              width: int, height: int, specimen: tuple[float, float]) -> np.ndarray:
+              width: int, height: int, specimen: tuple[float, float],
+              index: np.ndarray | None = None, S: int | None = None, d0: float = 1.0) -> np.ndarray:
     """``(height, width, 4)`` float RGBA of the grains in ``box = (x0, y0, x1, y1)``.
 
-    ``verts`` is ``(n, 3, 2)`` in the units of ``box``; ``rgb`` ``(n, 3)`` in
-    0..1; ``specimen = (width, height)`` bounds the gap filling. Pixels are
-    square, ``(x1 - x0) / width`` wide; row 0 is the top.
+    ``verts`` is ``(n, 3, 2)`` in the units of ``box``, or with ``S`` the
+    integer lattice vertices, read as ``ldexp(verts, -S) * d0`` (exactly
+    :func:`~trisplit.engine.lattice.to_float`) without a float copy. ``rgb``
+    is ``(n, 3)`` in 0..1, or with ``index`` a table: grain ``i`` is
+    ``rgb[index[i]]``. ``specimen = (width, height)`` bounds the gap filling.
+    Pixels are square, ``(x1 - x0) / width`` wide; row 0 is the top.
     """
     x0, y0, x1, _ = box
     px = (x1 - x0) / width
-    img = _draw(np.ascontiguousarray(verts, dtype=np.float64), np.ascontiguousarray(rgb[:, :3],
-                dtype=np.float64), float(x0), float(y0), float(px), int(width), int(height),
-                SPLAT_BELOW, OUTLINE_ABOVE, _OUTLINE)
+    verts = np.ascontiguousarray(verts, dtype=np.int64 if S is not None else np.float64)
+    scale, d0 = (float(np.ldexp(1.0, -S)), float(d0)) if S is not None else (1.0, 1.0)
+    if index is None:
+        index = np.arange(verts.shape[0], dtype=np.int64)
+    img = _draw(verts, scale, d0, np.ascontiguousarray(index),
+                np.ascontiguousarray(np.asarray(rgb)[:, :3], dtype=np.float64), float(x0), float(y0),
+                float(px), int(width), int(height), SPLAT_BELOW, OUTLINE_ABOVE, _OUTLINE)
     cx = x0 + (np.arange(width) + 0.5) * px
     cy = y0 + (height - np.arange(height) - 0.5) * px
     inside = ((cy >= 0) & (cy <= specimen[1]))[:, None] & ((cx >= 0) & (cx <= specimen[0]))[None, :]
