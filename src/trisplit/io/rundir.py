@@ -261,10 +261,11 @@ class RunDir:
         z = self.read_grains(_FINAL_KEYS)
         try:
             ids = z.pop("leaves")
-            out = {"node": ids}
+            out, at = {"node": ids}, ids.astype(np.intp)  # one index conversion, not seven
             for k in ("rx", "ry", "dirs", "level", "parent", "birth"):
-                out[k] = z.pop(k)[ids]  # each node column freed once its rows are taken
-            out["coordination"] = z.pop("cnt")[ids].sum(axis=1)
+                out[k] = z.pop(k)[at]  # each node column freed once its rows are taken
+            cnt = z.pop("cnt")[at]
+            out["coordination"] = cnt[:, 0].astype(np.int64) + cnt[:, 1] + cnt[:, 2]  # = sum(axis=1)
             return {k: out[k] for k in GRAIN_COLUMNS}
         except (KeyError, IndexError) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the final grain columns, got "

@@ -23,6 +23,7 @@ import numpy as np
 
 from trisplit.engine.lattice import leg_length, to_float
 from trisplit.errors import RunDirError, TrisplitError
+from trisplit.io.export._lattice import lattice_vertices
 from trisplit.io.rundir import RunDir
 
 __all__ = ["Frame", "LazyCells", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
@@ -213,7 +214,7 @@ def read_run(run_dir: str | Path) -> RunInfo:
 def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
            spec: tuple[int, int, int, bool]) -> Frame:
     nx, ny, S, periodic = spec
-    lattice = RunDir.lattice(cols, S)
+    lattice = lattice_vertices(cols["rx"], cols["ry"], cols["dirs"], cols["level"], S)
     mat = info.scene["material"]
     rule = info.rule()
     level = lambda: np.asarray(cols["level"], dtype=np.int64)  # noqa: E731

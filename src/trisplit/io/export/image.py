@@ -62,6 +62,7 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
         img = rasterize(frame.lattice, table, (x0, y0, x1, y1), ax_w, ax_h,
                         (frame.nx * frame.d0, frame.ny * frame.d0), index=index, S=frame.S,
                         d0=frame.d0)
+    if img is not None and fmt == "svg":  # a PNG gets the pixels directly, below
         # row 0 is the top; the raster may pass y1 by under a pixel (rounded axes height)
         # "none": Agg draws the pixels as they are, no resampling
         ax.imshow(img, extent=(x0, x0 + ax_w * px, y0, y0 + ax_h * px), origin="upper",
