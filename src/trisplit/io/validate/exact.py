@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from trisplit.io.validate import _kernels as _k
 from trisplit.io.validate.geometry import Report
 
 __all__ = ["EXACT_CHECKS", "orient_ccw", "shape_failures", "tiling_and_contacts", "check_lattice"]
@@ -49,7 +50,6 @@ EXACT_CHECKS = (
 )
 
 _WALLS = (-1, -2, -3, -4)  # left, right, bottom, top
-_NONE = np.int64(-9)       # "no body" in the sweep
 
 
 def _right_angle_first(v: np.ndarray) -> np.ndarray:
@@ -113,32 +113,20 @@ def _families(v: np.ndarray) -> np.ndarray:
 def _sides(v: np.ndarray, fams: np.ndarray, f: int, W: int, H: int, periodic: bool):
     """The sides of family ``f`` (and the walls on it) as ``offset, lo, hi, weight, body``.
 
-    ``weight`` is +1 where the side runs towards larger position.
+    ``weight`` is +1 where the side runs towards larger position
+    (:func:`trisplit.io.validate._kernels.sides`).
     """
-    offsets, los, his, weights, bodies = [], [], [], [], []
-    for slot in range(3):
-        g = np.flatnonzero(fams[:, slot] == f)
-        a, b = v[g, slot], v[g, (slot + 1) % 3]
-        ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-        offsets.append((ay, ax, ay - ax, ay + ax)[f])
-        pa, pb = (ay, by) if f == 1 else (ax, bx)
-        weights.append(np.where(pb > pa, 1, -1).astype(np.int8))
-        los.append(np.minimum(pa, pb))
-        his.append(np.maximum(pa, pb))
-        bodies.append(g)
-    offset, lo, hi = np.concatenate(offsets), np.concatenate(los), np.concatenate(his)
-    weight, body = np.concatenate(weights), np.concatenate(bodies).astype(np.int64)
-    if periodic and f in (0, 1):  # the opposite sides of the specimen are one line
-        offset[offset == (H if f == 0 else W)] = 0
-    if not periodic and f in (0, 1):
+    walls = not periodic and f in (0, 1)
+    offset, lo, hi, weight, body = _k.sides(v, fams, np.int8(f), 2 if walls else 0, np.int64(W),
+                                            np.int64(H), bool(periodic))
+    if walls:
         # the walls as bodies, running against the grains' sides on them:
         # left up, right down (vertical); bottom -x, top +x (horizontal)
-        wo = np.array([0, W] if f == 1 else [0, H], dtype=np.int64)
-        whi = np.array([H, H] if f == 1 else [W, W], dtype=np.int64)
-        ww = np.array([1, -1] if f == 1 else [-1, 1], dtype=np.int8)
-        wb = np.array(_WALLS[:2] if f == 1 else _WALLS[2:], dtype=np.int64)
-        offset, lo = np.concatenate([offset, wo]), np.concatenate([lo, np.zeros(2, np.int64)])
-        hi, weight, body = np.concatenate([hi, whi]), np.concatenate([weight, ww]), np.concatenate([body, wb])
+        offset[-2:] = [0, W] if f == 1 else [0, H]
+        lo[-2:] = 0
+        hi[-2:] = [H, H] if f == 1 else [W, W]
+        weight[-2:] = [1, -1] if f == 1 else [-1, 1]
+        body[-2:] = _WALLS[:2] if f == 1 else _WALLS[2:]
     return offset, lo, hi, weight, body
 
 
@@ -161,33 +149,11 @@ def _sweep(f, offset, lo, hi, weight, body):
     m = lo.size
     # events: start (tie 1) and end (tie 0, first at equal position)
     pos = np.concatenate([lo, hi])
-    order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos,
-                   np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)]))
-    del pos
-    e_src = order % m              # which side
-    e_start = order < m
-    del order
-    w = weight[e_src].astype(np.int64)
-    cover = np.cumsum(np.where(e_start, w, -w))
-    o_s = offset[e_src]
-    p_s = np.where(e_start, lo[e_src], hi[e_src])
-    nxt_same = np.zeros(p_s.size, dtype=bool)
-    nxt_same[:-1] = (o_s[1:] == o_s[:-1]) & (p_s[1:] > p_s[:-1])
-    bad = np.flatnonzero(nxt_same & (cover != 0))
-    # owner of the open forward (+) and backward (-) side at each event
-    b_s = body[e_src]
-    owners = []
-    idx = np.arange(p_s.size)
-    for sign in (1, -1):
-        mine = w == sign
-        val = np.where(e_start, b_s, _NONE)
-        last = np.maximum.accumulate(np.where(mine, idx, -1))
-        owners.append(np.where(last >= 0, val[np.maximum(last, 0)], _NONE))
-    plus, minus = owners
-    seg = nxt_same & (plus != _NONE) & (minus != _NONE)
-    pairs = np.stack([plus[seg], minus[seg]], axis=1)
-    first_bad = (int(b_s[bad[0]]), f, int(o_s[bad[0]]), int(p_s[bad[0]])) if bad.size else None
-    return bad.size, first_bad, pairs
+    tie = np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)])
+    order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos, tie)
+    del pos, tie
+    unmatched, first, pairs = _k.sweep(order, offset, lo, hi, weight, body, np.int64(f))
+    return unmatched, (tuple(int(x) for x in first) if unmatched else None), pairs
 
 
 def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool = False,
@@ -211,19 +177,15 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
     v = np.asarray(v, dtype=np.int64)
     if not inplace:
         v = v.copy()
+    v = np.ascontiguousarray(v)
     W, H = nx << S, ny << S
     # drop the trailing zero bits every coordinate shares: same geometry, smaller
     # numbers, so the sort key packs into one int64 for all but very deep runs
     common = int(np.bitwise_or.reduce(v.ravel())) | W | H if v.size else W | H
     tz = (common & -common).bit_length() - 1
-    v >>= tz
-    a0 = (v[:, 1, 0] - v[:, 0, 0]).astype(np.float64) * (v[:, 2, 1] - v[:, 0, 1])
-    a0 -= (v[:, 1, 1] - v[:, 0, 1]).astype(np.float64) * (v[:, 2, 0] - v[:, 0, 0])
-    cw = np.flatnonzero(a0 < 0)  # make every triangle counter-clockwise, in place
-    del a0
-    v[cw, 1], v[cw, 2] = v[cw, 2], v[cw, 1].copy()
-    fams = _families(v)
-    off = np.unique(np.flatnonzero((fams < 0).any(axis=1)))
+    # shift, make every triangle counter-clockwise (in place), the sides' families
+    fams = _k.orient_families(v, np.int64(tz))
+    off = np.flatnonzero((fams < 0).any(axis=1))
     unmatched, first, chunks = 0, None, []
     for f in range(4):  # one family at a time keeps the sweep's peak memory down
         sides = _sides(v, fams, f, W >> tz, H >> tz, periodic)
@@ -234,12 +196,17 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
         unmatched += u
         first = first or where
         chunks.append(p)
+    del fams
     pairs = np.concatenate(chunks) if chunks else np.empty((0, 2), np.int64)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    both = np.concatenate([pairs, pairs[:, ::-1]])
-    both = both[both[:, 0] >= 0]
+    del chunks
     base = np.int64(len(v) + 8)
-    code = np.sort(both[:, 0] * base + (both[:, 1] + 8))  # np.sort + mask: ~10x np.unique's hash
+    # both directions of every pair of distinct bodies, a grain first, as one int64 code
+    keep = pairs[:, 0] != pairs[:, 1]
+    a, b = pairs[keep, 0], pairs[keep, 1]
+    del pairs, keep
+    code = np.concatenate([a[a >= 0] * base + (b[a >= 0] + 8), b[b >= 0] * base + (a[b >= 0] + 8)])
+    del a, b
+    code.sort()  # in place; np.sort + mask: ~10x np.unique's hash
     code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
     pairs = np.stack([code // base, code % base - 8], axis=1)
     return unmatched, first, pairs, off
@@ -271,7 +238,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     out = np.flatnonzero(((v[..., 0] < 0) | (v[..., 0] > W) | (v[..., 1] < 0) | (v[..., 1] > H)).any(1))
     report.add("vertices inside the specimen", None if out.size == 0 else
                f"{out.size} grain(s) reach outside [0, {nx}] x [0, {ny}] d0 (first #{int(out[0])})")
-    v = _right_angle_first(v)
+    v = _k.right_angle_first(np.array(v, dtype=np.int64, order="C"))  # a copy, changed in place
     bad = shape_failures(v, levels, S)
     report.add("right-isosceles of their level (exact)", None if bad.size == 0 else
                f"{bad.size} grain(s) not right-isosceles of their level's size (first #{int(bad[0])})")

@@ -1,0 +1,187 @@
+"""Compiled loops of the exact check (:mod:`trisplit.io.validate.exact`).
+
+Each kernel is the numpy expression it replaces, written as one loop over
+the grains or the sweep events, with no temporaries: at 10^7 grains the
+numpy versions spent most of the check allocating and filling ~10 arrays
+of 10^7-10^8 elements. Same arithmetic, same order, same verdicts; the
+numpy statement each loop replaces is quoted in its docstring. Nothing here
+reads the engine's data structures.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+__all__ = ["right_angle_first", "orient_families", "sides", "sweep"]
+
+_jit = nb.njit(cache=True, nogil=True)
+NONE = -9  # "no body" in the sweep
+
+
+@_jit
+def right_angle_first(v):
+    """In place: each triangle rotated so the vertex opposite its longest side is first.
+
+    ``argmax([|P-Q|^2, |Q-R|^2, |R-P|^2])`` in float64 (the first on ties), as
+    ``exact._right_angle_first``.
+    """
+    for t in range(v.shape[0]):
+        best, r = -1.0, 0
+        for s in range(3):
+            a, b = (s + 1) % 3, (s + 2) % 3
+            dx = np.float64(v[t, a, 0] - v[t, b, 0])
+            dy = np.float64(v[t, a, 1] - v[t, b, 1])
+            d = dx * dx + dy * dy
+            if d > best:
+                best, r = d, s
+        if r:
+            xs = (v[t, 0, 0], v[t, 1, 0], v[t, 2, 0])
+            ys = (v[t, 0, 1], v[t, 1, 1], v[t, 2, 1])
+            for j in range(3):
+                v[t, j, 0], v[t, j, 1] = xs[(r + j) % 3], ys[(r + j) % 3]
+    return v
+
+
+@_jit
+def orient_families(v, tz):
+    """In place: shift by ``tz`` bits, make counter-clockwise; return the ``(n, 3)`` int8 families.
+
+    The orientation is the float64 cross product of ``P - R`` and ``Q - R``
+    (``< 0``: swap ``P`` and ``Q``); families as ``exact._families``: 0
+    horizontal, 1 vertical, 2 ``dx == dy``, 3 ``dx == -dy``, -1 none.
+    """
+    n = v.shape[0]
+    fams = np.empty((n, 3), dtype=np.int8)
+    for t in range(n):
+        for j in range(3):
+            v[t, j, 0] >>= tz
+            v[t, j, 1] >>= tz
+        a0 = np.float64(v[t, 1, 0] - v[t, 0, 0]) * np.float64(v[t, 2, 1] - v[t, 0, 1])
+        a0 -= np.float64(v[t, 1, 1] - v[t, 0, 1]) * np.float64(v[t, 2, 0] - v[t, 0, 0])
+        if a0 < 0:
+            for c in range(2):
+                v[t, 1, c], v[t, 2, c] = v[t, 2, c], v[t, 1, c]
+        for j in range(3):
+            k = (j + 1) % 3
+            dx, dy = v[t, k, 0] - v[t, j, 0], v[t, k, 1] - v[t, j, 1]
+            f = -1
+            if dy == 0 and dx != 0:
+                f = 0
+            if dx == 0 and dy != 0:
+                f = 1
+            if dx == dy and dx != 0:
+                f = 2
+            if dx == -dy and dx != 0:
+                f = 3
+            fams[t, j] = f
+    return fams
+
+
+@_jit
+def sides(v, fams, f, extra, W, H, periodic):
+    """The sides of family ``f`` as ``offset, lo, hi, weight, body`` (``extra`` slots left at the end).
+
+    Order: slot 0 of every grain, then slot 1, then slot 2 (as
+    ``exact._sides`` concatenates them); ``weight`` +1 where the side runs
+    towards larger position; on a periodic specimen the far edge's line is
+    the near one's (offset ``H`` or ``W`` becomes 0).
+    """
+    n = v.shape[0]
+    m = 0
+    for t in range(n):
+        for s in range(3):
+            if fams[t, s] == f:
+                m += 1
+    offset = np.empty(m + extra, np.int64)
+    lo = np.empty(m + extra, np.int64)
+    hi = np.empty(m + extra, np.int64)
+    weight = np.empty(m + extra, np.int8)
+    body = np.empty(m + extra, np.int64)
+    i = 0
+    for s in range(3):
+        e = (s + 1) % 3
+        for t in range(n):
+            if fams[t, s] != f:
+                continue
+            ax, ay, bx, by = v[t, s, 0], v[t, s, 1], v[t, e, 0], v[t, e, 1]
+            if f == 0:
+                o = ay
+            elif f == 1:
+                o = ax
+            elif f == 2:
+                o = ay - ax
+            else:
+                o = ay + ax
+            if periodic and ((f == 0 and o == H) or (f == 1 and o == W)):
+                o = 0
+            pa, pb = (ay, by) if f == 1 else (ax, bx)
+            offset[i] = o
+            weight[i] = 1 if pb > pa else -1
+            lo[i] = min(pa, pb)
+            hi[i] = max(pa, pb)
+            body[i] = t
+            i += 1
+    return offset, lo, hi, weight, body
+
+
+@_jit
+def sweep(order, offset, lo, hi, weight, body, f):
+    """Unmatched pieces, the first one, and the contact pairs, from events in ``order``.
+
+    ``order`` sorts the ``2 m`` events (``i < m``: start of side ``i``;
+    ``m + i``: its end) by line, position, ends first. The coverage is the
+    running sum of ``+-weight``; a piece (to the next position on the same
+    line) with non-zero coverage is unmatched; its two owners are the bodies
+    of the last forward and the last backward event if those are starts.
+    Returns ``(unmatched, first, pairs)`` with ``first = (body, f, offset,
+    position)`` (body ``NONE`` if no piece is unmatched).
+    """
+    m = lo.size
+    total = order.size
+    cap = max(16, m)
+    pairs = np.empty((cap, 2), np.int64)
+    k = 0
+    cover = 0
+    plus, minus = np.int64(NONE), np.int64(NONE)
+    unmatched = 0
+    first = (np.int64(NONE), np.int64(f), np.int64(0), np.int64(0))
+    if total == 0:
+        return unmatched, first, pairs[:0]
+    e0 = order[0]
+    src = e0 - m if e0 >= m else e0
+    start = e0 < m
+    o, p = offset[src], (lo[src] if start else hi[src])
+    src1, start1, o1, p1 = src, start, o, p
+    for e in range(total):
+        w = np.int64(weight[src])
+        b = body[src]
+        cover += w if start else -w
+        val = b if start else np.int64(NONE)
+        if w == 1:
+            plus = val
+        else:
+            minus = val
+        nxt = False
+        if e + 1 < total:
+            e1 = order[e + 1]
+            src1 = e1 - m if e1 >= m else e1
+            start1 = e1 < m
+            o1, p1 = offset[src1], (lo[src1] if start1 else hi[src1])
+            nxt = o1 == o and p1 > p
+        if nxt:
+            if cover != 0:
+                if unmatched == 0:
+                    first = (b, np.int64(f), o, p)
+                unmatched += 1
+            if plus != NONE and minus != NONE:
+                if k == cap:
+                    cap *= 2
+                    grown = np.empty((cap, 2), np.int64)
+                    grown[:k] = pairs[:k]
+                    pairs = grown
+                pairs[k, 0], pairs[k, 1] = plus, minus
+                k += 1
+        if e + 1 < total:
+            src, start, o, p = src1, start1, o1, p1
+    return unmatched, first, pairs[:k].copy()
