@@ -185,3 +185,73 @@ def sweep(order, offset, lo, hi, weight, body, f):
         if e + 1 < total:
             src, start, o, p = src1, start1, o1, p1
     return unmatched, first, pairs[:k].copy()
+
+
+@_jit
+def _bucket_counts(offset, omin, shift, nb_):
+    counts = np.zeros(nb_, np.int64)
+    for i in range(offset.size):
+        counts[(offset[i] - omin) >> shift] += 2  # a start and an end per side
+    return counts
+
+
+@_jit
+def _event_keys(offset, lo, hi, omin, pmin, shift, pb, L, starts):
+    m = lo.size
+    fill = starts.copy()
+    members = np.empty(2 * m, np.int64)
+    keys = np.empty(2 * m, np.int64)
+    for e in range(2 * m):
+        i = e - m if e >= m else e
+        oo = offset[i] - omin
+        b = oo >> shift
+        local = fill[b] - starts[b]
+        members[fill[b]] = e
+        fill[b] += 1
+        pos = lo[i] if e < m else hi[i]
+        tie = 1 if e < m else 0
+        keys[e] = (oo << (pb + 1 + L)) | ((pos - pmin) << (1 + L)) | (tie << L) | local
+    return keys, members
+
+
+@_jit
+def _event_order(keys, members, starts, shift, pb, L):
+    order = np.empty(keys.size, np.int64)
+    mask = (np.int64(1) << L) - 1
+    for j in range(keys.size):
+        k = keys[j]
+        b = (k >> (pb + 1 + L)) >> shift
+        order[j] = members[starts[b] + (k & mask)]
+    return order
+
+
+def event_order(offset, lo, hi):
+    """The events' order by (line, position, ends first, index), or ``None`` if it cannot pack.
+
+    Equal to ``np.argsort(key, kind="stable")`` of ``exact._order`` (events
+    ``i < m`` start side ``i``, ``m + i`` end it), but through one
+    ``np.sort`` of int64 keys (numpy's vectorised sort, ~10x an argsort):
+    events are bucketed by the high bits of their line's offset (a stable
+    counting sort) and each key ends in the event's rank within its bucket,
+    which orders equal (line, position, tie) as the index does. Needs
+    ``offset bits + position bits + 1 + rank bits <= 63``.
+    """
+    if lo.size == 0:
+        return np.empty(0, np.int64)
+    omin, omax = int(offset.min()), int(offset.max())
+    pmin = min(int(lo.min()), int(hi.min()))
+    pmax = max(int(lo.max()), int(hi.max()))
+    ob, pb = (omax - omin).bit_length(), (pmax - pmin).bit_length()
+    B = min(ob, 22)
+    shift = ob - B
+    counts = _bucket_counts(offset, np.int64(omin), np.int64(shift), (omax - omin >> shift) + 1)
+    L = max(int(counts.max()) - 1, 1).bit_length()
+    if ob + pb + 1 + L > 63:
+        return None
+    starts = np.zeros(counts.size, np.int64)
+    np.cumsum(counts[:-1], out=starts[1:])
+    del counts
+    keys, members = _event_keys(offset, lo, hi, np.int64(omin), np.int64(pmin), np.int64(shift),
+                                np.int64(pb), np.int64(L), starts)
+    keys.sort()
+    return _event_order(keys, members, starts, np.int64(shift), np.int64(pb), np.int64(L))

@@ -148,10 +148,12 @@ def _sweep(f, offset, lo, hi, weight, body):
     """Unmatched coverage and contact pairs on the lines of family ``f``."""
     m = lo.size
     # events: start (tie 1) and end (tie 0, first at equal position)
-    pos = np.concatenate([lo, hi])
-    tie = np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)])
-    order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos, tie)
-    del pos, tie
+    order = _k.event_order(offset, lo, hi)
+    if order is None:  # too deep to pack one key: argsort or lexsort
+        pos = np.concatenate([lo, hi])
+        tie = np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)])
+        order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos, tie)
+        del pos, tie
     unmatched, first, pairs = _k.sweep(order, offset, lo, hi, weight, body, np.int64(f))
     return unmatched, (tuple(int(x) for x in first) if unmatched else None), pairs
 
