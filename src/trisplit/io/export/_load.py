@@ -215,6 +215,7 @@ def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
            spec: tuple[int, int, int, bool]) -> Frame:
     nx, ny, S, periodic = spec
     lattice = lattice_vertices(cols["rx"], cols["ry"], cols["dirs"], cols["level"], S)
+    cols = {k: v for k, v in cols.items() if k not in ("rx", "ry", "dirs")}  # in the lattice now
     mat = info.scene["material"]
     rule = info.rule()
     level = lambda: np.asarray(cols["level"], dtype=np.int64)  # noqa: E731

@@ -13,7 +13,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["right_angle_first", "orient_families", "sides", "sweep"]
+__all__ = ["right_angle_first", "orient_families", "sides", "sweep", "sweep_keys", "event_order",
+           "pair_codes", "partner_counts"]
 
 _jit = nb.njit(cache=True, nogil=True)
 NONE = -9  # "no body" in the sweep
@@ -226,7 +227,10 @@ def _event_order(keys, members, starts, shift, pb, L):
 
 
 def event_order(offset, lo, hi):
-    """The events' order by (line, position, ends first, index), or ``None`` if it cannot pack.
+    """``(order, keys, (omin, pmin, pb, L))`` of the events, or ``None`` if the keys cannot pack.
+
+    ``order`` sorts the events by (line, position, ends first, index);
+    ``keys`` are the sorted packed keys (line, position, tie, rank).
 
     Equal to ``np.argsort(key, kind="stable")`` of ``exact._order`` (events
     ``i < m`` start side ``i``, ``m + i`` end it), but through one
@@ -237,7 +241,7 @@ def event_order(offset, lo, hi):
     ``offset bits + position bits + 1 + rank bits <= 63``.
     """
     if lo.size == 0:
-        return np.empty(0, np.int64)
+        return None
     omin, omax = int(offset.min()), int(offset.max())
     pmin = min(int(lo.min()), int(hi.min()))
     pmax = max(int(lo.max()), int(hi.max()))
@@ -254,4 +258,82 @@ def event_order(offset, lo, hi):
     keys, members = _event_keys(offset, lo, hi, np.int64(omin), np.int64(pmin), np.int64(shift),
                                 np.int64(pb), np.int64(L), starts)
     keys.sort()
-    return _event_order(keys, members, starts, np.int64(shift), np.int64(pb), np.int64(L))
+    order = _event_order(keys, members, starts, np.int64(shift), np.int64(pb), np.int64(L))
+    return order, keys, (omin, pmin, pb, L)
+
+
+@_jit
+def pair_codes(pairs, base):
+    """``a * base + b + 8`` for both directions of every pair of distinct bodies, a grain first."""
+    out = np.empty(2 * pairs.shape[0], np.int64)
+    j = 0
+    for i in range(pairs.shape[0]):
+        a, b = pairs[i, 0], pairs[i, 1]
+        if a == b:
+            continue
+        if a >= 0:
+            out[j] = a * base + b + 8
+            j += 1
+        if b >= 0:
+            out[j] = b * base + a + 8
+            j += 1
+    return out[:j].copy()
+
+
+@_jit
+def partner_counts(code, base, n):
+    """Distinct partners per grain from sorted pair codes (``np.bincount`` of the unique rows)."""
+    ref = np.zeros(n, np.int64)
+    for i in range(code.size):
+        if i == 0 or code[i] != code[i - 1]:
+            a = code[i] // base
+            if a < n:
+                ref[a] += 1
+    return ref
+
+
+@_jit
+def sweep_keys(order, keys, omin, pmin, pb, L, weight, body, f):
+    """:func:`sweep` reading line and position from the sorted keys of :func:`event_order`.
+
+    The keys are in event order already, so only ``weight`` and ``body`` are
+    read through ``order`` (two random reads an event instead of five).
+    """
+    total = order.size
+    m = total // 2
+    cap = max(16, m)
+    pairs = np.empty((cap, 2), np.int64)
+    k = 0
+    cover = 0
+    plus, minus = np.int64(NONE), np.int64(NONE)
+    unmatched = 0
+    first = (np.int64(NONE), np.int64(f), np.int64(0), np.int64(0))
+    pmask = (np.int64(1) << pb) - 1
+    for e in range(total):
+        ev = order[e]
+        start = ev < m
+        src = ev if start else ev - m
+        w = np.int64(weight[src])
+        b = body[src]
+        cover += w if start else -w
+        val = b if start else np.int64(NONE)
+        if w == 1:
+            plus = val
+        else:
+            minus = val
+        if e + 1 < total:
+            here, there = keys[e] >> (1 + L), keys[e + 1] >> (1 + L)  # (line, position)
+            if (here >> pb) == (there >> pb) and (there & pmask) > (here & pmask):
+                if cover != 0:
+                    if unmatched == 0:
+                        first = (b, np.int64(f), (here >> pb) + omin, (here & pmask) + pmin)
+                    unmatched += 1
+                if plus != NONE and minus != NONE:
+                    if k == cap:
+                        cap *= 2
+                        grown = np.empty((cap, 2), np.int64)
+                        grown[:k] = pairs[:k]
+                        pairs = grown
+                    pairs[k, 0], pairs[k, 1] = plus, minus
+                    k += 1
+    return unmatched, first, pairs[:k].copy()

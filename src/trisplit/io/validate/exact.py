@@ -148,13 +148,18 @@ def _sweep(f, offset, lo, hi, weight, body):
     """Unmatched coverage and contact pairs on the lines of family ``f``."""
     m = lo.size
     # events: start (tie 1) and end (tie 0, first at equal position)
-    order = _k.event_order(offset, lo, hi)
-    if order is None:  # too deep to pack one key: argsort or lexsort
+    packed = _k.event_order(offset, lo, hi)
+    if packed is not None:
+        order, keys, (omin, pmin, pb, L) = packed
+        del offset, lo, hi
+        unmatched, first, pairs = _k.sweep_keys(order, keys, np.int64(omin), np.int64(pmin),
+                                                np.int64(pb), np.int64(L), weight, body, np.int64(f))
+    else:  # too deep to pack one key: argsort or lexsort
         pos = np.concatenate([lo, hi])
         tie = np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)])
         order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos, tie)
         del pos, tie
-    unmatched, first, pairs = _k.sweep(order, offset, lo, hi, weight, body, np.int64(f))
+        unmatched, first, pairs = _k.sweep(order, offset, lo, hi, weight, body, np.int64(f))
     return unmatched, (tuple(int(x) for x in first) if unmatched else None), pairs
 
 
@@ -177,9 +182,20 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
     ``inplace=True`` lets it shift and reorder ``v`` itself (int64) to save memory.
     """
     v = np.asarray(v, dtype=np.int64)
-    if not inplace:
-        v = v.copy()
-    v = np.ascontiguousarray(v)
+    if not inplace or not v.flags.c_contiguous:
+        v = np.array(v, dtype=np.int64, order="C")
+    unmatched, first, code, base, off = _tiling_codes(v, nx, ny, S, periodic)
+    code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
+    pairs = np.stack([code // base, code % base - 8], axis=1)
+    return unmatched, first, pairs, off
+
+
+def _tiling_codes(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool):
+    """:func:`tiling_and_contacts` with the contacts as sorted ``i * base + body + 8`` codes.
+
+    ``v`` (C-contiguous int64) comes back reordered (counter-clockwise) but
+    with its coordinates unchanged.
+    """
     W, H = nx << S, ny << S
     # drop the trailing zero bits every coordinate shares: same geometry, smaller
     # numbers, so the sort key packs into one int64 for all but very deep runs
@@ -188,7 +204,8 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
     # shift, make every triangle counter-clockwise (in place), the sides' families
     fams = _k.orient_families(v, np.int64(tz))
     off = np.flatnonzero((fams < 0).any(axis=1))
-    unmatched, first, chunks = 0, None, []
+    base = np.int64(len(v) + 8)
+    unmatched, first, codes = 0, None, []
     for f in range(4):  # one family at a time keeps the sweep's peak memory down
         sides = _sides(v, fams, f, W >> tz, H >> tz, periodic)
         if sides[0].size == 0:
@@ -197,25 +214,19 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
         del sides
         unmatched += u
         first = first or where
-        chunks.append(p)
+        # both directions of every pair of distinct bodies, a grain first, as one int64 code
+        codes.append(_k.pair_codes(p, base))
+        del p
     del fams
-    pairs = np.concatenate(chunks) if chunks else np.empty((0, 2), np.int64)
-    del chunks
-    base = np.int64(len(v) + 8)
-    # both directions of every pair of distinct bodies, a grain first, as one int64 code
-    keep = pairs[:, 0] != pairs[:, 1]
-    a, b = pairs[keep, 0], pairs[keep, 1]
-    del pairs, keep
-    code = np.concatenate([a[a >= 0] * base + (b[a >= 0] + 8), b[b >= 0] * base + (a[b >= 0] + 8)])
-    del a, b
+    np.left_shift(v, tz, out=v)  # the coordinates as they came (only common zero bits were dropped)
+    code = np.concatenate(codes) if codes else np.empty(0, np.int64)
+    del codes
     code.sort()  # in place; np.sort + mask: ~10x np.unique's hash
-    code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
-    pairs = np.stack([code // base, code % base - 8], axis=1)
-    return unmatched, first, pairs, off
+    return unmatched, first, code, base, off
 
 
 def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: bool = False,
-                  contacts: np.ndarray | None = None) -> Report:
+                  contacts: np.ndarray | None = None, inplace: bool = False) -> Report:
     """Check grains given as integer lattice vertices, exactly, in O(N log N).
 
     Parameters
@@ -228,6 +239,9 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         The specimen ``[0, nx d0] x [0, ny d0]`` and its boundary.
     contacts : (k, 2) int array, optional
         Recorded ``(i, body)`` pairs to compare with the recompute.
+    inplace : bool
+        Reorder the vertices of ``v`` itself (same triangles, same
+        coordinates; no copy of ``v``, 48 bytes a grain).
     """
     report = Report()
     v = np.asarray(v, dtype=np.int64)
@@ -240,7 +254,8 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     out = np.flatnonzero(((v[..., 0] < 0) | (v[..., 0] > W) | (v[..., 1] < 0) | (v[..., 1] > H)).any(1))
     report.add("vertices inside the specimen", None if out.size == 0 else
                f"{out.size} grain(s) reach outside [0, {nx}] x [0, {ny}] d0 (first #{int(out[0])})")
-    v = _k.right_angle_first(np.array(v, dtype=np.int64, order="C"))  # a copy, changed in place
+    # R first, in place on a copy (on ``v`` itself with ``inplace``: same triangles after)
+    v = _k.right_angle_first(v if inplace and v.flags.c_contiguous else np.array(v, order="C"))
     bad = shape_failures(v, levels, S)
     report.add("right-isosceles of their level (exact)", None if bad.size == 0 else
                f"{bad.size} grain(s) not right-isosceles of their level's size (first #{int(bad[0])})")
@@ -251,7 +266,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     report.add("areas sum to the specimen (exact)", None if area2 == want and ok_k.all() else
                f"sum of areas {area2 / (1 << (2 * S + 1))!r} d0^2 != {nx * ny}"
                + ("" if ok_k.all() else f"; {int((~ok_k).sum())} level(s) outside 0..{2 * S}"))
-    unmatched, first, pairs, off = tiling_and_contacts(v, nx, ny, S, periodic, inplace=True)
+    unmatched, first, code, base, off = _tiling_codes(v, nx, ny, S, periodic)
     if off.size or unmatched:
         why = []
         if off.size:
@@ -266,7 +281,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         report.add("grains tile the specimen (exact, no gap or overlap)", None)
     if coordination is not None:
         c = np.asarray(coordination, dtype=np.int64)
-        ref = np.bincount(pairs[:, 0], minlength=n)[:n]
+        ref = _k.partner_counts(code, base, n)
         diff = np.flatnonzero(c != ref)
         report.add("C equals the exact recompute", None if diff.size == 0 else
                    f"{diff.size} grain(s) differ, first #{int(diff[0])}: {int(c[diff[0]])} vs "
@@ -274,6 +289,8 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         low = np.flatnonzero(c < 3)
         report.add("C >= 3", None if low.size == 0 else f"{low.size} grain(s) with C < 3")
     if contacts is not None:
+        code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
+        pairs = np.stack([code // base, code % base - 8], axis=1)
         mine = np.unique(np.asarray(contacts, dtype=np.int64).reshape(-1, 2), axis=0)
         same = mine.shape == pairs.shape and bool(np.all(mine == pairs))
         report.add("contact set equals the exact recompute", None if same else

@@ -116,16 +116,17 @@ def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: flo
 
 
 def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level, full=False,
-                sample=DEFAULT_SAMPLE, seed=0) -> Report:
+                sample=DEFAULT_SAMPLE, seed=0, inplace=False) -> Report:
     """Every check of one frame: exact, shapely (all or a sample), cell data.
 
-    ``lattice`` is ``(n, 3, 2)`` int64 in units with ``d0 = 2**S``.
+    ``lattice`` is ``(n, 3, 2)`` int64 in units with ``d0 = 2**S``; with
+    ``inplace`` its vertices are reordered (same triangles) instead of copied.
     """
     from trisplit.engine.lattice import float_exact_level, to_float
 
     lattice = np.asarray(lattice, dtype=np.int64)
     levels = np.asarray(cells["level"], dtype=np.int64)
-    report = check_lattice(lattice, levels, cells["coordination"], nx, ny, S, periodic)
+    report = check_lattice(lattice, levels, cells["coordination"], nx, ny, S, periodic, inplace=inplace)
     n = lattice.shape[0]
     if n == 0:
         return report
@@ -166,7 +167,7 @@ def validate_run(run_dir, at: str = "all", full: bool = False,
     summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
         rep = check_frame(f.lattice, f.cells, f.nx, f.ny, f.S, f.periodic, f.d0, f.sigma, f.m,
-                          f.a, f.max_level, full, sample)
+                          f.a, f.max_level, full, sample, inplace=True)
         if f.label == "last":
             want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
@@ -285,7 +286,7 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     report.add("points on the lattice", None if off.size == 0 else
                f"{off.size} point(s) off the dyadic lattice of level {kmax} (first point #{int(off[0])})")
     sub = check_frame(lattice[tri], cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
-                      fd["a"], None if max_level < 0 else max_level, full, sample)
+                      fd["a"], None if max_level < 0 else max_level, full, sample, inplace=True)
     report.checks.update(sub.checks)
     report.notes.extend(sub.notes)
     return report
