@@ -82,6 +82,8 @@ def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
     (paper Fig. 4). Integer comparisons only; no product can overflow.
     """
     k = np.asarray(levels, dtype=np.int64)
+    if k.shape == v.shape[:1] and v.ndim == 3 and v.shape[1:] == (3, 2):  # compiled, same test
+        return np.flatnonzero(~_k.shape_ok(np.ascontiguousarray(v, dtype=np.int64), k, np.int64(S)))
     a = v[:, 1] - v[:, 0]
     b = v[:, 2] - v[:, 0]
     rot = ((b[:, 0] == -a[:, 1]) & (b[:, 1] == a[:, 0])) | ((b[:, 0] == a[:, 1]) & (b[:, 1] == -a[:, 0]))

@@ -135,15 +135,14 @@ def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level,
         report.notes.append(f"shapely skipped: level-{kmax} vertices need more bits than float64 "
                             f"holds (exact to level {float_exact_level(nx, ny)}); the exact "
                             f"integer checks above cover every depth")
-    else:
+    elif full or n <= FULL_BELOW:
         verts = to_float(lattice, S, 1.0)
-        if full or n <= FULL_BELOW:
-            sub = check_grains(right_angle_first(verts), levels, cells["coordination"], nx, ny, periodic)
-            for name, failure in sub.checks.items():
-                if name not in ("grains present", "C >= 3"):
-                    report.add(f"shapely: {name}", failure)
-        else:
-            check_sample(report, verts, cells["coordination"], nx, ny, periodic, sample, seed)
+        sub = check_grains(right_angle_first(verts), levels, cells["coordination"], nx, ny, periodic)
+        for name, failure in sub.checks.items():
+            if name not in ("grains present", "C >= 3"):
+                report.add(f"shapely: {name}", failure)
+    else:  # floats for the sampled grains only
+        check_sample(report, lattice, cells["coordination"], nx, ny, periodic, sample, seed, S=S)
     check_cell_data(report, cells, d0, sigma, m, a, max_level)
     return report
 

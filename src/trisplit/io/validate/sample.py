@@ -24,7 +24,7 @@ import shapely
 
 from trisplit.io.validate.geometry import Report, shapely_contacts
 
-__all__ = ["DEFAULT_SAMPLE", "sample_mask", "check_sample"]
+__all__ = ["DEFAULT_SAMPLE", "sample_mask", "sample_mask_lattice", "check_sample"]
 
 DEFAULT_SAMPLE = 5_000    # about this many grains go to shapely by default
 _PER_CELL = 16            # grains per grid cell on average
@@ -33,6 +33,26 @@ _PER_CELL = 16            # grains per grid cell on average
 def _cells(lo, hi, h, G):
     return (np.clip(np.floor(lo / h).astype(np.int64), 0, G - 1),
             np.clip(np.floor(hi / h).astype(np.int64), 0, G - 1))
+
+
+def _pick(cell, n: int, G: int, sample: int, seed: int):
+    """The picked grid cells ``(G, G)``: cells through random grains, about half the sample."""
+    rng = np.random.default_rng(seed)
+    per_cell = np.bincount(cell, minlength=G * G)
+    # cells through random grains, until they hold about half the sample (their
+    # neighbours meeting them bring the rest)
+    cand = cell[rng.choice(n, size=min(n, max(64, sample)), replace=False)]
+    _, first = np.unique(cand, return_index=True)
+    cand = cand[np.sort(first)]
+    take = int(np.searchsorted(np.cumsum(per_cell[cand]), sample * 2 // 3)) + 1
+    picked = np.zeros(G * G, dtype=np.int64)
+    picked[cand[:take]] = 1
+    return picked.reshape(G, G)
+
+
+def _region(picked, hx, hy):
+    iy, ix = np.nonzero(picked)
+    return shapely.union_all(shapely.box(ix * hx, iy * hy, (ix + 1) * hx, (iy + 1) * hy))
 
 
 def sample_mask(verts: np.ndarray, nx: int, ny: int, sample: int, seed: int = 0):
@@ -48,35 +68,57 @@ def sample_mask(verts: np.ndarray, nx: int, ny: int, sample: int, seed: int = 0)
     lo, hi = verts.min(axis=1), verts.max(axis=1)
     cx0, cx1 = _cells(lo[:, 0], hi[:, 0], hx, G)
     cy0, cy1 = _cells(lo[:, 1], hi[:, 1], hy, G)
-    rng = np.random.default_rng(seed)
     c = verts.mean(axis=1)
     cell = (np.clip((c[:, 1] / hy).astype(np.int64), 0, G - 1) * G
             + np.clip((c[:, 0] / hx).astype(np.int64), 0, G - 1))
-    per_cell = np.bincount(cell, minlength=G * G)
-    # cells through random grains, until they hold about half the sample (their
-    # neighbours meeting them bring the rest)
-    cand = cell[rng.choice(n, size=min(n, max(64, sample)), replace=False)]
-    _, first = np.unique(cand, return_index=True)
-    cand = cand[np.sort(first)]
-    take = int(np.searchsorted(np.cumsum(per_cell[cand]), sample * 2 // 3)) + 1
-    picked = np.zeros(G * G, dtype=np.int64)
-    picked[cand[:take]] = 1
-    picked = picked.reshape(G, G)
+    picked = _pick(cell, n, G, sample, seed)
     pre = np.zeros((G + 1, G + 1), dtype=np.int64)
     pre[1:, 1:] = picked.cumsum(0).cumsum(1)
     count = pre[cy1 + 1, cx1 + 1] - pre[cy0, cx1 + 1] - pre[cy1 + 1, cx0] + pre[cy0, cx0]
     cells = (cy1 - cy0 + 1) * (cx1 - cx0 + 1)
-    iy, ix = np.nonzero(picked)
-    region = shapely.union_all(shapely.box(ix * hx, iy * hy, (ix + 1) * hx, (iy + 1) * hy))
-    return count > 0, count == cells, region
+    return count > 0, count == cells, _region(picked, hx, hy)
+
+
+def sample_mask_lattice(lattice: np.ndarray, S: int, nx: int, ny: int, sample: int, seed: int = 0):
+    """:func:`sample_mask` of ``to_float(lattice, S)``, without that float copy.
+
+    Same cells, same picks, same masks (one compiled pass over the integer
+    vertices, :func:`trisplit.io.validate._kernels.grid_cells`): at 10^7 grains
+    about 20 bytes a grain instead of about 150.
+    """
+    from trisplit.io.validate import _kernels
+
+    n = lattice.shape[0]
+    G = int(max(1, min(4096, np.sqrt(n / _PER_CELL))))
+    hx, hy = nx / G, ny / G
+    box, cell = _kernels.grid_cells(np.ascontiguousarray(lattice, dtype=np.int64),
+                                    float(np.ldexp(1.0, -S)), hx, hy, np.int64(G))
+    picked = _pick(cell, n, G, sample, seed)
+    del cell
+    pre = np.zeros((G + 1, G + 1), dtype=np.int64)
+    pre[1:, 1:] = picked.cumsum(0).cumsum(1)
+    inc, interior = _kernels.picked_counts(box, pre)
+    return inc, interior, _region(picked, hx, hy)
 
 
 def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: int,
-                 periodic: bool, sample: int, seed: int = 0) -> None:
-    """Add the sampled shapely checks to ``report`` (see the module docstring)."""
-    inc, interior, region = sample_mask(verts, nx, ny, sample, seed)
+                 periodic: bool, sample: int, seed: int = 0, S: int | None = None) -> None:
+    """Add the sampled shapely checks to ``report`` (see the module docstring).
+
+    ``verts`` is float ``(n, 3, 2)`` in units of ``d0``, or with ``S`` the
+    integer lattice vertices (only the sampled grains are made floats).
+    """
+    if S is None:
+        inc, interior, region = sample_mask(verts, nx, ny, sample, seed)
+    else:
+        inc, interior, region = sample_mask_lattice(verts, S, nx, ny, sample, seed)
     idx = np.flatnonzero(inc)
-    v = verts[idx]
+    if S is None:
+        v = verts[idx]
+    else:
+        from trisplit.engine.lattice import to_float
+
+        v = to_float(verts[idx], S, 1.0)
     polys = shapely.polygons(v)
     report.notes.append(f"shapely on a random sample: {idx.size} of {verts.shape[0]} grains in "
                         f"{len(shapely.get_parts(region))} patch(es); --full checks every grain")
