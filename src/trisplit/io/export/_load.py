@@ -70,6 +70,10 @@ class LazyCells(Mapping):
     def __len__(self) -> int:
         return len(self._make)
 
+    def forget(self, name: str) -> None:
+        """Drop the array made for ``name`` (made again if asked for again)."""
+        self._have.pop(name, None)
+
     def subset(self, keep) -> LazyCells:
         """The same cells restricted to ``keep``, each still made on first access."""
         return LazyCells({k: (lambda k=k: self[k][keep]) for k in self._make})
@@ -147,13 +151,13 @@ class Frame:
         """``(n, 3, 2)`` float64 vertices in units of ``d0`` (exact on the lattice)."""
         return to_float(self.lattice, self.S, 1.0)
 
-    def shared_points(self) -> tuple[np.ndarray, np.ndarray]:
+    def shared_points(self, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
         """Deduplicated points ``(p, 2)`` in mm and triangles ``(n, 3)`` indexing them.
 
         Points are merged on the exact integer coordinates, so grains that
         share a vertex share a point and no two distinct vertices merge.
         """
-        pts, inverse = unique_points(self.lattice.reshape(-1, 2))
+        pts, inverse = unique_points(self.lattice.reshape(-1, 2), index_dtype)
         return to_float(pts, self.S, self.d0), inverse.reshape(-1, 3)
 
     def subset(self, keep: np.ndarray) -> Frame:
@@ -165,13 +169,15 @@ class Frame:
                      self.max_level, cells)
 
 
-def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def unique_points(flat: np.ndarray, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
     """Distinct rows of an ``(m, 2)`` int64 array (sorted by x, then y) and each row's index.
 
     The trailing zero bits all coordinates share are dropped first, so ``(x, y)``
     usually packs into one int64 key and one ``argsort`` does the work (a
     ``lexsort`` otherwise); both are several times faster than
-    ``np.unique(axis=0)``.
+    ``np.unique(axis=0)``; where key and index pack into 63 bits the argsort is
+    one vectorised ``np.sort`` (:mod:`trisplit.io.export._unique`), same result.
+    ``index_dtype`` is the inverse's (int32 halves it where it fits).
 
     Examples
     --------
@@ -184,10 +190,16 @@ def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return flat.reshape(0, 2), np.empty(0, dtype=np.int64)
     common = int(np.bitwise_or.reduce(flat.ravel()))
     tz = max((common & -common).bit_length() - 1, 0) if common else 0
-    x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
-    xmin, ymin = int(x.min()), int(y.min())
-    bx, by = (int(x.max()) - xmin).bit_length(), (int(y.max()) - ymin).bit_length()
+    xmin, ymin = int(flat[:, 0].min()) >> tz, int(flat[:, 1].min()) >> tz  # >> is monotone
+    bx = ((int(flat[:, 0].max()) >> tz) - xmin).bit_length()
+    by = ((int(flat[:, 1].max()) >> tz) - ymin).bit_length()
     if bx + by <= 62:
+        from trisplit.io.export._unique import unique_packed
+
+        done = unique_packed(flat, tz, xmin, ymin, by, bx + by, index_dtype)
+        if done is not None:
+            return done
+        x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
         key = ((x - xmin) << by) | (y - ymin)
         order = np.argsort(key)
         ks = key[order]
@@ -199,7 +211,7 @@ def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ordered = flat[order]
         first = np.ones(len(ordered), dtype=bool)
         first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
-    inverse = np.empty(order.size, dtype=np.int64)
+    inverse = np.empty(order.size, dtype=index_dtype)
     inverse[order] = np.cumsum(first) - 1
     return flat[order[first]], inverse
 

@@ -16,12 +16,13 @@ on two threads); :func:`frame_mesh` still gives the frame as a meshio mesh.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from pathlib import Path
 
 import meshio
 import numpy as np
 
-from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame
+from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, LazyCells
 from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export.vtk_xml import (
     VTK_TETRA,
@@ -99,13 +100,37 @@ def write_vtu(frame: Frame, out: str | Path) -> Path:
     """Write one frame as a ``.vtu`` (see :func:`write_mesh_vtu`)."""
     comment = (f"trisplit frame {frame.label}: points in {LENGTH_UNIT} (d0 = {frame.d0!r} "
                f"{LENGTH_UNIT}), stresses as sigma/sigma0 (sigma0 = {frame.sigma0!r} MPa)")
-    pts2, tri = frame.shared_points()
+    small = 3 * frame.n < 2**31 - 1  # Int32 connectivity and offsets, as the writer stores them
+    pts2, tri = frame.shared_points(np.int32 if small else np.int64)
     pts = np.zeros((pts2.shape[0], 3), dtype=np.float64)
     pts[:, :2] = pts2
     del pts2
-    offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int64)
-    return write_unstructured(out, pts, VTK_TRIANGLE, tri.reshape(-1), offsets, cell_arrays(frame),
+    offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int32 if small else np.int64)
+    return write_unstructured(out, pts, VTK_TRIANGLE, tri.reshape(-1), offsets, _StreamedCells(frame),
                               field_values(frame), comment)
+
+
+class _StreamedCells(Mapping):
+    """:func:`cell_arrays` made one array at a time and dropped from the frame once written.
+
+    At 10^7 grains the seven arrays are 560 MB; the writer needs one at a time.
+    """
+
+    def __init__(self, frame: Frame):
+        self._frame = frame
+        self._names = [name for name in CELL_FIELDS if name in frame.cells]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        values = np.asarray(self._frame.cells[name], dtype=_DTYPES[name])
+        if isinstance(self._frame.cells, LazyCells) and name not in ("level", "coordination"):
+            self._frame.cells.forget(name)  # level and C feed others (size, Pf): kept
+        return values
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
 
 
 _field_xml = field_xml  # the name before vtk_xml existed

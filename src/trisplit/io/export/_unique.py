@@ -1,0 +1,91 @@
+"""Distinct lattice points of many grains: one vectorised sort instead of an argsort.
+
+:func:`trisplit.io.export._load.unique_points` packs each ``(x, y)`` into one
+int64 key. numpy's ``np.sort`` of int64 is vectorised (about 10x its
+``argsort``) but gives no permutation; the permutation is recovered by
+bucketing the keys by their high bits (a stable counting sort) and packing
+each key with its rank in its bucket, which sorts equal keys as their index
+does: the result is exactly the stable argsort's, at 10^7 grains in about a
+tenth of the time and without the ``x``, ``y``, ``ks``, ``first`` and
+``cumsum`` temporaries (one compiled pass builds the points and the inverse).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+__all__ = ["unique_packed"]
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+@_jit
+def _keys(flat, tz, xmin, ymin, by, shift, nb_):
+    n = flat.shape[0]
+    key = np.empty(n, np.int64)
+    counts = np.zeros(nb_, np.int64)
+    for i in range(n):
+        k = (((flat[i, 0] >> tz) - xmin) << by) | ((flat[i, 1] >> tz) - ymin)
+        key[i] = k
+        counts[k >> shift] += 1
+    return key, counts
+
+
+@_jit
+def _pack(key, shift, L, starts):
+    fill = starts.copy()
+    members = np.empty(key.size, np.int64)
+    for i in range(key.size):
+        b = key[i] >> shift
+        local = fill[b] - starts[b]
+        members[fill[b]] = i
+        fill[b] += 1
+        key[i] = (key[i] << L) | local  # in place: the key with its rank
+    return members
+
+
+@_jit
+def _unpack(packed, members, starts, shift, L, flat, index_dtype_probe):
+    n = packed.size
+    mask = (np.int64(1) << L) - 1
+    inverse = np.empty(n, index_dtype_probe.dtype)
+    firsts = np.empty(n, np.int64)
+    u = -1
+    prev = np.int64(-1)
+    for j in range(n):
+        k = packed[j] >> L
+        i = members[starts[k >> shift] + (packed[j] & mask)]
+        if j == 0 or k != prev:
+            u += 1
+            firsts[u] = i
+            prev = k
+        inverse[i] = u
+    pts = np.empty((u + 1, 2), np.int64)
+    for q in range(u + 1):
+        pts[q, 0], pts[q, 1] = flat[firsts[q], 0], flat[firsts[q], 1]
+    return pts, inverse
+
+
+def unique_packed(flat: np.ndarray, tz: int, xmin: int, ymin: int, by: int, bits: int,
+                  index_dtype=np.int64):
+    """``(points, inverse)`` of :func:`~trisplit.io.export._load.unique_points`, or ``None``.
+
+    ``None`` when key and rank do not pack into 63 bits (the caller then
+    argsorts). ``index_dtype`` int32 halves the inverse (VTU connectivity).
+    """
+    flat = np.ascontiguousarray(flat, dtype=np.int64)
+    B = min(bits, 22)
+    shift = bits - B
+    key, counts = _keys(flat, np.int64(tz), np.int64(xmin), np.int64(ymin), np.int64(by),
+                        np.int64(shift), (1 << B) if bits else 1)
+    L = max(int(counts.max()) - 1, 1).bit_length()
+    if bits + L > 63:
+        return None
+    starts = np.zeros(counts.size, np.int64)
+    np.cumsum(counts[:-1], out=starts[1:])
+    del counts
+    members = _pack(key, np.int64(shift), np.int64(L), starts)
+    key.sort()
+    return _unpack(key, members, starts, np.int64(shift), np.int64(L), flat,
+                   np.zeros(1, index_dtype))
