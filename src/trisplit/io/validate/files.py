@@ -225,10 +225,11 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     import meshio.vtu
 
     from trisplit.io.export._load import CELL_FIELDS
+    from trisplit.io.validate.vtu_read import read_trisplit_vtu
 
     report = Report()
-    try:
-        mesh = meshio.vtu.read(str(path))  # meshio.read would sys.exit on a bad file
+    try:  # trisplit's own layout read lean; any other file (or a damaged one) by meshio
+        mesh = read_trisplit_vtu(path) or meshio.vtu.read(str(path))  # meshio.read would sys.exit
     except Exception as exc:  # meshio raises ReadError, ParseError, ValueError, zlib.error...
         report.add("readable VTU", f"{type(exc).__name__}: {exc}".strip()[:200])
         return report
