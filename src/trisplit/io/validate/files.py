@@ -200,7 +200,10 @@ def points_to_lattice(pts_d0: np.ndarray, kmax: int, span: int) -> tuple[np.ndar
         return None
     scaled = np.ldexp(np.asarray(pts_d0, dtype=np.float64), S)
     ints = np.round(scaled)
-    off = np.flatnonzero(np.any(np.abs(scaled - ints) > tol, axis=1))
+    np.subtract(scaled, ints, out=scaled)  # in place: |scaled - ints| without two more copies
+    np.abs(scaled, out=scaled)
+    off = np.flatnonzero(np.any(scaled > tol, axis=1))
+    del scaled
     return ints.astype(np.int64), S, off
 
 
@@ -254,7 +257,8 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     if tri.size and (tri.min() < 0 or tri.max() >= pts.shape[0]):
         raise RunDirError(f"{str(path)!r}: expected cell point indices in 0..{pts.shape[0] - 1}, "
                           f"got {int(tri.min())}..{int(tri.max())}")
-    cells = {k: np.concatenate(mesh.cell_data[k]) for k in CELL_FIELDS if k in names}
+    cells = {k: (mesh.cell_data[k][0] if len(mesh.cell_data[k]) == 1 else np.concatenate(mesh.cell_data[k]))
+             for k in CELL_FIELDS if k in names}  # one block: the array itself, not a copy
     if any(v.shape[0] != tri.shape[0] for v in cells.values()):
         raise RunDirError(f"{str(path)!r}: expected one value per cell in every cell array, got "
                           f"lengths {sorted({v.shape[0] for v in cells.values()})} for {tri.shape[0]} cells")
@@ -268,7 +272,10 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     flat = pts.shape[1] == 2 or not np.any(pts[:, 2])
     report.add("points at z = 0", None if flat else f"{int(np.count_nonzero(pts[:, 2]))} point(s) off z = 0")
     kmax = int(level.max()) if level.size else 0
-    mapped = points_to_lattice(pts[:, :2] / d0, kmax, max(nx, ny))
+    pts_d0 = pts[:, :2] / d0
+    del pts, mesh  # the file's arrays are in tri, cells and pts_d0 now
+    mapped = points_to_lattice(pts_d0, kmax, max(nx, ny))
+    del pts_d0
     max_level = fd["max_level"]
     if mapped is None:
         from trisplit.engine.lattice import max_level as deepest
@@ -285,7 +292,9 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     lattice, S, off = mapped
     report.add("points on the lattice", None if off.size == 0 else
                f"{off.size} point(s) off the dyadic lattice of level {kmax} (first point #{int(off[0])})")
-    sub = check_frame(lattice[tri], cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
+    verts = lattice[tri]
+    del lattice, tri
+    sub = check_frame(verts, cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
                       fd["a"], None if max_level < 0 else max_level, full, sample, inplace=True)
     report.checks.update(sub.checks)
     report.notes.extend(sub.notes)
