@@ -26,13 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.errors import ExportError
+from trisplit.errors import CapacityError, ExportError
 from trisplit.io.export._load import LENGTH_UNIT, Frame, unique_points
 from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export.vtk_xml import VTK_POLYGON, write_unstructured
 from trisplit.io.files import atomic_write
 
-__all__ = ["conforming_polygons", "fan_triangles", "write_conforming_vtu", "write_conforming_frames",
+__all__ = ["PEAK_BYTES_PER_GRAIN", "check_memory", "conforming_polygons", "fan_triangles",
+           "write_conforming_vtu", "write_conforming_frames",
            "write_msh"]
 
 
@@ -43,6 +44,34 @@ def _line(ax, ay, bx, by):
     offset = np.select([fam == 0, fam == 1, fam == 2], [ay, ax, ay - ax], ay + ax)
     pa, pb = np.where(fam == 1, ay, ax), np.where(fam == 1, by, bx)
     return fam, offset, pa, pb
+
+
+# peak bytes a grain beyond the frame itself (scripts/bench_export.py at 10^6 grains: 881 for
+# the VTU, 1244 for the .msh), with a margin; the memory guard stops an export that cannot fit
+PEAK_BYTES_PER_GRAIN = {"vtu": 950, "msh": 1350}
+
+
+def check_memory(frame: Frame, what: str) -> None:
+    """Refuse, before anything is allocated, a conforming export that would not fit in memory.
+
+    The budget is the machine's (``MemAvailable``) or ``TRISPLIT_MAX_MEMORY_GB``
+    (:class:`trisplit.engine.memory.Budget`, as for runs).
+
+    Raises
+    ------
+    CapacityError
+        With the grain count, the estimate, the limit and what to do instead.
+    """
+    from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
+
+    per = PEAK_BYTES_PER_GRAIN[what]
+    need = per * frame.n
+    limit, source = Budget().limit()
+    if limit is not None and need > limit:
+        raise CapacityError(f"conforming {what}: frame {frame.label!r} has {frame.n} grains, about "
+                            f"{need / 1e9:.3g} GB ({per} bytes a grain), more than {source} GB allow; "
+                            f"export a region (--roi x0,y0,x1,y1), an earlier snapshot (--at), or "
+                            f"allow more ({ENV_MAX_MEMORY})")
 
 
 def conforming_polygons(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,6 +143,7 @@ def write_conforming_vtu(frame: Frame, out: str | Path) -> Path:
     """Write ``frame`` as VTK_POLYGON cells carrying every boundary vertex, atomically."""
     from trisplit.io.export.vtu import cell_arrays, field_values
 
+    check_memory(frame, "vtu")
     pts2, conn, offsets = conforming_polygons(frame)
     pts = np.zeros((pts2.shape[0], 3))
     pts[:, :2] = pts2
@@ -145,6 +175,7 @@ def write_msh(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
 
     from trisplit.io.export.vtu import cell_arrays
 
+    check_memory(frame, "msh")
     pts2, conn, offsets = conforming_polygons(frame)
     pts, tri, grain = fan_triangles(pts2, conn, offsets)
     pts3 = np.zeros((pts.shape[0], 3))
