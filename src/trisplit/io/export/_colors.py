@@ -43,11 +43,12 @@ def _c_scale(cmap, lo: int, hi: int):
     """``(norm, cmap)``: one colour per integer ``C`` in ``lo..hi``.
 
     Past 256 values (a coarse grain among 10^6 fines can touch 700) the map
-    is resampled to one colour per value; BoundaryNorm refuses more bins
+    is interpolated to one colour per value; BoundaryNorm refuses more bins
     than colours.
     """
-    if hi - lo + 1 > cmap.N:
-        cmap = cmap.resampled(hi - lo + 1)
+    if hi - lo + 1 > cmap.N:  # interpolated between the map's colours: one distinct colour per C
+        cmap = mcolors.LinearSegmentedColormap.from_list(cmap.name, cmap(np.linspace(0, 1, cmap.N)),
+                                                         N=hi - lo + 1)
     return mcolors.BoundaryNorm(np.arange(lo, hi + 2) - 0.5, cmap.N), cmap
 
 

@@ -70,6 +70,9 @@ class LazyCells(Mapping):
     def __len__(self) -> int:
         return len(self._make)
 
+    def __contains__(self, name) -> bool:  # Mapping's would make the array
+        return name in self._make
+
     def forget(self, name: str) -> None:
         """Drop the array made for ``name`` (made again if asked for again)."""
         self._have.pop(name, None)
