@@ -89,3 +89,55 @@ def unique_packed(flat: np.ndarray, tz: int, xmin: int, ymin: int, by: int, bits
     key.sort()
     return _unpack(key, members, starts, np.int64(shift), np.int64(L), flat,
                    np.zeros(1, index_dtype))
+
+
+@_jit
+def _bucket(key, shift, nb_):
+    counts = np.zeros(nb_, np.int64)
+    for i in range(key.size):
+        counts[key[i] >> shift] += 1
+    return counts
+
+
+@_jit
+def _ranks(packed, members, starts, shift, L):
+    """Each key's index among the distinct sorted keys, and the first key index of each."""
+    n = packed.size
+    mask = (np.int64(1) << L) - 1
+    inverse = np.empty(n, np.int64)
+    firsts = np.empty(n, np.int64)
+    u = -1
+    prev = np.int64(-1)
+    for j in range(n):
+        k = packed[j] >> L
+        i = members[starts[k >> shift] + (packed[j] & mask)]
+        if j == 0 or k != prev:
+            u += 1
+            firsts[u] = i
+            prev = k
+        inverse[i] = u
+    return firsts[:u + 1].copy(), inverse
+
+
+def unique_inverse(key: np.ndarray):
+    """``(first, inverse)`` of non-negative int64 keys: ``key[first]`` are the distinct keys, sorted.
+
+    ``inverse[i]`` is key ``i``'s index among them (``np.unique(key,
+    return_inverse=True)`` with one row per distinct key). ``key`` is
+    overwritten. ``None`` when key and rank do not pack into 63 bits.
+    """
+    if key.size == 0:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    bits = int(key.max()).bit_length()
+    B = min(bits, 22)
+    shift = bits - B
+    counts = _bucket(key, np.int64(shift), 1 << B)
+    L = max(int(counts.max()) - 1, 1).bit_length()
+    if bits + L > 63:
+        return None
+    starts = np.zeros(counts.size, np.int64)
+    np.cumsum(counts[:-1], out=starts[1:])
+    del counts
+    members = _pack(key, np.int64(shift), np.int64(L), starts)
+    key.sort()
+    return _ranks(key, members, starts, np.int64(shift), np.int64(L))

@@ -37,15 +37,6 @@ __all__ = ["PEAK_BYTES_PER_GRAIN", "check_memory", "conforming_polygons", "fan_t
            "write_msh"]
 
 
-def _line(ax, ay, bx, by):
-    """Family, offset and the two positions of sides ``a -> b`` (lattice directions only)."""
-    dx, dy = bx - ax, by - ay
-    fam = np.select([dy == 0, dx == 0, dx == dy], [0, 1, 2], 3)
-    offset = np.select([fam == 0, fam == 1, fam == 2], [ay, ax, ay - ax], ay + ax)
-    pa, pb = np.where(fam == 1, ay, ax), np.where(fam == 1, by, bx)
-    return fam, offset, pa, pb
-
-
 # peak bytes a grain beyond the frame itself (scripts/bench_export.py at 10^6 grains: 881 for
 # the VTU, 1244 for the .msh), with a margin; the memory guard stops an export that cannot fit
 PEAK_BYTES_PER_GRAIN = {"vtu": 950, "msh": 1350}
@@ -87,61 +78,46 @@ def conforming_polygons(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarra
     >>> offs.tolist()   # the big grain carries the hanging node (4, 4): 4 points
     [4, 7, 10]
     """
-    lat = np.asarray(frame.lattice, dtype=np.int64)
-    n = lat.shape[0]
-    a = lat[:, 1] - lat[:, 0]
-    b = lat[:, 2] - lat[:, 0]
-    cw = a[:, 0].astype(np.float64) * b[:, 1] - a[:, 1].astype(np.float64) * b[:, 0] < 0
-    tri = lat.copy()
-    tri[cw, 1], tri[cw, 2] = lat[cw, 2], lat[cw, 1]
+    from trisplit.engine.lattice import to_float
+    from trisplit.io.export import _conform_nb as _k
+    from trisplit.io.export._unique import unique_inverse
+
+    tri = np.array(frame.lattice, dtype=np.int64, order="C")
+    n = tri.shape[0]
     common = int(np.bitwise_or.reduce(tri.ravel())) if tri.size else 1
     tz = max((common & -common).bit_length() - 1, 0) if common else 0
-    tri = tri >> tz
-    pts, inverse = unique_points(tri.reshape(-1, 2))
-    pid = inverse.reshape(n, 3)
-    A, B = tri, np.roll(tri, -1, axis=1)
-    fam, offset, pa, pb = _line(A[..., 0].ravel(), A[..., 1].ravel(), B[..., 0].ravel(), B[..., 1].ravel())
-    omin, pmin = int(offset.min()), int(min(pa.min(), pb.min()))
-    ob = (int(offset.max()) - omin).bit_length()
-    pbits = (int(max(pa.max(), pb.max())) - pmin).bit_length()
+    _k.orient_shift(tri, np.int64(tz))  # counter-clockwise, common zero bits dropped
+    pts, pid = unique_points(tri.reshape(-1, 2))
+    pid = pid.reshape(n, 3)
+    omin, omax, pmin, pmax = _k.side_bounds(tri)
+    ob, pbits = (int(omax) - int(omin)).bit_length(), (int(pmax) - int(pmin)).bit_length()
     if 2 + ob + pbits > 63:
         raise ExportError(f"conforming: frames this deep (level {int(np.max(frame.cells['level']))}) "
                           f"are beyond the 63-bit line keys of the conforming mesh")
-
-    def key(p):
-        return (fam.astype(np.int64) << (ob + pbits)) | ((offset - omin) << pbits) | (p - pmin)
-
-    ka, kb = key(pa), key(pb)
-    # every side endpoint on its line, once: sorted keys and the point there
-    allk = np.concatenate([ka, kb])
-    allp = np.concatenate([pid.ravel(), np.roll(pid, -1, axis=1).ravel()])
-    order = np.argsort(allk)
-    sk = allk[order]
-    keep = np.concatenate([[True], sk[1:] != sk[:-1]]) if sk.size else np.zeros(0, bool)
-    sp = allp[order][keep]
-    # each endpoint's index among the distinct sorted keys, from the sort itself
-    rank = np.empty(order.size, dtype=np.int64)
-    rank[order] = np.cumsum(keep) - 1
-    ia, ib = rank[:ka.size], rank[ka.size:]
-    del sk, keep, rank
-    forward = ib > ia
-    count = np.abs(ib - ia)                 # the side's start point and its interior points
-    start = ia
-    step = np.where(forward, 1, -1)
-    total = int(count.sum())
-    side_of = np.repeat(np.arange(count.size), count)
-    first = np.cumsum(count) - count
-    k = np.arange(total) - first[side_of]
-    conn = sp[start[side_of] + step[side_of] * k]
-    offsets = np.cumsum(count.reshape(n, 3).sum(axis=1))
-    from trisplit.engine.lattice import to_float
-
+    # every side endpoint on its line (family, offset, position) as one key: starts, then ends
+    key = _k.side_keys(tri, np.int64(omin), np.int64(pmin), np.int64(ob), np.int64(pbits))
+    del tri
+    done = unique_inverse(key)  # each endpoint's index among the distinct sorted keys
+    if done is None:  # key and rank do not pack: the argsort
+        tri = _k.orient_shift(np.array(frame.lattice, dtype=np.int64, order="C"), np.int64(tz))
+        key = _k.side_keys(tri, np.int64(omin), np.int64(pmin), np.int64(ob), np.int64(pbits))
+        del tri
+        order = np.argsort(key)
+        sk = key[order]
+        keep = np.concatenate([[True], sk[1:] != sk[:-1]])
+        rank = np.empty(order.size, dtype=np.int64)
+        rank[order] = np.cumsum(keep) - 1
+        done = order[keep], rank
+    first, rank = done
+    del key, done
+    # side s runs from its start's rank to its end's: the endpoints between are on it
+    conn, offsets = _k.polygons(rank, first, pid)
     return to_float(pts << tz, frame.S, frame.d0), conn, offsets
 
 
 def write_conforming_vtu(frame: Frame, out: str | Path) -> Path:
     """Write ``frame`` as VTK_POLYGON cells carrying every boundary vertex, atomically."""
-    from trisplit.io.export.vtu import cell_arrays, field_values
+    from trisplit.io.export.vtu import _StreamedCells, field_values
 
     check_memory(frame, "vtu")
     pts2, conn, offsets = conforming_polygons(frame)
@@ -149,7 +125,7 @@ def write_conforming_vtu(frame: Frame, out: str | Path) -> Path:
     pts[:, :2] = pts2
     comment = (f"trisplit frame {frame.label}, conforming polygons: points in {LENGTH_UNIT} "
                f"(d0 = {frame.d0!r} {LENGTH_UNIT}), stresses as sigma/sigma0")
-    return write_unstructured(out, pts, VTK_POLYGON, conn, offsets, cell_arrays(frame),
+    return write_unstructured(out, pts, VTK_POLYGON, conn, offsets, _StreamedCells(frame),
                               field_values(frame), comment)
 
 
