@@ -37,9 +37,10 @@ __all__ = ["PEAK_BYTES_PER_GRAIN", "check_memory", "conforming_polygons", "fan_t
            "write_msh"]
 
 
-# peak bytes a grain beyond the frame itself (scripts/bench_export.py at 10^6 grains: 881 for
-# the VTU, 1244 for the .msh), with a margin; the memory guard stops an export that cannot fit
-PEAK_BYTES_PER_GRAIN = {"vtu": 950, "msh": 1350}
+# peak bytes a grain of the step, reading the run included (scripts/bench_export.py at 10^6
+# grains: 400 for the VTU, 1271 for the .msh, mostly meshio's writer), with a margin; the
+# memory guard stops an export that cannot fit
+PEAK_BYTES_PER_GRAIN = {"vtu": 450, "msh": 1350}
 
 
 def check_memory(frame: Frame, what: str) -> None:
