@@ -77,9 +77,9 @@ _INT_COLUMNS = ("increment", "grains", "splits", "rounds")
 _SUMMARY_KEYS = ("grains", "increments", "stop_reason", "sigma_start", "scene", "level_counts")
 # no file of a run directory is read if larger (a crafted one must not exhaust memory)
 _MAX_FILE = 16 << 30
-# the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records)
+# the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records); the arrays
+# of grains.npz, of which the final grains need all but child
 GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
-# the arrays of grains.npz; the final grains need all but child
 _GRAIN_KEYS = ("leaves", "rx", "ry", "dirs", "level", "cnt", "child", "parent", "birth", "specimen")
 _FINAL_KEYS = ("leaves", "rx", "ry", "dirs", "level", "cnt", "parent", "birth")
 
@@ -238,8 +238,7 @@ class RunDir:
         """The arrays of ``grains.npz`` (the split tree and ``specimen``; only ``keys`` if given)."""
         need = _GRAIN_KEYS if keys is None else tuple(keys)
         try:
-            z = read_npz(self.grains, _MAX_FILE,
-                         None if keys is None else {*need, "specimen", "run_id"})
+            z = read_npz(self.grains, _MAX_FILE, None if keys is None else {*need, "specimen", "run_id"})
             if z["specimen"].shape != (4,) or z["specimen"].dtype.kind != "i" \
                     or "leaves" in need and z["leaves"].ndim != 1:
                 raise ValueError("specimen: expected 4 integers; leaves: node ids")
@@ -248,8 +247,7 @@ class RunDir:
             if any(z[k].shape[:1] != (n,) for k in nodes) or "leaves" in need and n is not None \
                     and z["leaves"].size and not (0 <= z["leaves"].min() <= z["leaves"].max() < n):
                 raise ValueError("node columns of unequal length or leaves out of range")
-        except (OSError, ValueError, KeyError, TypeError, MemoryError,
-                zipfile.BadZipFile) as exc:
+        except (OSError, ValueError, KeyError, TypeError, MemoryError, zipfile.BadZipFile) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the grain columns (leaves, rx, "
                               f"ry, dirs, level, cnt, parent, birth, specimen), got "
                               f"{type(exc).__name__}: {exc}") from None
@@ -264,8 +262,8 @@ class RunDir:
             out, at = {"node": ids}, ids.astype(np.intp)  # one index conversion, not seven
             for k in ("rx", "ry", "dirs", "level", "parent", "birth"):
                 out[k] = z.pop(k)[at]  # each node column freed once its rows are taken
-            cnt = z.pop("cnt")[at]
-            out["coordination"] = cnt[:, 0].astype(np.int64) + cnt[:, 1] + cnt[:, 2]  # = sum(axis=1)
+            c = z.pop("cnt")[at]  # C = cnt.sum(axis=1), as int64
+            out["coordination"] = c[:, 0].astype(np.int64) + c[:, 1] + c[:, 2]
             return {k: out[k] for k in GRAIN_COLUMNS}
         except (KeyError, IndexError) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the final grain columns, got "
