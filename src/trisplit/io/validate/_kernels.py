@@ -24,8 +24,8 @@ NONE = -9  # "no body" in the sweep
 def right_angle_first(v):
     """In place: each triangle rotated so the vertex opposite its longest side is first.
 
-    ``argmax([|P-Q|^2, |Q-R|^2, |R-P|^2])`` in float64 (the first on ties), as
-    ``exact._right_angle_first``.
+    ``argmax([|P-Q|^2, |Q-R|^2, |R-P|^2])`` in float64, the first on ties (the
+    numpy version this replaced: ``np.take_along_axis`` of that argmax).
     """
     for t in range(v.shape[0]):
         best, r = -1.0, 0
@@ -49,7 +49,7 @@ def orient_families(v, tz):
     """In place: shift by ``tz`` bits, make counter-clockwise; return the ``(n, 3)`` int8 families.
 
     The orientation is the float64 cross product of ``P - R`` and ``Q - R``
-    (``< 0``: swap ``P`` and ``Q``); families as ``exact._families``: 0
+    (``< 0``: swap ``P`` and ``Q``); the family of side ``j -> j + 1``: 0
     horizontal, 1 vertical, 2 ``dx == dy``, 3 ``dx == -dy``, -1 none.
     """
     n = v.shape[0]

@@ -52,17 +52,6 @@ EXACT_CHECKS = (
 _WALLS = (-1, -2, -3, -4)  # left, right, bottom, top
 
 
-def _right_angle_first(v: np.ndarray) -> np.ndarray:
-    """Reorder each triangle so the vertex opposite the longest side comes first (exact ints)."""
-    def sq(a, b):  # squared length in float: enough to pick the longest side of a lattice triangle
-        d = (v[:, a] - v[:, b]).astype(np.float64)
-        return d[:, 0] ** 2 + d[:, 1] ** 2
-
-    r = np.argmax(np.stack([sq(1, 2), sq(2, 0), sq(0, 1)], axis=1), axis=1)
-    order = (r[:, None] + np.arange(3)[None, :]) % 3
-    return np.take_along_axis(v, order[:, :, None], axis=1)
-
-
 def orient_ccw(v: np.ndarray) -> np.ndarray:
     """Triangles ``(n, 3, 2)`` int64 with vertices ``1, 2`` swapped where clockwise."""
     a = (v[:, 1] - v[:, 0]).astype(np.float64)
@@ -94,22 +83,6 @@ def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
     even = (k % 2 == 0) & (((ax == step) & (ay == 0)) | ((ax == 0) & (ay == step)))
     odd = (k % 2 == 1) & (ax == step) & (ay == step)
     return np.flatnonzero(~(rot & ok_k & (e >= 0) & (even | odd)))
-
-
-def _families(v: np.ndarray) -> np.ndarray:
-    """``(n, 3)`` int8 family of sides ``R->P, P->Q, Q->R`` (-1: in no lattice direction).
-
-    Families: 0 horizontal (offset y, position x), 1 vertical (x, y),
-    2 diagonal ``dx == dy`` (y - x, x), 3 anti-diagonal ``dx == -dy`` (y + x, x).
-    """
-    d = np.roll(v, -1, axis=1) - v
-    dx, dy = d[..., 0], d[..., 1]
-    fam = np.full(dx.shape, -1, dtype=np.int8)
-    fam[(dy == 0) & (dx != 0)] = 0
-    fam[(dx == 0) & (dy != 0)] = 1
-    fam[(dx == dy) & (dx != 0)] = 2
-    fam[(dx == -dy) & (dx != 0)] = 3
-    return fam
 
 
 def _sides(v: np.ndarray, fams: np.ndarray, f: int, W: int, H: int, periodic: bool):
