@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,9 +23,10 @@ import numpy as np
 
 from trisplit.engine.lattice import leg_length, to_float
 from trisplit.errors import RunDirError, TrisplitError
+from trisplit.io.export._lattice import lattice_vertices
 from trisplit.io.rundir import RunDir
 
-__all__ = ["Frame", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
+__all__ = ["Frame", "LazyCells", "RunInfo", "read_run", "load_frames", "parse_roi", "select_roi",
            "LENGTH_UNIT", "CELL_FIELDS", "unique_points"]
 
 LENGTH_UNIT = "mm"
@@ -38,6 +40,46 @@ CELL_FIELDS = {
     "birth_stress": "sigma/sigma0 of the increment the grain was made in (0 initially)",
     "failure_probability": "Pf of eq. (13) at this frame's stress (rules with a per-grain Pf only)",
 }
+
+
+class LazyCells(Mapping):
+    """Cell data computed on first access: ``name -> array`` from ``name -> factory``.
+
+    A PNG needs one of the seven arrays and a VTU all of them; at 10^7 grains
+    each is 80 MB, so none is made before it is asked for (then it is kept).
+
+    Examples
+    --------
+    >>> c = LazyCells({"level": lambda: np.arange(3)})
+    >>> "level" in c, c["level"].tolist(), list(c)
+    (True, [0, 1, 2], ['level'])
+    """
+
+    def __init__(self, factories: dict[str, Callable[[], np.ndarray]]):
+        self._make = dict(factories)
+        self._have: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._have:
+            self._have[name] = self._make[name]()  # KeyError for an unknown name
+        return self._have[name]
+
+    def __iter__(self):
+        return iter(self._make)
+
+    def __len__(self) -> int:
+        return len(self._make)
+
+    def __contains__(self, name) -> bool:  # Mapping's would make the array
+        return name in self._make
+
+    def forget(self, name: str) -> None:
+        """Drop the array made for ``name`` (made again if asked for again)."""
+        self._have.pop(name, None)
+
+    def subset(self, keep) -> LazyCells:
+        """The same cells restricted to ``keep``, each still made on first access."""
+        return LazyCells({k: (lambda k=k: self[k][keep]) for k in self._make})
 
 
 @dataclass
@@ -112,30 +154,33 @@ class Frame:
         """``(n, 3, 2)`` float64 vertices in units of ``d0`` (exact on the lattice)."""
         return to_float(self.lattice, self.S, 1.0)
 
-    def shared_points(self) -> tuple[np.ndarray, np.ndarray]:
+    def shared_points(self, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
         """Deduplicated points ``(p, 2)`` in mm and triangles ``(n, 3)`` indexing them.
 
         Points are merged on the exact integer coordinates, so grains that
         share a vertex share a point and no two distinct vertices merge.
         """
-        pts, inverse = unique_points(self.lattice.reshape(-1, 2))
+        pts, inverse = unique_points(self.lattice.reshape(-1, 2), index_dtype)
         return to_float(pts, self.S, self.d0), inverse.reshape(-1, 3)
 
     def subset(self, keep: np.ndarray) -> Frame:
         """The same frame restricted to grains ``keep`` (bool mask or indices)."""
-        cells = {k: v[keep] for k, v in self.cells.items()}
+        cells = self.cells.subset(keep) if isinstance(self.cells, LazyCells) else \
+            {k: v[keep] for k, v in self.cells.items()}
         return Frame(self.label, self.increment, self.sigma, self.lattice[keep], self.S,
                      self.nx, self.ny, self.periodic, self.d0, self.m, self.a, self.sigma0,
                      self.max_level, cells)
 
 
-def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def unique_points(flat: np.ndarray, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
     """Distinct rows of an ``(m, 2)`` int64 array (sorted by x, then y) and each row's index.
 
     The trailing zero bits all coordinates share are dropped first, so ``(x, y)``
     usually packs into one int64 key and one ``argsort`` does the work (a
     ``lexsort`` otherwise); both are several times faster than
-    ``np.unique(axis=0)``.
+    ``np.unique(axis=0)``; where key and index pack into 63 bits the argsort is
+    one vectorised ``np.sort`` (:mod:`trisplit.io.export._unique`), same result.
+    ``index_dtype`` is the inverse's (int32 halves it where it fits).
 
     Examples
     --------
@@ -148,10 +193,16 @@ def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return flat.reshape(0, 2), np.empty(0, dtype=np.int64)
     common = int(np.bitwise_or.reduce(flat.ravel()))
     tz = max((common & -common).bit_length() - 1, 0) if common else 0
-    x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
-    xmin, ymin = int(x.min()), int(y.min())
-    bx, by = (int(x.max()) - xmin).bit_length(), (int(y.max()) - ymin).bit_length()
+    xmin, ymin = int(flat[:, 0].min()) >> tz, int(flat[:, 1].min()) >> tz  # >> is monotone
+    bx = ((int(flat[:, 0].max()) >> tz) - xmin).bit_length()
+    by = ((int(flat[:, 1].max()) >> tz) - ymin).bit_length()
     if bx + by <= 62:
+        from trisplit.io.export._unique import unique_packed
+
+        done = unique_packed(flat, tz, xmin, ymin, by, bx + by, index_dtype)
+        if done is not None:
+            return done
+        x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
         key = ((x - xmin) << by) | (y - ymin)
         order = np.argsort(key)
         ks = key[order]
@@ -163,7 +214,7 @@ def unique_points(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ordered = flat[order]
         first = np.ones(len(ordered), dtype=bool)
         first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
-    inverse = np.empty(order.size, dtype=np.int64)
+    inverse = np.empty(order.size, dtype=index_dtype)
     inverse[order] = np.cumsum(first) - 1
     return flat[order[first]], inverse
 
@@ -178,24 +229,29 @@ def read_run(run_dir: str | Path) -> RunInfo:
 def _frame(info: RunInfo, label: str, increment: int, sigma: float, cols: dict,
            spec: tuple[int, int, int, bool]) -> Frame:
     nx, ny, S, periodic = spec
-    level = np.asarray(cols["level"], dtype=np.int64)
-    lattice = RunDir.lattice(cols, S)
-    coordination = np.asarray(cols["coordination"], dtype=np.int64)
+    lattice = lattice_vertices(cols["rx"], cols["ry"], cols["dirs"], cols["level"], S)
+    cols = {k: v for k, v in cols.items() if k not in ("rx", "ry", "dirs")}  # in the lattice now
     mat = info.scene["material"]
     rule = info.rule()
+    level = lambda: np.asarray(cols["level"], dtype=np.int64)  # noqa: E731
+    coordination = lambda: np.asarray(cols["coordination"], dtype=np.int64)  # noqa: E731
     cells = {
-        "grain_id": np.asarray(cols["node"], dtype=np.int64),
+        "grain_id": lambda: np.asarray(cols["node"], dtype=np.int64),
         "level": level,
-        "size_mm": leg_length(level, info.d0),
+        "size_mm": lambda: leg_length(cells["level"], info.d0),
         "coordination": coordination,
-        "parent_id": np.asarray(cols["parent"], dtype=np.int64),
-        "birth_stress": info.birth_stress(cols["birth"]),
+        "parent_id": lambda: np.asarray(cols["parent"], dtype=np.int64),
+        "birth_stress": lambda: info.birth_stress(cols["birth"]),
     }
+    info.birth_stress(np.array([cols["birth"].min(), cols["birth"].max()]) if cols["birth"].size
+                      else cols["birth"])  # a bad birth column is refused now, not at first use
     # rules that choose grains themselves (Epstein, Palmer-Sanderson, Sammis) have
     # no per-grain Pf: the array is left out (an all-NaN array shows in ParaView
     # as the range 1e+299..-1e+299), never filled with a made-up value
     if hasattr(rule, "probability"):
-        cells["failure_probability"] = rule.probability(level, coordination, sigma)
+        cells["failure_probability"] = lambda: rule.probability(cells["level"], cells["coordination"],
+                                                                sigma)
+    cells = LazyCells(cells)
     return Frame(label, increment, sigma, lattice, S, nx, ny, periodic, info.d0,
                  float(getattr(rule, "m", mat["m"])), float(getattr(rule, "a", mat["a"])),
                  float(mat["sigma0"]), getattr(rule, "max_level", None), cells)

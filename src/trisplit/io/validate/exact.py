@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from trisplit.io.validate import _kernels as _k
 from trisplit.io.validate.geometry import Report
 
 __all__ = ["EXACT_CHECKS", "orient_ccw", "shape_failures", "tiling_and_contacts", "check_lattice"]
@@ -49,18 +50,6 @@ EXACT_CHECKS = (
 )
 
 _WALLS = (-1, -2, -3, -4)  # left, right, bottom, top
-_NONE = np.int64(-9)       # "no body" in the sweep
-
-
-def _right_angle_first(v: np.ndarray) -> np.ndarray:
-    """Reorder each triangle so the vertex opposite the longest side comes first (exact ints)."""
-    def sq(a, b):  # squared length in float: enough to pick the longest side of a lattice triangle
-        d = (v[:, a] - v[:, b]).astype(np.float64)
-        return d[:, 0] ** 2 + d[:, 1] ** 2
-
-    r = np.argmax(np.stack([sq(1, 2), sq(2, 0), sq(0, 1)], axis=1), axis=1)
-    order = (r[:, None] + np.arange(3)[None, :]) % 3
-    return np.take_along_axis(v, order[:, :, None], axis=1)
 
 
 def orient_ccw(v: np.ndarray) -> np.ndarray:
@@ -82,6 +71,8 @@ def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
     (paper Fig. 4). Integer comparisons only; no product can overflow.
     """
     k = np.asarray(levels, dtype=np.int64)
+    if k.shape == v.shape[:1] and v.ndim == 3 and v.shape[1:] == (3, 2):  # compiled, same test
+        return np.flatnonzero(~_k.shape_ok(np.ascontiguousarray(v, dtype=np.int64), k, np.int64(S)))
     a = v[:, 1] - v[:, 0]
     b = v[:, 2] - v[:, 0]
     rot = ((b[:, 0] == -a[:, 1]) & (b[:, 1] == a[:, 0])) | ((b[:, 0] == a[:, 1]) & (b[:, 1] == -a[:, 0]))
@@ -94,51 +85,23 @@ def shape_failures(v: np.ndarray, levels: np.ndarray, S: int) -> np.ndarray:
     return np.flatnonzero(~(rot & ok_k & (e >= 0) & (even | odd)))
 
 
-def _families(v: np.ndarray) -> np.ndarray:
-    """``(n, 3)`` int8 family of sides ``R->P, P->Q, Q->R`` (-1: in no lattice direction).
-
-    Families: 0 horizontal (offset y, position x), 1 vertical (x, y),
-    2 diagonal ``dx == dy`` (y - x, x), 3 anti-diagonal ``dx == -dy`` (y + x, x).
-    """
-    d = np.roll(v, -1, axis=1) - v
-    dx, dy = d[..., 0], d[..., 1]
-    fam = np.full(dx.shape, -1, dtype=np.int8)
-    fam[(dy == 0) & (dx != 0)] = 0
-    fam[(dx == 0) & (dy != 0)] = 1
-    fam[(dx == dy) & (dx != 0)] = 2
-    fam[(dx == -dy) & (dx != 0)] = 3
-    return fam
-
-
 def _sides(v: np.ndarray, fams: np.ndarray, f: int, W: int, H: int, periodic: bool):
     """The sides of family ``f`` (and the walls on it) as ``offset, lo, hi, weight, body``.
 
-    ``weight`` is +1 where the side runs towards larger position.
+    ``weight`` is +1 where the side runs towards larger position
+    (:func:`trisplit.io.validate._kernels.sides`).
     """
-    offsets, los, his, weights, bodies = [], [], [], [], []
-    for slot in range(3):
-        g = np.flatnonzero(fams[:, slot] == f)
-        a, b = v[g, slot], v[g, (slot + 1) % 3]
-        ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-        offsets.append((ay, ax, ay - ax, ay + ax)[f])
-        pa, pb = (ay, by) if f == 1 else (ax, bx)
-        weights.append(np.where(pb > pa, 1, -1).astype(np.int8))
-        los.append(np.minimum(pa, pb))
-        his.append(np.maximum(pa, pb))
-        bodies.append(g)
-    offset, lo, hi = np.concatenate(offsets), np.concatenate(los), np.concatenate(his)
-    weight, body = np.concatenate(weights), np.concatenate(bodies).astype(np.int64)
-    if periodic and f in (0, 1):  # the opposite sides of the specimen are one line
-        offset[offset == (H if f == 0 else W)] = 0
-    if not periodic and f in (0, 1):
+    walls = not periodic and f in (0, 1)
+    offset, lo, hi, weight, body = _k.sides(v, fams, np.int8(f), 2 if walls else 0, np.int64(W),
+                                            np.int64(H), bool(periodic))
+    if walls:
         # the walls as bodies, running against the grains' sides on them:
         # left up, right down (vertical); bottom -x, top +x (horizontal)
-        wo = np.array([0, W] if f == 1 else [0, H], dtype=np.int64)
-        whi = np.array([H, H] if f == 1 else [W, W], dtype=np.int64)
-        ww = np.array([1, -1] if f == 1 else [-1, 1], dtype=np.int8)
-        wb = np.array(_WALLS[:2] if f == 1 else _WALLS[2:], dtype=np.int64)
-        offset, lo = np.concatenate([offset, wo]), np.concatenate([lo, np.zeros(2, np.int64)])
-        hi, weight, body = np.concatenate([hi, whi]), np.concatenate([weight, ww]), np.concatenate([body, wb])
+        offset[-2:] = [0, W] if f == 1 else [0, H]
+        lo[-2:] = 0
+        hi[-2:] = [H, H] if f == 1 else [W, W]
+        weight[-2:] = [1, -1] if f == 1 else [-1, 1]
+        body[-2:] = _WALLS[:2] if f == 1 else _WALLS[2:]
     return offset, lo, hi, weight, body
 
 
@@ -160,34 +123,19 @@ def _sweep(f, offset, lo, hi, weight, body):
     """Unmatched coverage and contact pairs on the lines of family ``f``."""
     m = lo.size
     # events: start (tie 1) and end (tie 0, first at equal position)
-    pos = np.concatenate([lo, hi])
-    order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos,
-                   np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)]))
-    del pos
-    e_src = order % m              # which side
-    e_start = order < m
-    del order
-    w = weight[e_src].astype(np.int64)
-    cover = np.cumsum(np.where(e_start, w, -w))
-    o_s = offset[e_src]
-    p_s = np.where(e_start, lo[e_src], hi[e_src])
-    nxt_same = np.zeros(p_s.size, dtype=bool)
-    nxt_same[:-1] = (o_s[1:] == o_s[:-1]) & (p_s[1:] > p_s[:-1])
-    bad = np.flatnonzero(nxt_same & (cover != 0))
-    # owner of the open forward (+) and backward (-) side at each event
-    b_s = body[e_src]
-    owners = []
-    idx = np.arange(p_s.size)
-    for sign in (1, -1):
-        mine = w == sign
-        val = np.where(e_start, b_s, _NONE)
-        last = np.maximum.accumulate(np.where(mine, idx, -1))
-        owners.append(np.where(last >= 0, val[np.maximum(last, 0)], _NONE))
-    plus, minus = owners
-    seg = nxt_same & (plus != _NONE) & (minus != _NONE)
-    pairs = np.stack([plus[seg], minus[seg]], axis=1)
-    first_bad = (int(b_s[bad[0]]), f, int(o_s[bad[0]]), int(p_s[bad[0]])) if bad.size else None
-    return bad.size, first_bad, pairs
+    packed = _k.event_order(offset, lo, hi)
+    if packed is not None:
+        order, keys, (omin, pmin, pb, L) = packed
+        del offset, lo, hi
+        unmatched, first, pairs = _k.sweep_keys(order, keys, np.int64(omin), np.int64(pmin),
+                                                np.int64(pb), np.int64(L), weight, body, np.int64(f))
+    else:  # too deep to pack one key: argsort or lexsort
+        pos = np.concatenate([lo, hi])
+        tie = np.concatenate([np.ones(m, np.int64), np.zeros(m, np.int64)])
+        order = _order(np.zeros(2 * m, np.int8), np.concatenate([offset, offset]), pos, tie)
+        del pos, tie
+        unmatched, first, pairs = _k.sweep(order, offset, lo, hi, weight, body, np.int64(f))
+    return unmatched, (tuple(int(x) for x in first) if unmatched else None), pairs
 
 
 def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool = False,
@@ -209,22 +157,30 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
     ``inplace=True`` lets it shift and reorder ``v`` itself (int64) to save memory.
     """
     v = np.asarray(v, dtype=np.int64)
-    if not inplace:
-        v = v.copy()
+    if not inplace or not v.flags.c_contiguous:
+        v = np.array(v, dtype=np.int64, order="C")
+    unmatched, first, code, base, off = _tiling_codes(v, nx, ny, S, periodic)
+    code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
+    pairs = np.stack([code // base, code % base - 8], axis=1)
+    return unmatched, first, pairs, off
+
+
+def _tiling_codes(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool):
+    """:func:`tiling_and_contacts` with the contacts as sorted ``i * base + body + 8`` codes.
+
+    ``v`` (C-contiguous int64) comes back reordered (counter-clockwise) but
+    with its coordinates unchanged.
+    """
     W, H = nx << S, ny << S
     # drop the trailing zero bits every coordinate shares: same geometry, smaller
     # numbers, so the sort key packs into one int64 for all but very deep runs
     common = int(np.bitwise_or.reduce(v.ravel())) | W | H if v.size else W | H
     tz = (common & -common).bit_length() - 1
-    v >>= tz
-    a0 = (v[:, 1, 0] - v[:, 0, 0]).astype(np.float64) * (v[:, 2, 1] - v[:, 0, 1])
-    a0 -= (v[:, 1, 1] - v[:, 0, 1]).astype(np.float64) * (v[:, 2, 0] - v[:, 0, 0])
-    cw = np.flatnonzero(a0 < 0)  # make every triangle counter-clockwise, in place
-    del a0
-    v[cw, 1], v[cw, 2] = v[cw, 2], v[cw, 1].copy()
-    fams = _families(v)
-    off = np.unique(np.flatnonzero((fams < 0).any(axis=1)))
-    unmatched, first, chunks = 0, None, []
+    # shift, make every triangle counter-clockwise (in place), the sides' families
+    fams = _k.orient_families(v, np.int64(tz))
+    off = np.flatnonzero((fams < 0).any(axis=1))
+    base = np.int64(len(v) + 8)
+    unmatched, first, codes = 0, None, []
     for f in range(4):  # one family at a time keeps the sweep's peak memory down
         sides = _sides(v, fams, f, W >> tz, H >> tz, periodic)
         if sides[0].size == 0:
@@ -233,20 +189,19 @@ def tiling_and_contacts(v: np.ndarray, nx: int, ny: int, S: int, periodic: bool 
         del sides
         unmatched += u
         first = first or where
-        chunks.append(p)
-    pairs = np.concatenate(chunks) if chunks else np.empty((0, 2), np.int64)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    both = np.concatenate([pairs, pairs[:, ::-1]])
-    both = both[both[:, 0] >= 0]
-    base = np.int64(len(v) + 8)
-    code = np.sort(both[:, 0] * base + (both[:, 1] + 8))  # np.sort + mask: ~10x np.unique's hash
-    code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
-    pairs = np.stack([code // base, code % base - 8], axis=1)
-    return unmatched, first, pairs, off
+        # both directions of every pair of distinct bodies, a grain first, as one int64 code
+        codes.append(_k.pair_codes(p, base))
+        del p
+    del fams
+    np.left_shift(v, tz, out=v)  # the coordinates as they came (only common zero bits were dropped)
+    code = np.concatenate(codes) if codes else np.empty(0, np.int64)
+    del codes
+    code.sort()  # in place; np.sort + mask: ~10x np.unique's hash
+    return unmatched, first, code, base, off
 
 
 def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: bool = False,
-                  contacts: np.ndarray | None = None) -> Report:
+                  contacts: np.ndarray | None = None, inplace: bool = False) -> Report:
     """Check grains given as integer lattice vertices, exactly, in O(N log N).
 
     Parameters
@@ -259,6 +214,9 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         The specimen ``[0, nx d0] x [0, ny d0]`` and its boundary.
     contacts : (k, 2) int array, optional
         Recorded ``(i, body)`` pairs to compare with the recompute.
+    inplace : bool
+        Reorder the vertices of ``v`` itself (same triangles, same
+        coordinates; no copy of ``v``, 48 bytes a grain).
     """
     report = Report()
     v = np.asarray(v, dtype=np.int64)
@@ -271,7 +229,8 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     out = np.flatnonzero(((v[..., 0] < 0) | (v[..., 0] > W) | (v[..., 1] < 0) | (v[..., 1] > H)).any(1))
     report.add("vertices inside the specimen", None if out.size == 0 else
                f"{out.size} grain(s) reach outside [0, {nx}] x [0, {ny}] d0 (first #{int(out[0])})")
-    v = _right_angle_first(v)
+    # R first, in place on a copy (on ``v`` itself with ``inplace``: same triangles after)
+    v = _k.right_angle_first(v if inplace and v.flags.c_contiguous else np.array(v, order="C"))
     bad = shape_failures(v, levels, S)
     report.add("right-isosceles of their level (exact)", None if bad.size == 0 else
                f"{bad.size} grain(s) not right-isosceles of their level's size (first #{int(bad[0])})")
@@ -282,7 +241,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
     report.add("areas sum to the specimen (exact)", None if area2 == want and ok_k.all() else
                f"sum of areas {area2 / (1 << (2 * S + 1))!r} d0^2 != {nx * ny}"
                + ("" if ok_k.all() else f"; {int((~ok_k).sum())} level(s) outside 0..{2 * S}"))
-    unmatched, first, pairs, off = tiling_and_contacts(v, nx, ny, S, periodic, inplace=True)
+    unmatched, first, code, base, off = _tiling_codes(v, nx, ny, S, periodic)
     if off.size or unmatched:
         why = []
         if off.size:
@@ -297,7 +256,7 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         report.add("grains tile the specimen (exact, no gap or overlap)", None)
     if coordination is not None:
         c = np.asarray(coordination, dtype=np.int64)
-        ref = np.bincount(pairs[:, 0], minlength=n)[:n]
+        ref = _k.partner_counts(code, base, n)
         diff = np.flatnonzero(c != ref)
         report.add("C equals the exact recompute", None if diff.size == 0 else
                    f"{diff.size} grain(s) differ, first #{int(diff[0])}: {int(c[diff[0]])} vs "
@@ -305,6 +264,8 @@ def check_lattice(v, levels, coordination, nx: int, ny: int, S: int, periodic: b
         low = np.flatnonzero(c < 3)
         report.add("C >= 3", None if low.size == 0 else f"{low.size} grain(s) with C < 3")
     if contacts is not None:
+        code = code[np.concatenate([[True], code[1:] != code[:-1]])] if code.size else code
+        pairs = np.stack([code // base, code % base - 8], axis=1)
         mine = np.unique(np.asarray(contacts, dtype=np.int64).reshape(-1, 2), axis=0)
         same = mine.shape == pairs.shape and bool(np.all(mine == pairs))
         report.add("contact set equals the exact recompute", None if same else

@@ -116,16 +116,17 @@ def check_cell_data(report: Report, cells: dict, d0: float, sigma: float, m: flo
 
 
 def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level, full=False,
-                sample=DEFAULT_SAMPLE, seed=0) -> Report:
+                sample=DEFAULT_SAMPLE, seed=0, inplace=False) -> Report:
     """Every check of one frame: exact, shapely (all or a sample), cell data.
 
-    ``lattice`` is ``(n, 3, 2)`` int64 in units with ``d0 = 2**S``.
+    ``lattice`` is ``(n, 3, 2)`` int64 in units with ``d0 = 2**S``; with
+    ``inplace`` its vertices are reordered (same triangles) instead of copied.
     """
     from trisplit.engine.lattice import float_exact_level, to_float
 
     lattice = np.asarray(lattice, dtype=np.int64)
     levels = np.asarray(cells["level"], dtype=np.int64)
-    report = check_lattice(lattice, levels, cells["coordination"], nx, ny, S, periodic)
+    report = check_lattice(lattice, levels, cells["coordination"], nx, ny, S, periodic, inplace=inplace)
     n = lattice.shape[0]
     if n == 0:
         return report
@@ -134,15 +135,14 @@ def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level,
         report.notes.append(f"shapely skipped: level-{kmax} vertices need more bits than float64 "
                             f"holds (exact to level {float_exact_level(nx, ny)}); the exact "
                             f"integer checks above cover every depth")
-    else:
+    elif full or n <= FULL_BELOW:
         verts = to_float(lattice, S, 1.0)
-        if full or n <= FULL_BELOW:
-            sub = check_grains(right_angle_first(verts), levels, cells["coordination"], nx, ny, periodic)
-            for name, failure in sub.checks.items():
-                if name not in ("grains present", "C >= 3"):
-                    report.add(f"shapely: {name}", failure)
-        else:
-            check_sample(report, verts, cells["coordination"], nx, ny, periodic, sample, seed)
+        sub = check_grains(right_angle_first(verts), levels, cells["coordination"], nx, ny, periodic)
+        for name, failure in sub.checks.items():
+            if name not in ("grains present", "C >= 3"):
+                report.add(f"shapely: {name}", failure)
+    else:  # floats for the sampled grains only
+        check_sample(report, lattice, cells["coordination"], nx, ny, periodic, sample, seed, S=S)
     check_cell_data(report, cells, d0, sigma, m, a, max_level)
     return report
 
@@ -166,7 +166,7 @@ def validate_run(run_dir, at: str = "all", full: bool = False,
     summary = RunDir(run_dir).read_summary()
     for f in load_frames(run_dir, at):
         rep = check_frame(f.lattice, f.cells, f.nx, f.ny, f.S, f.periodic, f.d0, f.sigma, f.m,
-                          f.a, f.max_level, full, sample)
+                          f.a, f.max_level, full, sample, inplace=True)
         if f.label == "last":
             want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
@@ -200,7 +200,10 @@ def points_to_lattice(pts_d0: np.ndarray, kmax: int, span: int) -> tuple[np.ndar
         return None
     scaled = np.ldexp(np.asarray(pts_d0, dtype=np.float64), S)
     ints = np.round(scaled)
-    off = np.flatnonzero(np.any(np.abs(scaled - ints) > tol, axis=1))
+    np.subtract(scaled, ints, out=scaled)  # in place: |scaled - ints| without two more copies
+    np.abs(scaled, out=scaled)
+    off = np.flatnonzero(np.any(scaled > tol, axis=1))
+    del scaled
     return ints.astype(np.int64), S, off
 
 
@@ -225,10 +228,11 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     import meshio.vtu
 
     from trisplit.io.export._load import CELL_FIELDS
+    from trisplit.io.validate.vtu_read import read_trisplit_vtu
 
     report = Report()
-    try:
-        mesh = meshio.vtu.read(str(path))  # meshio.read would sys.exit on a bad file
+    try:  # trisplit's own layout read lean; any other file (or a damaged one) by meshio
+        mesh = read_trisplit_vtu(path) or meshio.vtu.read(str(path))  # meshio.read would sys.exit
     except Exception as exc:  # meshio raises ReadError, ParseError, ValueError, zlib.error...
         report.add("readable VTU", f"{type(exc).__name__}: {exc}".strip()[:200])
         return report
@@ -253,7 +257,8 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     if tri.size and (tri.min() < 0 or tri.max() >= pts.shape[0]):
         raise RunDirError(f"{str(path)!r}: expected cell point indices in 0..{pts.shape[0] - 1}, "
                           f"got {int(tri.min())}..{int(tri.max())}")
-    cells = {k: np.concatenate(mesh.cell_data[k]) for k in CELL_FIELDS if k in names}
+    cells = {k: (mesh.cell_data[k][0] if len(mesh.cell_data[k]) == 1 else np.concatenate(mesh.cell_data[k]))
+             for k in CELL_FIELDS if k in names}  # one block: the array itself, not a copy
     if any(v.shape[0] != tri.shape[0] for v in cells.values()):
         raise RunDirError(f"{str(path)!r}: expected one value per cell in every cell array, got "
                           f"lengths {sorted({v.shape[0] for v in cells.values()})} for {tri.shape[0]} cells")
@@ -267,7 +272,10 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     flat = pts.shape[1] == 2 or not np.any(pts[:, 2])
     report.add("points at z = 0", None if flat else f"{int(np.count_nonzero(pts[:, 2]))} point(s) off z = 0")
     kmax = int(level.max()) if level.size else 0
-    mapped = points_to_lattice(pts[:, :2] / d0, kmax, max(nx, ny))
+    pts_d0 = pts[:, :2] / d0
+    del pts, mesh  # the file's arrays are in tri, cells and pts_d0 now
+    mapped = points_to_lattice(pts_d0, kmax, max(nx, ny))
+    del pts_d0
     max_level = fd["max_level"]
     if mapped is None:
         from trisplit.engine.lattice import max_level as deepest
@@ -284,8 +292,10 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
     lattice, S, off = mapped
     report.add("points on the lattice", None if off.size == 0 else
                f"{off.size} point(s) off the dyadic lattice of level {kmax} (first point #{int(off[0])})")
-    sub = check_frame(lattice[tri], cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
-                      fd["a"], None if max_level < 0 else max_level, full, sample)
+    verts = lattice[tri]
+    del lattice, tri
+    sub = check_frame(verts, cells, nx, ny, S, bool(fd["periodic"]), d0, fd["sigma"], fd["m"],
+                      fd["a"], None if max_level < 0 else max_level, full, sample, inplace=True)
     report.checks.update(sub.checks)
     report.notes.extend(sub.notes)
     return report
