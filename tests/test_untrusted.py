@@ -495,3 +495,26 @@ def test_stop_at_negative_e_stops_there_and_resumes_to_the_same_files(tmp_path):
 def test_a_snapshot_label_is_never_a_path(finished, tmp_path, label):
     with pytest.raises(RunDirError, match="expected a label"):
         RunDir(finished).read_snapshot(label)
+
+
+@pytest.mark.parametrize("column, value", [("dirs", -3), ("dirs", 9), ("level", -1)])
+@pytest.mark.parametrize("argv", [["export", "{run}", "--format", "png", "--out", "{out}/a.png"],
+                                  ["export", "{run}", "--format", "vtu", "--out", "{out}/v"],
+                                  ["validate", "{run}"]])
+def test_a_crafted_grain_column_in_grains_npz_is_one_line(finished, tmp_path, capsys,
+                                                          column, value, argv):
+    # found by a check after issue 12's fast reader: a live grain's direction of -3
+    # was an IndexError traceback in export and validate
+    run = tmp_path / "run"
+    run.mkdir()
+    for f in Path(finished).iterdir():
+        if f.is_file():
+            (run / f.name).write_bytes(f.read_bytes())
+    z = dict(np.load(run / "grains.npz"))
+    z[column] = z[column].copy()
+    z[column][z["leaves"][7]] = value
+    np.savez_compressed(run / "grains.npz", **z)
+    code = main([a.format(run=run, out=tmp_path) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "a damaged or crafted file" in err or "expected" in err

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.errors import DepthLimitError
+from trisplit.errors import DepthLimitError, RunDirError
 
 __all__ = ["lattice_vertices"]
 
@@ -62,7 +62,12 @@ def lattice_vertices(rx, ry, dirs, levels, S: int) -> np.ndarray:
         raise DepthLimitError(f"level {int(levels.max())} exceeds the exact lattice limit "
                               f"{2 * S - 1} (scale exponent S={S}); set a comminution limit "
                               f"([loading] max_level)")
+    # the columns come from files someone may have crafted: a bad value is one line
     if dirs.size and not 0 <= int(dirs.min()) <= int(dirs.max()) <= 7:
-        raise IndexError(f"dirs: expected directions 0..7, got {int(dirs.min())}..{int(dirs.max())}")
+        raise RunDirError(f"grain columns: expected directions 0..7, got "
+                          f"{int(dirs.min())}..{int(dirs.max())} (a damaged or crafted file)")
+    if levels.size and int(levels.min()) < 0:
+        raise RunDirError(f"grain columns: expected levels >= 0, got {int(levels.min())} "
+                          f"(a damaged or crafted file)")
     out = np.empty((rx.size, 3, 2), dtype=np.int64)
     return _fill(rx, ry, dirs, levels, np.int64(S), _DX, _DY, out)
