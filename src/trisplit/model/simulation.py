@@ -47,6 +47,19 @@ from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 __all__ = ["Simulation"]
 
 
+def _capacity(lo) -> int | None:
+    """Live grains to reserve room for: ``max_grains``, with the per-grain sampler's overshoot.
+
+    That sampler stops after the increment that crosses ``max_grains``
+    (up to about 20 % past it); room reserved up front costs no memory
+    until used, while growing at the end would hold two copies of the
+    node records at once.
+    """
+    if lo.max_grains is None:
+        return None
+    return lo.max_grains if lo.sampler == "per-class" else int(lo.max_grains * 1.25)
+
+
 class Simulation:
     """A scene set up to be loaded: state, rule, rng, recorder, observers.
 
@@ -82,7 +95,7 @@ class Simulation:
             setup3(self, scene)
         else:
             specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-            self.state = Grains(specimen, capacity=lo.max_grains,
+            self.state = Grains(specimen, capacity=_capacity(lo),
                                 budget=Budget(scene.output.max_memory_gb))
             self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
             self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
