@@ -9,7 +9,7 @@ import pytest
 from export_helpers import make_run
 from trisplit.cli.main import main
 from trisplit.engine.lattice import to_float, vertices
-from trisplit.errors import CapacityError, DepthLimitError
+from trisplit.errors import CapacityError, DepthLimitError, RunDirError
 from trisplit.io import npz
 from trisplit.io.export import export, load_frames
 from trisplit.io.export._colors import color_scale, color_table
@@ -86,8 +86,10 @@ def test_lattice_vertices_equal_the_engines():
     assert np.array_equal(lattice_vertices(rx, ry, d, lv, S), vertices(rx, ry, d, lv.astype(np.int64), S))
     with pytest.raises(DepthLimitError):
         lattice_vertices(rx[:1], ry[:1], d[:1], np.array([2 * S], np.int8), S)
-    with pytest.raises(IndexError):
+    with pytest.raises(RunDirError, match="expected directions 0..7, got 8..8"):
         lattice_vertices(rx[:1], ry[:1], np.array([8], np.int8), lv[:1], S)
+    with pytest.raises(RunDirError, match="expected levels >= 0, got -1"):
+        lattice_vertices(rx[:1], ry[:1], d[:1], np.array([-1], np.int8), S)
 
 
 def test_event_order_is_the_stable_argsort():

@@ -50,8 +50,8 @@ def lattice_vertices(rx, ry, dirs, levels, S: int) -> np.ndarray:
     ------
     DepthLimitError
         A level deeper than the lattice holds (``2 S - 1``), as the engine's.
-    IndexError
-        A direction outside ``0..7``.
+    RunDirError
+        A direction outside ``0..7`` or a negative level (a damaged or crafted file).
     """
     rx, ry = np.ascontiguousarray(rx), np.ascontiguousarray(ry)
     dirs, levels = np.ascontiguousarray(dirs), np.ascontiguousarray(levels)
