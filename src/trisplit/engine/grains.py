@@ -300,7 +300,8 @@ class Grains:
     @classmethod
     def from_columns(cls, specimen: Specimen, columns: dict[str, np.ndarray],
                      level_counts: np.ndarray, level_splits: np.ndarray,
-                     budget: Budget | None = None, capacity: int | None = None) -> Grains:
+                     budget: Budget | None = None, capacity: int | None = None,
+                     consume: bool = False) -> Grains:
         """Rebuild a state saved with :meth:`columns` (a checkpoint).
 
         Columns not among the node columns and ``leaves`` become
@@ -308,7 +309,8 @@ class Grains:
         every column, so a run continued from it draws and splits the same.
         ``capacity`` (live grains, a hint as in :class:`Grains`) reserves
         room up front, so a resumed run does not regrow, holding old and new
-        columns at once, on its way there.
+        columns at once, on its way there. With ``consume`` each column is
+        removed from ``columns`` once copied, so it can be freed at once.
 
         Examples
         --------
@@ -336,15 +338,16 @@ class Grains:
             cap = n_leaves
         nodes = max(n, 2 * cap)
         state._alloc_nodes(nodes)
+        take = columns.pop if consume else columns.__getitem__
         for name in (*_NODE_COLUMNS, "cnt"):
-            getattr(state, name)[:n] = columns[name]
+            getattr(state, name)[:n] = take(name)
         state.leaves = np.empty(max(n_leaves, cap), dtype=np.int32)
-        state.leaves[:n_leaves] = columns["leaves"]
+        state.leaves[:n_leaves] = take("leaves")
         state.n_nodes, state.n_leaves = n, n_leaves
-        for name, col in columns.items():
-            if name not in names:
-                state.extra[name] = np.empty(nodes, dtype=col.dtype)
-                state.extra[name][:n] = col
+        for name in [k for k in columns if k not in names]:
+            col = take(name)
+            state.extra[name] = np.empty(nodes, dtype=col.dtype)
+            state.extra[name][:n] = col
         state.level_counts = np.array(level_counts, dtype=np.int64)
         state.level_splits = np.array(level_splits, dtype=np.int64)
         return state

@@ -194,10 +194,13 @@ def load(path, specimen: Specimen, recorder: Recorder | None = None,
         return checkpoint3.load(path, specimen, recorder, budget)
     z, meta = _read(path, budget)
     checkpoint_check.check_arrays(path, z, meta, specimen, _MAX_NODES)
-    columns = {k[2:]: v for k, v in z.items()
+    # the columns leave z, and each is freed once the state holds it: the
+    # file's arrays and the state are never both whole in memory (~8 GB each
+    # at 10^8 grains)
+    columns = {k[2:]: z.pop(k) for k in list(z)
                if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
     state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
-                                budget, capacity)
+                                budget, capacity, consume=True)
     checkpoint_check.check_contacts(path, state)
     rng = rng_of(path, meta)
     rec = restore_recorder(z, meta, recorder)
