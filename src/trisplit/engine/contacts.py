@@ -16,13 +16,8 @@ A split of grain ``g`` along ``RM`` changes few counts, and only these:
   by one;
 * the children count 1 (each other) plus what lies across their halves.
 
-Finding "what lies across" is a point location in the split tree, the
-spatial index the run keeps anyway: the roots are the squares of the
-specimen (a uniform grid), and every internal node is cut by one altitude.
-A query point sits on a grain side and is pushed symbolically, by
-``eps * e + eps**2 * n`` (``e`` the direction of travel along the side,
-``n`` its outward normal), into the side and just across it, so the location is exact: all tests are signs of
-small integer combinations of lattice coordinates, never a float tolerance.
+Finding "what lies across" is an exact point location in the split tree
+(:mod:`trisplit.engine.locate`).
 Walking from one end of a side to the other, one neighbour at a time,
 enumerates the bodies across it; :func:`contact_pairs` does this for every
 grain and is how the run's contact set is compared with an independent
@@ -37,194 +32,21 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine.classes import W, _cls
-from trisplit.engine.lattice import DIR_X as _DX_NP
-from trisplit.engine.lattice import DIR_Y as _DY_NP
+from trisplit.engine.locate import (
+    _DX,
+    _DY,
+    _across,
+    _grain_vertices,
+    _locate,
+    _param,
+    _side,
+    _sign,
+)
 from trisplit.engine.prefetch import prefetch
 
 __all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point"]
 
-_DX = _DX_NP.copy()
-_DY = _DY_NP.copy()
-_NOWHERE = np.iinfo(np.int64).max
-
 _jit = nb.njit(cache=True, nogil=True)
-
-
-@_jit
-def _sgn(a, b, c):
-    """Sign of ``a + eps*b + eps**2*c`` for an infinitesimal ``eps > 0``."""
-    if a != 0:
-        return 1 if a > 0 else -1
-    if b != 0:
-        return 1 if b > 0 else -1
-    if c != 0:
-        return 1 if c > 0 else -1
-    return 0
-
-
-@_jit
-def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child):
-    """Leaf containing ``(x, y) + eps*(nxd, nyd) + eps**2*(exd, eyd)``.
-
-    Callers on a side pass the direction along the side first and the
-    outward normal second: the point then lies inside the side's segment
-    and just across it, even at a corner of the specimen.
-
-    Returns ``(body, sx, sy)``: a grain id (``>= 0``) or a wall id (-1 left,
-    -2 right, -3 bottom, -4 top), and the number of periods ``sx, sy`` that
-    were subtracted to bring the point into the specimen (periodic only).
-    """
-    qx = x >> S
-    if x == (qx << S) and _sgn(0, nxd, exd) < 0:
-        qx -= 1
-    qy = y >> S
-    if y == (qy << S) and _sgn(0, nyd, eyd) < 0:
-        qy -= 1
-    sx = 0
-    sy = 0
-    if qx < 0 or qx >= nx:
-        if not periodic:
-            return (-1 if qx < 0 else -2), 0, 0
-        sx = qx // nx
-        qx -= sx * nx
-        x -= (sx * nx) << S
-    if qy < 0 or qy >= ny:
-        if not periodic:
-            return (-3 if qy < 0 else -4), 0, 0
-        sy = qy // ny
-        qy -= sy * ny
-        y -= (sy * ny) << S
-    sq = qy * nx + qx
-    lx = x - (qx << S)
-    ly = y - (qy << S)
-    if diag[sq] > 0:
-        below = _sgn(lx - ly, nxd - nyd, exd - eyd) > 0
-    else:
-        below = _sgn(lx + ly - (np.int64(1) << S), nxd + nyd, exd + eyd) < 0
-    node = _descend(2 * sq + (0 if below else 1), x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child)
-    return node, sx, sy
-
-
-@_jit
-def _descend(node, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child):
-    """The leaf under ``node`` that holds the perturbed point (as :func:`_locate`)."""
-    while child[node] >= 0:
-        d = dirs[node]
-        dx = _DX[d]
-        dy = _DY[d]
-        wx = x - rx[node]
-        wy = y - ry[node]
-        # positive side of the altitude R->M holds P, i.e. the first child
-        s = _sgn(dx * wy - dy * wx, dx * nyd - dy * nxd, dx * eyd - dy * exd)
-        node = child[node] + (0 if s > 0 else 1)
-    return node
-
-
-@_jit
-def _right_of(ux, uy, ax, ay, x, y, nxd, nyd, exd, eyd):
-    """Whether the perturbed point lies strictly right of the line through ``a`` along ``u``."""
-    return _sgn(ux * (y - ay) - uy * (x - ax), ux * nyd - uy * nxd, ux * eyd - uy * exd) < 0
-
-
-@_jit
-def _inside(a, x, y, nxd, nyd, exd, eyd, S, rx, ry, dirs, level):
-    """Whether node ``a``'s triangle holds the perturbed point (strictly: it is on no line).
-
-    ``R, P, Q`` run clockwise (the cross product of ``RP`` and ``RQ`` is
-    negative), so the inside is right of each edge. The edge directions are
-    the node's direction ``(dx, dy)`` combined as in :func:`_grain_vertices`,
-    divided by the common length factor, so every product stays small.
-    """
-    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(a, S, rx, ry, dirs, level)
-    d = dirs[a]
-    dx = _DX[d]
-    dy = _DY[d]
-    return (_right_of(dx - dy, dy + dx, Rx, Ry, x, y, nxd, nyd, exd, eyd)
-            and _right_of(dy, -dx, Px, Py, x, y, nxd, nyd, exd, eyd)
-            and _right_of(-dx - dy, dx - dy, Qx, Qy, x, y, nxd, nyd, exd, eyd))
-
-
-@_jit
-def _locate_near(g, x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag,
-                 rx, ry, dirs, level, child, parent):
-    """:func:`_locate` for a point just outside node ``g``, searched from ``g`` upwards.
-
-    The body across a side of ``g`` is usually a near relative: climbing
-    from ``g``'s parent to the first ancestor whose triangle holds the point
-    and descending from there visits a few nodes, where a search from the
-    root square visits one per level. A point in no ancestor (across the
-    root triangle's side) falls back to the search from the squares, which
-    also handles walls and periods. The answer is the same leaf either way:
-    the tests are the same exact signs.
-    """
-    if 0 <= x <= (nx << S) and 0 <= y <= (ny << S):
-        a = parent[g]
-        while a >= 0:
-            if _inside(a, x, y, nxd, nyd, exd, eyd, S, rx, ry, dirs, level):
-                return _descend(a, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child), 0, 0
-            a = parent[a]
-    return _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
-
-
-@_jit
-def _grain_vertices(g, S, rx, ry, dirs, level):
-    mag = np.int64(1) << (S - 1 - level[g] // 2)
-    vx = _DX[dirs[g]] * mag
-    vy = _DY[dirs[g]] * mag
-    Rx = rx[g]
-    Ry = ry[g]
-    return Rx, Ry, Rx + vx - vy, Ry + vy + vx, Rx + vx + vy, Ry + vy - vx
-
-
-@_jit
-def _param(ex, ey, x, y):
-    return ex * x if ex != 0 else ey * y
-
-
-@_jit
-def _across(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
-            parent):
-    """The body just across a side at ``(x, y)``, looking along ``(ex, ey)``.
-
-    Returns ``(body, side, t_far, fx, fy)``: the body (grain or wall), the
-    index of the grain's side lying on the line (-1 for a wall), the line
-    parameter of that side's far end and the far end itself. For a wall
-    ``t_far`` is "nowhere" (the wall runs past any side).
-    """
-    h, sx, sy = _locate_near(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag,
-                             rx, ry, dirs, level, child, parent)
-    if h < 0:
-        return h, -1, _NOWHERE, x, y
-    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(h, S, rx, ry, dirs, level)
-    ox = (sx * nx) << S
-    oy = (sy * ny) << S
-    Rx += ox
-    Px += ox
-    Qx += ox
-    Ry += oy
-    Py += oy
-    Qy += oy
-    onR = ex * (Ry - y) - ey * (Rx - x) == 0
-    onP = ex * (Py - y) - ey * (Px - x) == 0
-    onQ = ex * (Qy - y) - ey * (Qx - x) == 0
-    if onR and onP:
-        side, ax, ay, bx, by = 0, Rx, Ry, Px, Py
-    elif onR and onQ:
-        side, ax, ay, bx, by = 1, Rx, Ry, Qx, Qy
-    else:
-        side, ax, ay, bx, by = 2, Px, Py, Qx, Qy
-    ta = _param(ex, ey, ax, ay)
-    tb = _param(ex, ey, bx, by)
-    if ta > tb:
-        return h, side, ta, ax, ay
-    return h, side, tb, bx, by
-
-
-@_jit
-def _sign(v):
-    if v > 0:
-        return 1
-    return -1 if v < 0 else 0
 
 
 @nb.njit(cache=True, nogil=True, inline="always")  # inlined: a call per split costs ~30 %
@@ -398,23 +220,7 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, pare
         verts = _grain_vertices(g, S, rx, ry, dirs, level)
         Rx, Ry, Px, Py, Qx, Qy = verts
         for side in range(3):
-            if side == 0:
-                ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
-            elif side == 1:
-                ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
-            else:
-                ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
-            ex = _sign(bx - ax)
-            ey = _sign(by - ay)
-            # outward normal: perpendicular to e, pointing away from the third vertex
-            nxd = -ey
-            nyd = ex
-            if nxd * (ox - ax) + nyd * (oy - ay) > 0:
-                nxd = ey
-                nyd = -ex
-            tB = _param(ex, ey, bx, by)
-            x = ax
-            y = ay
+            x, y, ex, ey, nxd, nyd, tB = _side(side, Rx, Ry, Px, Py, Qx, Qy)
             found = 0
             while True:
                 h, hs, t_far, fx, fy = _across(

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine.contacts import _across, _grain_vertices, _param, _sign
+from trisplit.engine.locate import _across, _grain_vertices, _side
 
 __all__ = ["equal_neighbours"]
 
@@ -29,22 +29,7 @@ def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent)
     k = level[g]
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
     for side in range(3):
-        if side == 0:
-            ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
-        elif side == 1:
-            ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
-        else:
-            ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
-        ex = _sign(bx - ax)
-        ey = _sign(by - ay)
-        nxd = -ey
-        nyd = ex
-        if nxd * (ox - ax) + nyd * (oy - ay) > 0:
-            nxd = ey
-            nyd = -ex
-        tB = _param(ex, ey, bx, by)
-        x = ax
-        y = ay
+        x, y, ex, ey, nxd, nyd, tB = _side(side, Rx, Ry, Px, Py, Qx, Qy)
         while True:
             h, hs, t_far, fx, fy = _across(
                 g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
@@ -82,22 +67,7 @@ def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, ch
         mine = False
         Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(c, S, rx, ry, dirs, level)
         for side in range(3):
-            if side == 0:
-                ax, ay, bx, by, ox, oy = Rx, Ry, Px, Py, Qx, Qy
-            elif side == 1:
-                ax, ay, bx, by, ox, oy = Rx, Ry, Qx, Qy, Px, Py
-            else:
-                ax, ay, bx, by, ox, oy = Px, Py, Qx, Qy, Rx, Ry
-            ex = _sign(bx - ax)
-            ey = _sign(by - ay)
-            nxd = -ey
-            nyd = ex
-            if nxd * (ox - ax) + nyd * (oy - ay) > 0:
-                nxd = ey
-                nyd = -ex
-            tB = _param(ex, ey, bx, by)
-            x = ax
-            y = ay
+            x, y, ex, ey, nxd, nyd, tB = _side(side, Rx, Ry, Px, Py, Qx, Qy)
             while True:
                 h, hs, t_far, fx, fy = _across(
                     c, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level,

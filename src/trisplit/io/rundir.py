@@ -385,19 +385,15 @@ def write_run(result: Run, out: str | Path, overwrite: bool = False) -> Path:
     return d.path
 
 
-_RUNNER = ("run_scene", "resume_run", "read_run_scene")
-_READER = ("open_run",)
+# the orchestrator (checkpoints, resume) lives in trisplit.io.runner and the reader in
+# trisplit.io.run_reader; imported on first use so that readers do not load the loop
+_LAZY = {"run_scene": "runner", "resume_run": "runner", "read_run_scene": "runner",
+         "open_run": "run_reader"}
 
 
 def __getattr__(name: str):
-    # the orchestrator (checkpoints, resume) lives in trisplit.io.runner; imported
-    # on first use so that readers of run directories do not load the loop
-    if name in _RUNNER:
-        from trisplit.io import runner
+    if name in _LAZY:
+        import importlib
 
-        return getattr(runner, name)
-    if name in _READER:
-        from trisplit.io import run_reader
-
-        return getattr(run_reader, name)
+        return getattr(importlib.import_module(f"trisplit.io.{_LAZY[name]}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

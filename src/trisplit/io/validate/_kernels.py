@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 __all__ = ["right_angle_first", "orient_families", "sides", "sweep", "sweep_keys", "event_order",
-           "pair_codes", "partner_counts", "grid_cells", "picked_counts"]
+           "pair_codes", "partner_counts", "shape_ok"]
 
 _jit = nb.njit(cache=True, nogil=True)
 NONE = -9  # "no body" in the sweep
@@ -127,6 +127,17 @@ def sides(v, fams, f, extra, W, H, periodic):
 
 
 @_jit
+def _push(pairs, k, plus, minus):
+    """Append the contact ``(plus, minus)`` at row ``k``, doubling ``pairs`` when full."""
+    if k == pairs.shape[0]:
+        grown = np.empty((2 * k, 2), np.int64)
+        grown[:k] = pairs[:k]
+        pairs = grown
+    pairs[k, 0], pairs[k, 1] = plus, minus
+    return pairs, k + 1
+
+
+@_jit
 def sweep(order, offset, lo, hi, weight, body, f):
     """Unmatched pieces, the first one, and the contact pairs, from events in ``order``.
 
@@ -140,8 +151,7 @@ def sweep(order, offset, lo, hi, weight, body, f):
     """
     m = lo.size
     total = order.size
-    cap = max(16, m)
-    pairs = np.empty((cap, 2), np.int64)
+    pairs = np.empty((max(16, m), 2), np.int64)
     k = 0
     cover = 0
     plus, minus = np.int64(NONE), np.int64(NONE)
@@ -176,13 +186,7 @@ def sweep(order, offset, lo, hi, weight, body, f):
                     first = (b, np.int64(f), o, p)
                 unmatched += 1
             if plus != NONE and minus != NONE:
-                if k == cap:
-                    cap *= 2
-                    grown = np.empty((cap, 2), np.int64)
-                    grown[:k] = pairs[:k]
-                    pairs = grown
-                pairs[k, 0], pairs[k, 1] = plus, minus
-                k += 1
+                pairs, k = _push(pairs, k, plus, minus)
         if e + 1 < total:
             src, start, o, p = src1, start1, o1, p1
     return unmatched, first, pairs[:k].copy()
@@ -301,8 +305,7 @@ def sweep_keys(order, keys, omin, pmin, pb, L, weight, body, f):
     """
     total = order.size
     m = total // 2
-    cap = max(16, m)
-    pairs = np.empty((cap, 2), np.int64)
+    pairs = np.empty((max(16, m), 2), np.int64)
     k = 0
     cover = 0
     plus, minus = np.int64(NONE), np.int64(NONE)
@@ -329,59 +332,8 @@ def sweep_keys(order, keys, omin, pmin, pb, L, weight, body, f):
                         first = (b, np.int64(f), (here >> pb) + omin, (here & pmask) + pmin)
                     unmatched += 1
                 if plus != NONE and minus != NONE:
-                    if k == cap:
-                        cap *= 2
-                        grown = np.empty((cap, 2), np.int64)
-                        grown[:k] = pairs[:k]
-                        pairs = grown
-                    pairs[k, 0], pairs[k, 1] = plus, minus
-                    k += 1
+                    pairs, k = _push(pairs, k, plus, minus)
     return unmatched, first, pairs[:k].copy()
-
-
-@_jit
-def grid_cells(lat, scale, hx, hy, G):
-    """Per grain: the grid cells its bounding box spans and the cell of its centroid.
-
-    The float arithmetic of ``sample.sample_mask`` on ``to_float(lat, S)``
-    (``scale = 2**-S``):
-    ``floor(min / h)`` and ``floor(max / h)`` clipped to ``0..G-1``; the
-    centroid ``((a + b) + c) / 3`` truncated. Returns ``(box, cell)``:
-    ``box[i] = (cx0, cx1, cy0, cy1)`` (int32) and ``cell`` (int64).
-    """
-    n = lat.shape[0]
-    box = np.empty((n, 4), np.int32)
-    cell = np.empty(n, np.int64)
-    for t in range(n):
-        for c in range(2):
-            h = hx if c == 0 else hy
-            a = np.float64(lat[t, 0, c]) * scale
-            b = np.float64(lat[t, 1, c]) * scale
-            d = np.float64(lat[t, 2, c]) * scale
-            lo = min(min(a, b), d)
-            hi = max(max(a, b), d)
-            box[t, 2 * c] = min(max(np.int64(np.floor(lo / h)), 0), G - 1)
-            box[t, 2 * c + 1] = min(max(np.int64(np.floor(hi / h)), 0), G - 1)
-            mid = min(max(np.int64(((a + b) + d) / 3.0 / h), 0), G - 1)
-            if c == 0:
-                cell[t] = mid
-            else:
-                cell[t] += mid * G
-    return box, cell
-
-
-@_jit
-def picked_counts(box, pre):
-    """``(count > 0, count == cells)``: a grain's box meets picked cells / lies wholly in them."""
-    n = box.shape[0]
-    inc = np.empty(n, np.bool_)
-    interior = np.empty(n, np.bool_)
-    for t in range(n):
-        cx0, cx1, cy0, cy1 = box[t, 0], box[t, 1], box[t, 2], box[t, 3]
-        count = pre[cy1 + 1, cx1 + 1] - pre[cy0, cx1 + 1] - pre[cy1 + 1, cx0] + pre[cy0, cx0]
-        inc[t] = count > 0
-        interior[t] = count == (cy1 - cy0 + 1) * (cx1 - cx0 + 1)
-    return inc, interior
 
 
 @_jit

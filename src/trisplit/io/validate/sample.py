@@ -83,10 +83,10 @@ def sample_mask_lattice(lattice: np.ndarray, S: int, nx: int, ny: int, sample: i
     """:func:`sample_mask` of ``to_float(lattice, S)``, without that float copy.
 
     Same cells, same picks, same masks (one compiled pass over the integer
-    vertices, :func:`trisplit.io.validate._kernels.grid_cells`): at 10^7 grains
+    vertices, :func:`trisplit.io.validate._sample_kernels.grid_cells`): at 10^7 grains
     about 20 bytes a grain instead of about 150.
     """
-    from trisplit.io.validate import _kernels
+    from trisplit.io.validate import _sample_kernels as _kernels
 
     n = lattice.shape[0]
     G = int(max(1, min(4096, np.sqrt(n / _PER_CELL))))
