@@ -32,6 +32,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from trisplit.engine.prefetch import prefetch
 from trisplit.errors import CapacityError
 
 __all__ = ["ClassIndex", "TABLE_COORD"]
@@ -145,6 +146,46 @@ def _remove(c, g, pool, start, size, slot):
     pool[b + i] = last
     slot[last] = i
     size[c] = s
+
+
+@_jit
+def _drop(c, g, heap, key, pool, start, size, slot):
+    """Remove ``g`` from class ``c`` (and restore the heap there)."""
+    i = slot[g]
+    _remove(c, g, pool, start, size, slot)
+    if heap and i < size[c]:
+        _sift(c, i, key, pool, start, size, slot)
+
+
+@_jit
+def apply_ops(ops, i, n, heap, key, pool, start, size, cap, slot, meta):
+    """Carry out the class moves ``ops[i:n]`` in order; where it stopped.
+
+    A row ``(c, g)`` adds grain ``g`` to class ``c``, ``(-1 - c, g)``
+    removes it. Returns ``n`` when done, else the add that waits for room
+    (:meth:`ClassIndex.make_room`). The moves of a whole chunk of splits
+    are known before the first is made, so the grains' places and the
+    members that fill them are asked for well ahead.
+    """
+    while i < n:
+        if i + 16 < n:
+            prefetch(slot, ops[i + 16, 1])
+        if i + 8 < n and ops[i + 8, 0] < 0:
+            c = -1 - ops[i + 8, 0]
+            prefetch(pool, start[c] + slot[ops[i + 8, 1]])
+            if size[c] > 0:
+                prefetch(slot, pool[start[c] + size[c] - 1])
+        c = ops[i, 0]
+        g = ops[i, 1]
+        if c >= 0:
+            if not _add(c, g, pool, start, size, cap, slot, meta):
+                return i
+            if heap:
+                _sift(c, size[c] - 1, key, pool, start, size, slot)
+        else:
+            _drop(-1 - c, g, heap, key, pool, start, size, slot)
+        i += 1
+    return n
 
 
 @_jit

@@ -32,90 +32,13 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine.classes import W, _cls
-from trisplit.engine.locate import (
-    _DX,
-    _DY,
-    _across,
-    _grain_vertices,
-    _locate,
-    _param,
-    _side,
-    _sign,
-)
+from trisplit.engine.locate import _across, _grain_vertices, _locate, _side
 from trisplit.engine.prefetch import prefetch
+from trisplit.engine.split import _split_one, chunks, walk_chunk
 
 __all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point"]
 
 _jit = nb.njit(cache=True, nogil=True)
-
-
-@nb.njit(cache=True, nogil=True, inline="always")  # inlined: a call per split costs ~30 %
-def _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
-               rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits):
-    """Split leaf ``g`` into nodes ``n_nodes, n_nodes + 1``; update the counts it changes.
-
-    Returns the grain whose count across its side rose by one (the body
-    whose side spans ``M``), or -1 if that body is a wall or there is none.
-    """
-    k = level[g]
-    d = dirs[g]
-    Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
-    Mx = (Px + Qx) >> 1
-    My = (Py + Qy) >> 1
-    nxd = _DX[d]
-    nyd = _DY[d]
-    ex = _sign(Mx - Px)
-    ey = _sign(My - Py)
-    tM = _param(ex, ey, Mx, My)
-    # walk the far side of P -> M: count bodies across the open half PM,
-    # and find the body (if any) whose side spans M
-    x = Px
-    y = Py
-    n_pm = 0
-    spans_m = 0
-    raised = -1
-    while True:
-        h, side, t_far, fx, fy = _across(
-            g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
-            parent,
-        )
-        n_pm += 1
-        if h < 0:
-            spans_m = 1
-            break
-        if t_far > tM:
-            spans_m = 1
-            cnt[h, side] += 1
-            raised = h
-            break
-        if t_far == tM:
-            break
-        x = fx
-        y = fy
-    c1 = n_nodes
-    c2 = n_nodes + 1
-    for c in (c1, c2):
-        rx[c] = Mx
-        ry[c] = My
-        level[c] = k + 1
-        child[c] = -1
-        parent[c] = g
-        birth[c] = increment
-    dirs[c1] = (d + 3) & 7
-    dirs[c2] = (d + 5) & 7
-    # c1 = (M; R, P): sides MR (sibling), MP (half hypotenuse), RP (old leg 0)
-    cnt[c1, 0] = 1
-    cnt[c1, 1] = n_pm
-    cnt[c1, 2] = cnt[g, 0]
-    # c2 = (M; Q, R): sides MQ (other half), MR (sibling), QR (old leg 1)
-    cnt[c2, 0] = cnt[g, 2] + spans_m - n_pm
-    cnt[c2, 1] = 1
-    cnt[c2, 2] = cnt[g, 1]
-    child[g] = c1
-    level_counts[k] -= 1
-    level_counts[k + 1] += 2
-    level_splits[k] += 1
-    return raised
 
 
 # how far ahead a split loop asks for the nodes of the splits to come
@@ -148,22 +71,19 @@ def _ask_ahead(j, n, ids, leaves, rx, slot, parent, cnt):
                 prefetch(slot, q)
 
 
-# the same kernel as a plain call, for the class sampler's loop (measured faster there)
-_split_one_call = _jit(_split_one.py_func)
-
-
 @_jit
 def _split_all(
-    positions, leaves, n_leaves, n_nodes, increment,
+    positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
     rx, ry, dirs, level, child, parent, birth, cnt,
     level_counts, level_splits, slot,
 ):
-    for j in range(positions.shape[0]):
-        _ask_ahead(j, positions.shape[0], positions, leaves, rx, slot, parent, cnt)
+    """Split ``leaves[positions[lo:hi]]`` in order (``walks`` from :func:`walk_chunk`)."""
+    for j in range(lo, hi):
+        _ask_ahead(j, hi, positions, leaves, rx, slot, parent, cnt)
         pos = positions[j]
         g = leaves[pos]
-        _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+        _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
                    rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
         leaves[pos] = n_nodes
         leaves[n_leaves] = n_nodes + 1
@@ -174,7 +94,7 @@ def _split_all(
 
 @_jit
 def _split_all_tracked(
-    positions, leaves, n_leaves, n_nodes, increment,
+    positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
     rx, ry, dirs, level, child, parent, birth, cnt,
     level_counts, level_splits, leaf_class, leaf_pos,
@@ -186,11 +106,11 @@ def _split_all_tracked(
     sets both for its children and refreshes the class of the grain whose
     count it raised.
     """
-    for j in range(positions.shape[0]):
-        _ask_ahead(j, positions.shape[0], positions, leaves, rx, leaf_pos, parent, cnt)
+    for j in range(lo, hi):
+        _ask_ahead(j, hi, positions, leaves, rx, leaf_pos, parent, cnt)
         pos = positions[j]
         g = leaves[pos]
-        h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
+        h = _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
                        rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
         leaves[pos] = n_nodes
         leaves[n_leaves] = n_nodes + 1
@@ -245,19 +165,26 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, pare
 def apply_splits(state, positions: np.ndarray, increment: int) -> None:
     """Split the grains at ``positions`` of ``state.leaves`` (in that order).
 
-    The final geometry and contact counts do not depend on the order.
+    The final geometry and contact counts do not depend on the order. The
+    walks of each chunk of splits run on all cores (:mod:`trisplit.engine.split`);
+    the splits are applied in order, so the bytes are a sequential run's.
     """
     positions = np.ascontiguousarray(positions, dtype=np.int64)
     state.reserve(positions.size)
     sp = state.specimen_arrays
-    args = (positions, state.leaves, state.n_leaves, state.n_nodes, np.int32(increment),
-            *sp, state.rx, state.ry, state.dirs, state.level, state.child,
-            state.parent, state.birth, state.cnt, state.level_counts, state.level_splits)
-    if "leaf_class" in state.leaf_aux:  # the per-grain sampler's cache (selection.py)
-        state.n_leaves, state.n_nodes = _split_all_tracked(
-            *args, state.leaf_aux["leaf_class"], state.slot)
-    else:
-        state.n_leaves, state.n_nodes = _split_all(*args, state.slot)
+    tracked = "leaf_class" in state.leaf_aux  # the per-grain sampler's cache (selection.py)
+    parts, out = chunks(positions.size)
+    for lo, hi in parts:
+        walks = walk_chunk(state, positions, state.leaves, lo, hi, out)
+        args = (positions, lo, hi, walks, state.leaves, state.n_leaves, state.n_nodes,
+                np.int32(increment), *sp, state.rx, state.ry, state.dirs, state.level,
+                state.child, state.parent, state.birth, state.cnt, state.level_counts,
+                state.level_splits)
+        if tracked:
+            state.n_leaves, state.n_nodes = _split_all_tracked(
+                *args, state.leaf_aux["leaf_class"], state.slot)
+        else:
+            state.n_leaves, state.n_nodes = _split_all(*args, state.slot)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)

@@ -22,21 +22,24 @@ tested one by one with the rule's exact formula.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numba as nb
 import numpy as np
 
+from trisplit.engine import split
 from trisplit.engine.classes import (
     TABLE_COORD,
     ClassIndex,
     W,
-    _add,
     _cls,
     _heapify,
-    _remove,
-    _sift,
+    apply_ops,
 )
 from trisplit.engine.contacts import _ask_ahead
-from trisplit.engine.contacts import _split_one_call as _split_one
+from trisplit.engine.prefetch import prefetch
+from trisplit.engine.split import _split_one, unmark, walk_chunk
 
 __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 
@@ -123,68 +126,79 @@ def _reached(lnx, w, key, pool, start, size, out, fill):
 
 
 @_jit
-def _drop(c, g, heap, key, pool, start, size, slot):
-    i = slot[g]
-    _remove(c, g, pool, start, size, slot)
-    if heap and i < size[c]:
-        _sift(c, i, key, pool, start, size, slot)
+def _ask_ahead_walked(i, hi, lo, sel, walks, rx, cnt):
+    """Prefetch the records and counts split ``i + 16`` of a walked chunk will touch.
+
+    The grain's, and the raised body's (known from the split's walk).
+    """
+    far = i + 16
+    if far < hi:
+        g = sel[far]
+        prefetch(rx, g)
+        prefetch(cnt[g], 0)
+        h = walks[far - lo, 0]
+        if h >= 0:
+            prefetch(rx, h)
+            prefetch(cnt[h], 0)
 
 
 @_jit
-def _split_classes(sel, i, op, ops, n_nodes, n_leaves, increment,
-                   nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
-                   level_counts, level_splits, w, heap, key, pool, start, size, cap, slot, meta):
-    """Split ``sel[i:]`` keeping the classes; stop early when the pool is full.
+def _split_tree(sel, lo, hi, walks, n_nodes, increment,
+                nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
+                level_counts, level_splits, slot, w, ops):
+    """Split ``sel[lo:hi]`` in order; write the class moves they make to ``ops``.
 
-    Returns ``(i, op, n_nodes, n_leaves)``: ``i == sel.size`` when done,
-    else the split whose class bookkeeping (``ops[op:]``) waits for room.
+    Per split: the grain leaves its class, its two children join theirs,
+    and the raised body (if its class changes) moves from ``C`` to ``C + 1``
+    (rows as :func:`trisplit.engine.classes.apply_ops` reads them).
+    Returns ``(n_nodes, number of moves)``.
     """
-    n_sel = sel.shape[0]
-    while i < n_sel:
-        if op < 0:
-            _ask_ahead(i, n_sel, sel, _NO_LEAVES, rx, slot, parent, cnt)
-            g = sel[i]
-            _drop(_cls(g, level, cnt, w), g, heap, key, pool, start, size, slot)
-            h = _split_one(g, n_nodes, increment, nx, ny, S, periodic, diag,
-                           rx, ry, dirs, level, child, parent, birth, cnt,
-                           level_counts, level_splits)
-            c1 = n_nodes
-            c2 = n_nodes + 1
-            n_nodes += 2
-            n_leaves += 1
-            ops[0, 0] = _cls(c1, level, cnt, w)
-            ops[0, 1] = c1
-            ops[0, 2] = 1
-            ops[1, 0] = _cls(c2, level, cnt, w)
-            ops[1, 1] = c2
-            ops[1, 2] = 1
-            ops[4, 0] = 2
-            if h >= 0:
-                cn = _cls(h, level, cnt, w)
-                cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
-                co = level[h] * w + (cc if cc < w - 1 else w - 1)
-                if co != cn:
-                    ops[2, 0] = co
-                    ops[2, 1] = h
-                    ops[2, 2] = 0
-                    ops[3, 0] = cn
-                    ops[3, 1] = h
-                    ops[3, 2] = 1
-                    ops[4, 0] = 4
-            op = 0
-        while op < ops[4, 0]:
-            if ops[op, 2] == 1:
-                if not _add(ops[op, 0], ops[op, 1], pool, start, size, cap, slot, meta):
-                    return i, op, n_nodes, n_leaves
-                if heap:
-                    c = ops[op, 0]
-                    _sift(c, size[c] - 1, key, pool, start, size, slot)
-            else:
-                _drop(ops[op, 0], ops[op, 1], heap, key, pool, start, size, slot)
-            op += 1
-        op = -1
-        i += 1
-    return i, -1, n_nodes, n_leaves
+    n = 0
+    for i in range(lo, hi):
+        if walks.shape[0]:
+            _ask_ahead_walked(i, hi, lo, sel, walks, rx, cnt)
+        else:
+            _ask_ahead(i, hi, sel, _NO_LEAVES, rx, slot, parent, cnt)
+        g = sel[i]
+        ops[n, 0] = -1 - _cls(g, level, cnt, w)
+        ops[n, 1] = g
+        h = _split_one(g, i - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
+                       rx, ry, dirs, level, child, parent, birth, cnt,
+                       level_counts, level_splits)
+        for c in (n_nodes, n_nodes + 1):
+            n += 1
+            ops[n, 0] = _cls(c, level, cnt, w)
+            ops[n, 1] = c
+        n += 1
+        n_nodes += 2
+        if h >= 0:
+            cn = _cls(h, level, cnt, w)
+            cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
+            co = level[h] * w + (cc if cc < w - 1 else w - 1)
+            if co != cn:
+                ops[n, 0] = -1 - co
+                ops[n, 1] = h
+                ops[n + 1, 0] = cn
+                ops[n + 1, 1] = h
+                n += 2
+    return n_nodes, n
+
+
+# at most 5 class moves per split (_split_tree)
+_MOVES = 5
+
+
+def _thread():
+    """A worker thread for the class moves (a fresh one after a fork)."""
+    global _EXECUTOR, _EXECUTOR_PID
+    if _EXECUTOR is None or _EXECUTOR_PID != os.getpid():
+        _EXECUTOR = ThreadPoolExecutor(1, thread_name_prefix="trisplit-classes")
+        _EXECUTOR_PID = os.getpid()
+    return _EXECUTOR
+
+
+_EXECUTOR = None
+_EXECUTOR_PID = None
 
 
 class PerClassFresh:
@@ -199,7 +213,6 @@ class PerClassFresh:
     def __init__(self, state, rule, rng):
         self.rule, self.rng = rule, rng
         self.index = ClassIndex(state)
-        self._ops = np.zeros((5, 3), np.int64)
         self._m = np.zeros(self.index.n_classes, np.int64)
 
     def at_stress(self, sigma, n_levels):
@@ -253,19 +266,44 @@ class PerClassFresh:
         sel = sel[np.argsort(key, kind="stable")]
         state.reserve(sel.size)
         self._before_split(state, sel.size)
-        ix = self.index
-        i, op = 0, -1
+        # a chunk's walks on both cores, then its splits in order on this
+        # thread while the class moves of the chunk before are made on the
+        # other (the moves touch only the class lists; the splits never read them)
+        parts, walks_out = split.chunks(sel.size)
+        bufs = [np.empty((_MOVES * walks_out.shape[0], 2), np.int32) for _ in range(2)]
         sp = state.specimen_arrays
-        while True:
-            i, op, state.n_nodes, state.n_leaves = _split_classes(
-                sel, i, op, self._ops, state.n_nodes, state.n_leaves, np.int32(increment),
-                *sp, state.rx, state.ry, state.dirs, state.level, state.child,
-                state.parent, state.birth, state.cnt, state.level_counts, state.level_splits,
-                W, self._heap, self._key(state), *ix.arrays())
-            if i >= sel.size:
-                break
-            ix.make_room()
+        pending = None
+        for k, (lo, hi) in enumerate(parts):
+            ops = bufs[k % 2]
+            moving = None
+            try:
+                walks = walk_chunk(state, sel, _NO_LEAVES, lo, hi, walks_out)
+                moving = _thread().submit(self._move, state, *pending) if pending else None
+                state.n_nodes, n_ops = _split_tree(
+                    sel, lo, hi, walks, state.n_nodes, np.int32(increment), *sp,
+                    state.rx, state.ry, state.dirs, state.level, state.child, state.parent,
+                    state.birth, state.cnt, state.level_counts, state.level_splits,
+                    state.slot, W, ops)
+            except BaseException:  # the state is kept where it stopped: no marks left in it
+                unmark(state, sel, _NO_LEAVES, lo, hi)
+                raise
+            finally:
+                if moving is not None:
+                    moving.result()
+            state.n_leaves += hi - lo
+            pending = (ops, n_ops)
+        if pending:
+            self._move(state, *pending)
         state.leaves_changed()
+
+    def _move(self, state, ops, n_ops):
+        """Make the class moves ``ops[:n_ops]``, growing the pool when it is full."""
+        ix, i = self.index, 0
+        while True:
+            i = apply_ops(ops, i, n_ops, self._heap, self._key(state), *ix.arrays())
+            if i >= n_ops:
+                return
+            ix.make_room()
 
     def _key(self, state):
         return self._nokey
@@ -303,7 +341,6 @@ class PerClassQuenched(PerClassFresh):
         self.index = ClassIndex(state)
         ix = self.index
         _heapify(state.extra["ln_strength"], ix.pool, ix.start, ix.size, ix.slot)
-        self._ops = np.zeros((5, 3), np.int64)
 
     def _draw(self, state, first, last):
         if last > first:

@@ -1,0 +1,114 @@
+"""A chunk's walks on all cores, its splits in order: the same bytes as one core.
+
+:mod:`trisplit.engine.split` walks the splits of a chunk in parallel against
+the tree as it was before the chunk, flags every walk that visited a grain
+splitting earlier in the chunk, and walks those again in order. Here chunks
+are made tiny (so rounds have many, and the class moves of one chunk run on
+the worker thread while the next splits) and every chunk is walked in
+parallel, and each run must equal, column by column, the run where no chunk
+is: for every rule, scheme, sampler and boundary.
+"""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from trisplit.engine import split
+from trisplit.engine.classes import ClassIndex
+from trisplit.errors import CapacityError
+from trisplit.io.validate.geometry import check_state
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
+
+CASES = {
+    "paper per-grain": {},
+    "paper per-class": {"loading.sampler": "per-class"},
+    "quenched per-grain": {"loading.scheme": "quenched"},
+    "quenched per-class": {"loading.scheme": "quenched", "loading.sampler": "per-class"},
+    "periodic per-grain": {"specimen.boundary": "periodic", "specimen.nx": 6, "specimen.ny": 6},
+    "periodic per-class": {"specimen.boundary": "periodic", "specimen.nx": 6, "specimen.ny": 6,
+                           "loading.sampler": "per-class"},
+    "sammis": {"breakage.rule": "sammis"},
+    "palmer-sanderson": {"breakage.rule": "palmer-sanderson"},
+    "epstein": {"breakage.rule": "epstein"},
+    "weibull per-class": {"breakage.rule": "weibull", "loading.sampler": "per-class"},
+}
+
+
+def _run(keys, grains=12_000):
+    scene = load_scene(None, {"output.geometry": False, "output.state": False,
+                              "loading.sigma_max": 1e9, "loading.max_grains": grains,
+                              "seed": 3, **keys})
+    return simulate(scene)
+
+
+def _digest(run):
+    """The grain columns and every per-increment record."""
+    h = hashlib.sha256()
+    for name, col in [*sorted(run.state.columns().items()), *sorted(run.recorder.arrays().items())]:
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    return h.hexdigest()
+
+
+@pytest.fixture
+def flagged(monkeypatch):
+    """Count the parallel walks, and the flagged ones, of every chunk walked."""
+    seen = {"walks": 0, "flagged": 0}
+    walk = split._walk_marked
+
+    def counting(ids, leaves, lo, hi, *args):
+        walk(ids, leaves, lo, hi, *args)
+        out = args[-1][: hi - lo]
+        seen["walks"] += hi - lo
+        seen["flagged"] += int(((out[:, 1] >> 1) & 1).sum())
+
+    monkeypatch.setattr(split, "_walk_marked", counting)
+    return seen
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_parallel_walks_give_the_sequential_bytes(name, monkeypatch, flagged):
+    monkeypatch.setattr(split, "_PARALLEL_MIN", 1 << 40)
+    sequential = _run(CASES[name])
+    assert flagged["walks"] == 0
+    monkeypatch.setattr(split, "CHUNK", 61)
+    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
+    parallel = _run(CASES[name])
+    assert _digest(parallel) == _digest(sequential)
+    # the redo path ran: some walks met a grain that split before them
+    assert flagged["walks"] > 5_000 and flagged["flagged"] > 0
+    state = parallel.state
+    assert (state.child[: state.n_nodes] >= -1).all()  # no mark left behind
+
+
+def test_parallel_walks_keep_the_geometry_exact(monkeypatch):
+    monkeypatch.setattr(split, "CHUNK", 97)
+    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
+    state = _run({"loading.sampler": "per-class"}, grains=5_000).state
+    report = check_state(state)
+    assert report.ok, report.failures
+
+
+def test_a_stop_inside_a_chunk_leaves_no_mark(monkeypatch):
+    """The memory guard stops a per-class run while its class lists grow: the kept
+    state (written as grains.npz of a stopped run) has no marked grain."""
+    monkeypatch.setattr(split, "CHUNK", 61)
+    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
+    calls = {"n": 0}
+    grow = ClassIndex.make_room
+    kept = {}
+
+    def failing(self):
+        calls["n"] += 1
+        kept["state"] = self.state
+        if calls["n"] == 3:
+            raise CapacityError("memory: test stop")
+        grow(self)
+
+    monkeypatch.setattr(ClassIndex, "make_room", failing)
+    with pytest.raises(CapacityError, match="test stop"):
+        _run({"loading.sampler": "per-class"}, grains=200_000)
+    state = kept["state"]
+    assert (state.child[: state.n_nodes] >= -1).all()
