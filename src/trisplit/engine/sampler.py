@@ -70,24 +70,56 @@ def _class_counts(rng, pf, w, size, m_out):
 
 
 @_jit
+def _swaps(blk, nb, pool, slot, out, n):
+    """The swaps ``blk[:nb]`` of a partial Fisher-Yates shuffle, in order, from ``out[n]``.
+
+    A row is ``(block start, j, r)``: swap members ``j`` and ``r`` of the
+    block, and member ``j`` is drawn. The members and their ``slot`` are
+    asked for ahead: each is a cache miss in a large pool.
+    """
+    for k in range(nb):
+        if k + 16 < nb:
+            prefetch(pool, blk[k + 16, 0] + blk[k + 16, 2])
+        if k + 8 < nb:
+            prefetch(slot, pool[blk[k + 8, 0] + blk[k + 8, 2]])
+            prefetch(slot, pool[blk[k + 8, 0] + blk[k + 8, 1]])
+        b = blk[k, 0]
+        j = blk[k, 1]
+        r = blk[k, 2]
+        a = pool[b + j]
+        z = pool[b + r]
+        pool[b + j] = z
+        pool[b + r] = a
+        slot[z] = j
+        slot[a] = r
+        out[n] = z
+        n += 1
+    return n
+
+
+@_jit
 def _sample(rng, m_in, pool, start, size, slot, out):
-    """A uniform sample of ``m_in[c]`` grains per class: a partial Fisher-Yates shuffle."""
+    """A uniform sample of ``m_in[c]`` grains per class: a partial Fisher-Yates shuffle.
+
+    The draws of a block of swaps are made first (they do not depend on the
+    swaps: the same numbers in the same order), then the swaps.
+    """
+    blk = np.empty((4096, 3), np.int64)
+    nb = 0
     n = 0
     for c in range(m_in.shape[0]):
         m = m_in[c]
         s = size[c]
         b = start[c]
         for j in range(m):
-            r = j + rng.integers(0, s - j)
-            a = pool[b + j]
-            z = pool[b + r]
-            pool[b + j] = z
-            pool[b + r] = a
-            slot[z] = j
-            slot[a] = r
-            out[n] = z
-            n += 1
-    return n
+            blk[nb, 0] = b
+            blk[nb, 1] = j
+            blk[nb, 2] = j + rng.integers(0, s - j)
+            nb += 1
+            if nb == blk.shape[0]:
+                n = _swaps(blk, nb, pool, slot, out, n)
+                nb = 0
+    return _swaps(blk, nb, pool, slot, out, n)
 
 
 @_jit
