@@ -72,6 +72,24 @@ def _ask_ahead(j, n, ids, leaves, rx, slot, parent, cnt):
 
 
 @_jit
+def _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt):
+    """Prefetch the records and counts split ``j + 16`` of a walked chunk will touch.
+
+    The grain's, and the raised body's (known from the split's walk);
+    ``ids`` and ``leaves`` as in :func:`_ask_ahead`.
+    """
+    far = j + 2 * _AHEAD
+    if far < hi:
+        g = leaves[ids[far]] if leaves.shape[0] else ids[far]
+        prefetch(rx, g)
+        prefetch(cnt[g], 0)
+        h = walks[far - lo, 0]
+        if h >= 0:
+            prefetch(rx, h)
+            prefetch(cnt[h], 0)
+
+
+@_jit
 def _split_all(
     positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
@@ -80,7 +98,10 @@ def _split_all(
 ):
     """Split ``leaves[positions[lo:hi]]`` in order (``walks`` from :func:`walk_chunk`)."""
     for j in range(lo, hi):
-        _ask_ahead(j, hi, positions, leaves, rx, slot, parent, cnt)
+        if walks.shape[0]:
+            _ask_ahead_walked(j, lo, hi, positions, leaves, walks, rx, cnt)
+        else:
+            _ask_ahead(j, hi, positions, leaves, rx, slot, parent, cnt)
         pos = positions[j]
         g = leaves[pos]
         _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
@@ -107,7 +128,12 @@ def _split_all_tracked(
     count it raised.
     """
     for j in range(lo, hi):
-        _ask_ahead(j, hi, positions, leaves, rx, leaf_pos, parent, cnt)
+        if walks.shape[0]:
+            _ask_ahead_walked(j, lo, hi, positions, leaves, walks, rx, cnt)
+            if j + _AHEAD < hi and walks[j + _AHEAD - lo, 0] >= 0:  # its class, once it is here
+                prefetch(leaf_class, leaf_pos[walks[j + _AHEAD - lo, 0]])
+        else:
+            _ask_ahead(j, hi, positions, leaves, rx, leaf_pos, parent, cnt)
         pos = positions[j]
         g = leaves[pos]
         h = _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,

@@ -37,7 +37,7 @@ from trisplit.engine.classes import (
     _heapify,
     apply_ops,
 )
-from trisplit.engine.contacts import _ask_ahead
+from trisplit.engine.contacts import _ask_ahead, _ask_ahead_walked
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _split_one, unmark, walk_chunk
 
@@ -158,23 +158,6 @@ def _reached(lnx, w, key, pool, start, size, out, fill):
 
 
 @_jit
-def _ask_ahead_walked(i, hi, lo, sel, walks, rx, cnt):
-    """Prefetch the records and counts split ``i + 16`` of a walked chunk will touch.
-
-    The grain's, and the raised body's (known from the split's walk).
-    """
-    far = i + 16
-    if far < hi:
-        g = sel[far]
-        prefetch(rx, g)
-        prefetch(cnt[g], 0)
-        h = walks[far - lo, 0]
-        if h >= 0:
-            prefetch(rx, h)
-            prefetch(cnt[h], 0)
-
-
-@_jit
 def _split_tree(sel, lo, hi, walks, n_nodes, increment,
                 nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
                 level_counts, level_splits, slot, w, ops):
@@ -188,7 +171,7 @@ def _split_tree(sel, lo, hi, walks, n_nodes, increment,
     n = 0
     for i in range(lo, hi):
         if walks.shape[0]:
-            _ask_ahead_walked(i, hi, lo, sel, walks, rx, cnt)
+            _ask_ahead_walked(i, lo, hi, sel, _NO_LEAVES, walks, rx, cnt)
         else:
             _ask_ahead(i, hi, sel, _NO_LEAVES, rx, slot, parent, cnt)
         g = sel[i]
