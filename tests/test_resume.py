@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from trisplit.cli.main import main
-from trisplit.engine.grains import Grains
+from trisplit.engine.grains import BYTES_PER_LEAF, BYTES_PER_NODE, Grains
 from trisplit.engine.loading import SCHEMES
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
 from trisplit.engine.records import Recorder
@@ -308,3 +308,39 @@ def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, k
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert main(["run", "--resume", str(cut), "--quiet"]) == 0
     assert _tree(cut) == _tree(ref)
+
+
+def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_path):
+    """A checkpoint's arrays are held while the state is built beside them: the guard
+    counts both (a cap the state alone fits, but not both, is refused before allocating)."""
+    out = tmp_path / "o"
+    scene = Scene.from_dict({"loading": {"sigma_max": 1e9, "max_grains": 60_000},
+                             "output": {"checkpoint_every": 1, "checkpoint_seconds": 0,
+                                        "geometry": False}})
+
+    class CrashPast:  # after the checkpoint of the first increment past 20 000 grains
+        def on_increment(self, state, row):
+            if state.n_leaves > 20_000:
+                raise _Crash
+
+        def on_end(self, state, reason):
+            pass
+
+    with pytest.raises(_Crash):
+        run_scene(scene, out, (CrashPast(),))
+    path = out / checkpoint.CHECKPOINT
+    before = path.read_bytes()
+    z = np.load(path)
+    held = sum(z[k].nbytes for k in z.files if k.startswith("g_") and
+               k not in ("g_level_counts", "g_level_splits"))
+    n_nodes, n_leaves = z["g_rx"].size, z["g_leaves"].size
+    need = n_nodes * BYTES_PER_NODE + n_leaves * BYTES_PER_LEAF
+    total = sum(z[k].nbytes for k in z.files)  # what the reader checks against the cap
+    assert need > 10_000 * BYTES_PER_NODE and total < need + held
+    tight = Budget((total + need + held) / 2 / 1e9)
+    with pytest.raises(CapacityError, match=r"checkpoint's arrays \(.* GB, held while the state "
+                                            r"is rebuilt\) and the grain state of \d+ grains"):
+        checkpoint.load(path, Specimen(5, 5), budget=tight)
+    assert path.read_bytes() == before  # nothing lost
+    cp = checkpoint.load(path, Specimen(5, 5), budget=Budget((need + held) * 1.01 / 1e9))
+    assert cp.state.n_leaves == n_leaves and cp.state.n_nodes == n_nodes

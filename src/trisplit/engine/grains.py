@@ -331,10 +331,23 @@ class Grains:
                               f"least {specimen.n_grains} nodes, got mismatched columns")
         state = cls(specimen, budget=budget)
         state._check_fits(n, n_leaves)
-        cap = min(int(capacity or 0), _MAX_NODES // 2)
+        # the columns given are held while the state is allocated beside them
+        # (under a cap; MemAvailable already leaves them out)
+        held = sum(int(c.nbytes) for c in columns.values())
+        held = held if state.budget.max_bytes is not None else 0
         extra = [c.dtype.itemsize for k, c in columns.items() if k not in names]
-        room = (2 * cap) * (BYTES_PER_NODE + sum(extra)) + cap * BYTES_PER_LEAF
-        if cap <= n_leaves or not state.budget.fits(room):
+        per_node = BYTES_PER_NODE + sum(extra)
+        need = n * per_node + n_leaves * BYTES_PER_LEAF
+        if not state.budget.fits(need + held):
+            limit, why = state.budget.limit()
+            raise CapacityError(
+                f"memory: expected the checkpoint's arrays ({held / 1e9:.3g} GB, held while "
+                f"the state is rebuilt) and the grain state of {n_leaves} grains "
+                f"({need / 1e9:.3g} GB) to fit in {limit / 1e9:.3g} GB ({why}), got "
+                f"{(need + held) / 1e9:.3g} GB; allow more ([output] max_memory_gb)")
+        cap = min(int(capacity or 0), _MAX_NODES // 2)
+        room = (2 * cap) * per_node + cap * BYTES_PER_LEAF
+        if cap <= n_leaves or not state.budget.fits(room + held):
             cap = n_leaves
         nodes = max(n, 2 * cap)
         state._alloc_nodes(nodes)
