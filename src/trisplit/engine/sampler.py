@@ -201,6 +201,21 @@ def _split_tree(sel, lo, hi, walks, w0, n_nodes, increment,
     return n_nodes, n
 
 
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _space_keys(sel, rx, ry, sh, row, out):
+    """``(ry >> sh) * row + (rx >> sh)`` of each selected grain, on all cores.
+
+    The grains' records are scattered: numpy's gather waits for each in
+    turn (about 90 ns a grain at 10^7), this asks for them ahead (about 12).
+    """
+    n = sel.shape[0]
+    for j in nb.prange(n):
+        if j + 16 < n:
+            prefetch(rx, sel[j + 16])
+        g = sel[j]
+        out[j] = (ry[g] >> sh) * row + (rx[g] >> sh)
+
+
 # at most 5 class moves per split (_split_tree)
 _MOVES = 5
 # splits whose class moves are made together on the worker thread while the
@@ -278,10 +293,11 @@ class PerClassFresh:
             return
         # split in space order (rows of 1/16 squares): consecutive point
         # locations then walk the same top of the tree (fewer cache misses)
-        sel = np.asarray(sel, dtype=np.int32)
+        sel = np.ascontiguousarray(sel, dtype=np.int32)
         sh = max(state.S - 4, 0)
         row = (state.specimen.nx + 1) << 4
-        key = (state.ry[sel] >> sh) * row + (state.rx[sel] >> sh)
+        key = np.empty(sel.size, np.int64)
+        _space_keys(sel, state.rx, state.ry, sh, row, key)
         if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
             key = key.astype(np.uint16)  # the same stable order, by radix sort
         sel = sel[np.argsort(key, kind="stable")]
