@@ -143,14 +143,17 @@ def sizes_table(sizes, samplers) -> None:
                   f"(least squares over the sizes above)")
 
 
-def rules_table(n: str, samplers) -> None:
-    print(f"every shipped rule, 20 x 20 squares to {n} grains (statistics only)")
+def rules_table(n: str, samplers, repeats: int = 3) -> None:
+    print(f"every shipped rule, 20 x 20 squares to {n} grains (statistics only), "
+          f"best of {repeats} runs")
     print(f"{'rule':>17} {'sampler':>9} {'grains':>9} {'wall s':>8} {'grains/s':>9} "
           f"{'/ paper':>7} {'load':>5}")
     for sampler in samplers:
         paper = None
         for rule in RULES:
-            r = _child(CHILD, n, sampler, rule, "20")
+            # runs of a second or two vary by a third on a shared machine: keep the fastest
+            r = min((_child(CHILD, n, sampler, rule, "20") for _ in range(repeats)),
+                    key=lambda r: r["wall"])
             rate = r["grains"] / r["wall"]
             paper = rate if rule == "paper" else paper
             print(f"{rule:>17} {sampler:>9} {r['grains']:>9} {r['wall']:>8.2f} {rate:>9.3g} "

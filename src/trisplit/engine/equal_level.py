@@ -44,13 +44,18 @@ def _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent)
     return False
 
 
-@_jit
+# the walks only read the tree, so they run on all cores
+_par = nb.njit(cache=True, nogil=True, parallel=True)
+
+
+@_par
 def _flag_all(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, flags):
-    for g in leaf_ids:
+    for i in nb.prange(leaf_ids.shape[0]):
+        g = leaf_ids[i]
         flags[g] = _has_equal(g, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent)
 
 
-@_jit
+@_par
 def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, flags):
     """Refresh the flags the splits that made nodes ``first..n_nodes-1`` can change.
 
@@ -59,8 +64,13 @@ def _flag_new(first, n_nodes, nx, ny, S, periodic, diag, rx, ry, dirs, level, ch
     an equal neighbour; one of level ``k`` may have lost ``g`` and is walked
     again; no other flag can change. A new grain's own flag comes from the
     same walk.
+
+    Every write sets a flag to its true value in the current tree (``True``
+    only for a grain that has an equal neighbour, else the grain's own
+    walk), so the new grains are taken on all cores in any order and the
+    flags come out the same.
     """
-    for c in range(first, n_nodes):
+    for c in nb.prange(first, n_nodes):
         if child[c] >= 0:
             continue
         kc = level[c]
