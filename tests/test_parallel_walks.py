@@ -10,6 +10,9 @@ is: for every rule, scheme, sampler and boundary.
 """
 
 import hashlib
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -112,3 +115,22 @@ def test_a_stop_inside_a_chunk_leaves_no_mark(monkeypatch):
         _run({"loading.sampler": "per-class"}, grains=200_000)
     state = kept["state"]
     assert (state.child[: state.n_nodes] >= -1).all()
+
+
+@pytest.mark.parametrize("sampler", ["per-grain", "per-class"])
+def test_one_thread_or_two_give_the_same_files(tmp_path, sampler):
+    """The CLI's files with NUMBA_NUM_THREADS=1 and with the default (both cores)."""
+    out = {}
+    for threads in ("1", None):
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+        if threads:
+            env["NUMBA_NUM_THREADS"] = threads
+        d = tmp_path / f"t{threads}"
+        subprocess.run([sys.executable, "-m", "trisplit", "run", "--out", str(d), "--quiet",
+                        "--set", "loading.max_grains=60000", "--set", "loading.sigma_max=1e9",
+                        "--set", f"loading.sampler={sampler}", "--set", "output.figures=false"],
+                       env=env, check=True, timeout=600)
+        out[threads] = {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*"))
+                        if p.is_file() and p.name != "timing.json"}
+    assert out["1"].keys() == out[None].keys() and "grains.npz" in out["1"]
+    assert out["1"] == out[None]
