@@ -270,4 +270,8 @@ def test_the_progress_bar_counts_grains_when_max_grains_stops_the_run(capsys):
     by_inc.on_increment(None, row)
     assert (by_inc.bar.n, by_inc.bar.total, by_inc.bar.unit) == (1, 500, "inc")
     by_inc.on_end(None, "sigma_max")
-    assert "crushing" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "crushing" in err and "writing" not in err
+    big = Progress(500, True)
+    big.on_end(type("State", (), {"n_leaves": 2_500_000})(), "sigma_max")
+    assert "writing the run's files: grains.npz of 2.5 M grains" in capsys.readouterr().err

@@ -8,6 +8,7 @@ progress bar over stress increments.
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -92,6 +93,10 @@ def as_flags(**flags: str) -> Iterator[None]:
         raise new from None
 
 
+# grains from which the end of a run says it is writing (22 s at 10^7, 70 s at 3 x 10^7)
+_BIG = 1_000_000
+
+
 class Progress:
     """A tqdm bar, shown only on a terminal.
 
@@ -127,3 +132,8 @@ class Progress:
     def on_end(self, state, reason):
         if self.bar is not None:
             self.bar.close()
+            n = getattr(state, "n_leaves", 0)
+            if n >= _BIG:  # minutes of silence otherwise at 10^8
+                print(f"writing the run's files: grains.npz of {n / 1e6:.3g} M grains is "
+                      f"compressed on one core, a few seconds per million grains",
+                      file=sys.stderr)
