@@ -134,3 +134,51 @@ def test_one_thread_or_two_give_the_same_files(tmp_path, sampler):
                         if p.is_file() and p.name != "timing.json"}
     assert out["1"].keys() == out[None].keys() and "grains.npz" in out["1"]
     assert out["1"] == out[None]
+
+
+_THREADS = """
+import hashlib, sys, threading
+import numpy as np
+from trisplit.model.run import simulate
+from trisplit.model.scene import load_scene
+
+def run(sampler, out, i):
+    scene = load_scene(None, {"output.geometry": False, "loading.sigma_max": 1e9,
+                              "loading.max_grains": 60_000, "loading.sampler": sampler, "seed": 3})
+    h = hashlib.sha256()
+    for name, col in sorted(simulate(scene).state.columns().items()):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    out[i] = h.hexdigest()
+
+out = {}
+threads = [threading.Thread(target=run, args=(s, out, i))
+           for i, s in enumerate(["per-class", "per-grain", "per-class", "per-grain"])]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+print(out[0], out[1], out[2], out[3])
+"""
+
+
+def test_runs_in_threads_of_one_process_share_the_parallel_kernels():
+    """numba's built-in thread pool (workqueue) aborts the process when two threads enter
+    parallel kernels at once (it did, before engine/parallel.py's lock); four runs in four
+    threads must finish, each with the bytes of the same run alone."""
+    env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}
+    proc = subprocess.run([sys.executable, "-c", _THREADS], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    pc, pg, pc2, pg2 = proc.stdout.split()
+    assert pc == pc2 and pg == pg2 and pc != pg
+
+    def alone(sampler):
+        state = _run({"loading.sampler": sampler}, grains=60_000).state
+        h = hashlib.sha256()
+        for name, col in sorted(state.columns().items()):
+            h.update(name.encode())
+            h.update(np.ascontiguousarray(col).tobytes())
+        return h.hexdigest()
+
+    assert (pc, pg) == (alone("per-class"), alone("per-grain"))

@@ -33,6 +33,7 @@ import numpy as np
 
 from trisplit.engine.classes import W, _cls
 from trisplit.engine.locate import _across, _grain_vertices, _locate, _side
+from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _split_one, chunks, walk_chunk
 
@@ -246,8 +247,8 @@ def check_counts(state) -> None:
     Raises ``AssertionError`` naming the first grain whose walk disagrees.
     """
     leaf_ids = np.ascontiguousarray(state.leaf_ids())
-    total, bad = _walk_counts(leaf_ids, *state.specimen_arrays, state.rx, state.ry, state.dirs,
-                              state.level, state.child, state.parent, state.cnt)
+    total, bad = on_all_cores(_walk_counts, leaf_ids, *state.specimen_arrays, state.rx, state.ry,
+                              state.dirs, state.level, state.child, state.parent, state.cnt)
     if bad >= 0:  # every side's walk matched its count otherwise, so the totals agree
         raise AssertionError(f"contact walk disagrees with kept counts at grain {bad}")
 

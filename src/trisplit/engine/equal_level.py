@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine.locate import _across, _grain_vertices, _side
+from trisplit.engine.parallel import on_all_cores
 
 __all__ = ["equal_neighbours"]
 
@@ -122,9 +123,10 @@ def equal_neighbours(state, finest: int) -> np.ndarray:
     seen = state.memo.get("equal_level_nodes")
     if "equal_level" not in state.aux or seen is None or seen > state.n_nodes:
         flags = state.add_aux("equal_level", np.bool_)
-        _flag_all(state.leaf_ids(), *sp, *args, flags)
+        on_all_cores(_flag_all, state.leaf_ids(), *sp, *args, flags)
     elif seen < state.n_nodes:
-        _flag_new(np.int64(seen), np.int64(state.n_nodes), *sp, *args, state.aux["equal_level"])
+        on_all_cores(_flag_new, np.int64(seen), np.int64(state.n_nodes), *sp, *args,
+                     state.aux["equal_level"])
     state.memo["equal_level_nodes"] = state.n_nodes
     out = np.empty(state.n_leaves, dtype=np.int64)
     n = _flagged(state.leaves, state.n_leaves, np.int64(finest), state.level,

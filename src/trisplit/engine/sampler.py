@@ -38,6 +38,7 @@ from trisplit.engine.classes import (
     apply_ops,
 )
 from trisplit.engine.contacts import _ask_ahead, _ask_ahead_walked
+from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _split_one, unmark, walk_chunk
 
@@ -297,7 +298,7 @@ class PerClassFresh:
         sh = max(state.S - 4, 0)
         row = (state.specimen.nx + 1) << 4
         key = np.empty(sel.size, np.int64)
-        _space_keys(sel, state.rx, state.ry, sh, row, key)
+        on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key)
         if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
             key = key.astype(np.uint16)  # the same stable order, by radix sort
         sel = sel[np.argsort(key, kind="stable")]

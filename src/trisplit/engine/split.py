@@ -33,6 +33,7 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine.locate import _DX, _DY, _across, _grain_vertices, _param, _sign
+from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 
 __all__ = ["chunks", "unmark", "walk_chunk"]
@@ -193,8 +194,8 @@ def walk_chunk(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int,
     """
     if hi - lo < _PARALLEL_MIN:
         return _NO_WALKS
-    _walk_marked(ids, leaves, lo, hi, *state.specimen_arrays, state.rx, state.ry, state.dirs,
-                 state.level, state.child, state.parent, out)
+    on_all_cores(_walk_marked, ids, leaves, lo, hi, *state.specimen_arrays, state.rx, state.ry,
+                 state.dirs, state.level, state.child, state.parent, out)
     return out[: hi - lo]
 
 
