@@ -1,4 +1,4 @@
-"""The compiled kernels that run on all cores are entered by one thread at a time.
+"""How the engine uses more than one thread: a lock for the parallel kernels, a worker.
 
 numba's ``parallel=True`` kernels share one pool of threads per process.
 Its built-in pool (the ``workqueue`` threading layer, the one numba uses
@@ -9,13 +9,18 @@ than one thread, a user's thread pool), so every parallel kernel of the
 engine is entered through :func:`on_all_cores`, which holds one lock. A
 second run's thread waits for the kernel, not for the whole run; within one
 run the kernels never overlap, so the lock costs nothing there.
+
+:func:`worker` is the one thread beside the caller's that a run may use
+(the per-class sampler's class moves, :mod:`trisplit.engine.sampler`).
 """
 
 from __future__ import annotations
 
+import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
-__all__ = ["on_all_cores"]
+__all__ = ["on_all_cores", "worker"]
 
 _LOCK = threading.Lock()
 
@@ -24,3 +29,13 @@ def on_all_cores(kernel, *args):
     """``kernel(*args)``, a ``parallel=True`` kernel, entered under the process's one lock."""
     with _LOCK:
         return kernel(*args)
+
+
+_WORKER: list = [None, None]  # the executor, and the process it belongs to
+
+
+def worker() -> ThreadPoolExecutor:
+    """A one-thread executor for work beside the caller's (a fresh one after a fork)."""
+    if _WORKER[0] is None or _WORKER[1] != os.getpid():
+        _WORKER[:] = [ThreadPoolExecutor(1, thread_name_prefix="trisplit-worker"), os.getpid()]
+    return _WORKER[0]

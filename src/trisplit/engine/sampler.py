@@ -22,9 +22,6 @@ tested one by one with the rule's exact formula.
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numba as nb
 import numpy as np
 
@@ -38,7 +35,7 @@ from trisplit.engine.classes import (
     apply_ops,
 )
 from trisplit.engine.contacts import _ask_ahead, _ask_ahead_walked
-from trisplit.engine.parallel import on_all_cores
+from trisplit.engine.parallel import worker
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _split_one, unmark, walk_chunk
 
@@ -202,21 +199,6 @@ def _split_tree(sel, lo, hi, walks, w0, n_nodes, increment,
     return n_nodes, n
 
 
-@nb.njit(cache=True, nogil=True, parallel=True)
-def _space_keys(sel, rx, ry, sh, row, out):
-    """``(ry >> sh) * row + (rx >> sh)`` of each selected grain, on all cores.
-
-    The grains' records are scattered: numpy's gather waits for each in
-    turn (about 90 ns a grain at 10^7), this asks for them ahead (about 12).
-    """
-    n = sel.shape[0]
-    for j in nb.prange(n):
-        if j + 16 < n:
-            prefetch(rx, sel[j + 16])
-        g = sel[j]
-        out[j] = (ry[g] >> sh) * row + (rx[g] >> sh)
-
-
 # at most 5 class moves per split (_split_tree)
 _MOVES = 5
 # splits whose class moves are made together on the worker thread while the
@@ -225,17 +207,6 @@ _MOVES = 5
 _MOVE_BLOCK = 1 << 15
 
 
-def _thread():
-    """A worker thread for the class moves (a fresh one after a fork)."""
-    global _EXECUTOR, _EXECUTOR_PID
-    if _EXECUTOR is None or _EXECUTOR_PID != os.getpid():
-        _EXECUTOR = ThreadPoolExecutor(1, thread_name_prefix="trisplit-classes")
-        _EXECUTOR_PID = os.getpid()
-    return _EXECUTOR
-
-
-_EXECUTOR = None
-_EXECUTOR_PID = None
 
 
 class PerClassFresh:
@@ -292,16 +263,7 @@ class PerClassFresh:
         """Split the selected grains, keeping the class lists."""
         if not sel.size:
             return
-        # split in space order (rows of 1/16 squares): consecutive point
-        # locations then walk the same top of the tree (fewer cache misses)
-        sel = np.ascontiguousarray(sel, dtype=np.int32)
-        sh = max(state.S - 4, 0)
-        row = (state.specimen.nx + 1) << 4
-        key = np.empty(sel.size, np.int64)
-        on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key)
-        if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
-            key = key.astype(np.uint16)  # the same stable order, by radix sort
-        sel = sel[np.argsort(key, kind="stable")]
+        sel = split.space_order(state, sel)
         state.reserve(sel.size)
         self._before_split(state, sel.size)
         # a chunk's walks on both cores, then its splits in order on this
@@ -321,7 +283,7 @@ class PerClassFresh:
                     b = min(a + block, hi)
                     ops = bufs[k % 2]
                     k += 1
-                    moving = _thread().submit(self._move, state, *pending) if pending else None
+                    moving = worker().submit(self._move, state, *pending) if pending else None
                     try:
                         state.n_nodes, n_ops = _split_tree(
                             sel, a, b, walks, lo, state.n_nodes, np.int32(increment), *sp,

@@ -36,7 +36,7 @@ from trisplit.engine.locate import _DX, _DY, _across, _grain_vertices, _param, _
 from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 
-__all__ = ["chunks", "unmark", "walk_chunk"]
+__all__ = ["chunks", "space_order", "unmark", "walk_chunk"]
 
 # splits walked together: the results take 16 bytes a split
 CHUNK = 1 << 15
@@ -210,3 +210,35 @@ def _unmark(ids, leaves, lo, hi, child):
 def unmark(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int) -> None:
     """Clear the marks of splits ``ids[lo:hi]`` not made (a chunk cut short by an error)."""
     _unmark(ids, leaves, lo, hi, state.child)
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _space_keys(sel, rx, ry, sh, row, out):
+    """``(ry >> sh) * row + (rx >> sh)`` of each selected grain, on all cores.
+
+    The grains' records are scattered: numpy's gather waits for each in
+    turn (about 90 ns a grain at 10^7), this asks for them ahead (about 12).
+    """
+    n = sel.shape[0]
+    for j in nb.prange(n):
+        if j + 16 < n:
+            prefetch(rx, sel[j + 16])
+        g = sel[j]
+        out[j] = (ry[g] >> sh) * row + (rx[g] >> sh)
+
+
+def space_order(state, sel: np.ndarray) -> np.ndarray:
+    """Grains ``sel`` (node ids) in space order: rows of 1/16 squares, stable.
+
+    Consecutive point locations then walk the same top of the tree (fewer
+    cache misses). The per-class sampler splits in this order; its bytes
+    depend on it.
+    """
+    sel = np.ascontiguousarray(sel, dtype=np.int32)
+    sh = max(state.S - 4, 0)
+    row = (state.specimen.nx + 1) << 4
+    key = np.empty(sel.size, np.int64)
+    on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key)
+    if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
+        key = key.astype(np.uint16)  # the same stable order, by radix sort
+    return sel[np.argsort(key, kind="stable")]
