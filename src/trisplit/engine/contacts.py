@@ -91,6 +91,15 @@ def _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt):
 
 
 @_jit
+def _ask(j, lo, hi, ids, leaves, walks, rx, slot, parent, cnt):
+    """What split ``j`` of a chunk ``lo:hi`` asks for ahead: from its walks if made."""
+    if walks.shape[0]:
+        _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt)
+    else:
+        _ask_ahead(j, hi, ids, leaves, rx, slot, parent, cnt)
+
+
+@_jit
 def _split_all(
     positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
     nx, ny, S, periodic, diag,
@@ -99,10 +108,7 @@ def _split_all(
 ):
     """Split ``leaves[positions[lo:hi]]`` in order (``walks`` from :func:`walk_chunk`)."""
     for j in range(lo, hi):
-        if walks.shape[0]:
-            _ask_ahead_walked(j, lo, hi, positions, leaves, walks, rx, cnt)
-        else:
-            _ask_ahead(j, hi, positions, leaves, rx, slot, parent, cnt)
+        _ask(j, lo, hi, positions, leaves, walks, rx, slot, parent, cnt)
         pos = positions[j]
         g = leaves[pos]
         _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
@@ -129,12 +135,9 @@ def _split_all_tracked(
     count it raised.
     """
     for j in range(lo, hi):
-        if walks.shape[0]:
-            _ask_ahead_walked(j, lo, hi, positions, leaves, walks, rx, cnt)
-            if j + _AHEAD < hi and walks[j + _AHEAD - lo, 0] >= 0:  # its class, once it is here
-                prefetch(leaf_class, leaf_pos[walks[j + _AHEAD - lo, 0]])
-        else:
-            _ask_ahead(j, hi, positions, leaves, rx, leaf_pos, parent, cnt)
+        _ask(j, lo, hi, positions, leaves, walks, rx, leaf_pos, parent, cnt)
+        if walks.shape[0] and j + _AHEAD < hi and walks[j + _AHEAD - lo, 0] >= 0:
+            prefetch(leaf_class, leaf_pos[walks[j + _AHEAD - lo, 0]])  # its class, now here
         pos = positions[j]
         g = leaves[pos]
         h = _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,

@@ -34,7 +34,7 @@ from trisplit.engine.classes import (
     _heapify,
     apply_ops,
 )
-from trisplit.engine.contacts import _ask_ahead, _ask_ahead_walked
+from trisplit.engine.contacts import _ask
 from trisplit.engine.parallel import worker
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _split_one, unmark, walk_chunk
@@ -156,12 +156,12 @@ def _reached(lnx, w, key, pool, start, size, out, fill):
 
 
 @_jit
-def _split_tree(sel, lo, hi, walks, w0, n_nodes, increment,
+def _split_tree(sel, lo, hi, walks, n_nodes, increment,
                 nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
                 level_counts, level_splits, slot, w, ops):
     """Split ``sel[lo:hi]`` in order; write the class moves they make to ``ops``.
 
-    ``walks`` are the walks of a chunk starting at ``sel[w0]`` (:func:`walk_chunk`).
+    ``walks`` are the chunk's walks (:func:`walk_chunk`).
 
     Per split: the grain leaves its class, its two children join theirs,
     and the raised body (if its class changes) moves from ``C`` to ``C + 1``
@@ -170,14 +170,11 @@ def _split_tree(sel, lo, hi, walks, w0, n_nodes, increment,
     """
     n = 0
     for i in range(lo, hi):
-        if walks.shape[0]:
-            _ask_ahead_walked(i, w0, hi, sel, _NO_LEAVES, walks, rx, cnt)
-        else:
-            _ask_ahead(i, hi, sel, _NO_LEAVES, rx, slot, parent, cnt)
+        _ask(i, lo, hi, sel, _NO_LEAVES, walks, rx, slot, parent, cnt)
         g = sel[i]
         ops[n, 0] = -1 - _cls(g, level, cnt, w)
         ops[n, 1] = g
-        h = _split_one(g, i - w0, walks, n_nodes, increment, nx, ny, S, periodic, diag,
+        h = _split_one(g, i - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
                        rx, ry, dirs, level, child, parent, birth, cnt,
                        level_counts, level_splits)
         for c in (n_nodes, n_nodes + 1):
@@ -201,10 +198,6 @@ def _split_tree(sel, lo, hi, walks, w0, n_nodes, increment,
 
 # at most 5 class moves per split (_split_tree)
 _MOVES = 5
-# splits whose class moves are made together on the worker thread while the
-# next block splits. Measured at 10^7 grains: 2^11 20.8 s, 2^13 17.8 s, 2^15
-# 15.5 s (a small block's moves write the records the splitting core just wrote)
-_MOVE_BLOCK = 1 << 15
 
 
 
@@ -267,37 +260,35 @@ class PerClassFresh:
         state.reserve(sel.size)
         self._before_split(state, sel.size)
         # a chunk's walks on both cores, then its splits in order on this
-        # thread, a block at a time, while the class moves of the block before
-        # are made on the other (the moves touch only the class lists and
-        # ``slot``; the splits never read them)
+        # thread while the class moves of the chunk before are made on the
+        # other (the moves touch only the class lists and ``slot``; the splits
+        # never read them)
+        # (chunks of 2^15 measured fastest for this: 15.5 s at 10^7 grains, against
+        # 17.8 s for 2^13 and 20.8 s for 2^11, whose moves write the records the
+        # splitting core has just written)
         parts, walks_out = split.chunks(sel.size)
-        block = min(_MOVE_BLOCK, walks_out.shape[0])
-        bufs = [np.empty((_MOVES * block, 2), np.int32) for _ in range(2)]
+        bufs = [np.empty((_MOVES * walks_out.shape[0], 2), np.int32) for _ in range(2)]
         sp = state.specimen_arrays
         pending = None
-        k = 0
-        for lo, hi in parts:
+        for k, (lo, hi) in enumerate(parts):
+            ops = bufs[k % 2]
+            moving = None
             try:
                 walks = walk_chunk(state, sel, _NO_LEAVES, lo, hi, walks_out)
-                for a in range(lo, hi, block):
-                    b = min(a + block, hi)
-                    ops = bufs[k % 2]
-                    k += 1
-                    moving = worker().submit(self._move, state, *pending) if pending else None
-                    try:
-                        state.n_nodes, n_ops = _split_tree(
-                            sel, a, b, walks, lo, state.n_nodes, np.int32(increment), *sp,
-                            state.rx, state.ry, state.dirs, state.level, state.child,
-                            state.parent, state.birth, state.cnt, state.level_counts,
-                            state.level_splits, state.slot, W, ops)
-                    finally:
-                        if moving is not None:
-                            moving.result()
-                    state.n_leaves += b - a
-                    pending = (ops, n_ops)
+                moving = worker().submit(self._move, state, *pending) if pending else None
+                state.n_nodes, n_ops = _split_tree(
+                    sel, lo, hi, walks, state.n_nodes, np.int32(increment), *sp,
+                    state.rx, state.ry, state.dirs, state.level, state.child, state.parent,
+                    state.birth, state.cnt, state.level_counts, state.level_splits,
+                    state.slot, W, ops)
             except BaseException:  # the state is kept where it stopped: no marks left in it
                 unmark(state, sel, _NO_LEAVES, lo, hi)
                 raise
+            finally:
+                if moving is not None:
+                    moving.result()
+            state.n_leaves += hi - lo
+            pending = (ops, n_ops)
         if pending:
             self._move(state, *pending)
         state.leaves_changed()
