@@ -310,11 +310,14 @@ def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, k
     assert _tree(cut) == _tree(ref)
 
 
-def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_path):
+@pytest.mark.parametrize(("rule", "scheme"), PAIRS)
+def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_path, rule, scheme):
     """A checkpoint's arrays are held while the state is built beside them: the guard
-    counts both (a cap the state alone fits, but not both, is refused before allocating)."""
+    counts both (a cap the state alone fits, but not both, is refused before allocating),
+    for every rule and scheme (quenched adds its strengths to the file)."""
     out = tmp_path / "o"
-    scene = Scene.from_dict({"loading": {"sigma_max": 1e9, "max_grains": 60_000},
+    scene = Scene.from_dict({"breakage": {"rule": rule},
+                             "loading": {"sigma_max": 1e9, "max_grains": 60_000, "scheme": scheme},
                              "output": {"checkpoint_every": 1, "checkpoint_seconds": 0,
                                         "geometry": False}})
 
@@ -334,7 +337,11 @@ def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_pat
     held = sum(z[k].nbytes for k in z.files if k.startswith("g_") and
                k not in ("g_level_counts", "g_level_splits"))
     n_nodes, n_leaves = z["g_rx"].size, z["g_leaves"].size
-    need = n_nodes * BYTES_PER_NODE + n_leaves * BYTES_PER_LEAF
+    known = {"g_rx", "g_ry", "g_dirs", "g_level", "g_child", "g_parent", "g_birth", "g_cnt",
+             "g_leaves", "g_level_counts", "g_level_splits"}
+    extra = sum(z[k].dtype.itemsize for k in z.files if k.startswith("g_") and k not in known)
+    assert (extra > 0) == (scheme == "quenched")  # the strengths, one float64 per node
+    need = n_nodes * (BYTES_PER_NODE + extra) + n_leaves * BYTES_PER_LEAF
     total = sum(z[k].nbytes for k in z.files)  # what the reader checks against the cap
     assert need > 10_000 * BYTES_PER_NODE and total < need + held
     tight = Budget((total + need + held) / 2 / 1e9)
