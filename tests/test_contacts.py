@@ -66,3 +66,36 @@ def test_periodic_contacts_wrap_around():
     state = crushed(SPECIMENS["periodic"], 5, sigma_max=1.3)
     _assert_ok(state)
     assert (contact_pairs(state)[:, 2] >= 0).all()
+
+
+@pytest.mark.parametrize("name", sorted(SPECIMENS))
+def test_hypotenuse_region_from_ids_holds_the_body_across(name):
+    """``_hyp_region`` (ids' parity only) against a search from the squares, every node."""
+    import numpy as np
+
+    from trisplit.engine.locate import _DX, _DY, _grain_vertices, _hyp_region, _locate
+
+    state = crushed(SPECIMENS[name], 0, sigma_max=2.0, a=5.0)
+    nx, ny, S, periodic, diag = state.specimen_arrays
+    n0, side = 2 * nx * ny, 1 << S
+    seen = {-1: 0, "inside": 0}
+    for g in range(state.n_nodes):
+        region = _hyp_region(g, n0, state.parent)
+        _, _, Px, Py, Qx, Qy = _grain_vertices(g, S, state.rx, state.ry, state.dirs, state.level)
+        on_square_side = (Px == Qx and Px % side == 0) or (Py == Qy and Py % side == 0)
+        assert (region == -1) == on_square_side, g
+        if region == -1:
+            seen[-1] += 1
+            continue
+        # the body just across the hypotenuse's midpoint, searched from the squares
+        d = state.dirs[g]
+        ex, ey = np.sign(Qx - Px), np.sign(Qy - Py)
+        body, _, _ = _locate((Px + Qx) >> 1, (Py + Qy) >> 1, ex, ey, _DX[d], _DY[d],
+                             nx, ny, S, periodic, diag, state.rx, state.ry, state.dirs,
+                             state.child)
+        a = body
+        while a >= 0 and a != region:
+            a = state.parent[a]
+        assert a == region, (g, region, body)
+        seen["inside"] += 1
+    assert seen[-1] > 0 and seen["inside"] > 500

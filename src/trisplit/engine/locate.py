@@ -151,6 +151,40 @@ def _locate_near(g, x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag,
 
 
 @_jit
+def _hyp_region(g, n0, parent):
+    """The node whose subtree holds all that lies just across grain ``g``'s hypotenuse.
+
+    Read from node ids alone, no geometry: a split's first child has an even
+    id and its second an odd one (they are appended in pairs after the ``n0``
+    roots; the two roots of a square are a pair too). A first child's
+    hypotenuse is its parent's leg ``RP``, a second child's its parent's leg
+    ``RQ`` (:func:`trisplit.engine.split._apply`); a parent's leg is the cut
+    it shares with its sibling (inside the grandparent) when the parent is
+    the same kind of child, else half of the grandparent's hypotenuse. So
+    the hypotenuse lies inside the grandparent, across from the parent's
+    sibling, iff grain and parent have ids of the same parity; else it lies
+    on the grandparent's hypotenuse, and the same test goes on from there.
+    A root's hypotenuse is its square's diagonal (across: the other root).
+
+    Returns -1 when the hypotenuse lies on a root square's side (the body
+    across is in another square, or a wall: :func:`_locate`'s search).
+    This replaces a climb of about four triangle tests a point location
+    (:func:`_locate_near`) by a parity test per level, mostly of ids already
+    read, and it is found once for every body across the side.
+    """
+    u = g
+    while True:
+        if u < n0:
+            return u ^ 1
+        p = parent[u]
+        if p < n0:
+            return -1
+        if ((u ^ p) & 1) == 0:
+            return p ^ 1
+        u = parent[p]
+
+
+@_jit
 def _grain_vertices(g, S, rx, ry, dirs, level):
     mag = np.int64(1) << (S - 1 - level[g] // 2)
     vx = _DX[dirs[g]] * mag
@@ -177,6 +211,23 @@ def _across(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, 
     """
     h, sx, sy = _locate_near(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag,
                              rx, ry, dirs, level, child, parent)
+    return _far_end(h, sx, sy, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level)
+
+
+@_jit
+def _across_in(region, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level,
+               child):
+    """:func:`_across` for a point across a side whose region is known (:func:`_hyp_region`)."""
+    if region >= 0:
+        h = _descend(region, x, y, ex, ey, nxd, nyd, rx, ry, dirs, child)
+        return _far_end(h, 0, 0, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level)
+    h, sx, sy = _locate(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
+    return _far_end(h, sx, sy, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level)
+
+
+@_jit
+def _far_end(h, sx, sy, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level):
+    """:func:`_across`'s answer once body ``h`` (shifted by ``sx, sy`` periods) is found."""
     if h < 0:
         return h, -1, _NOWHERE, x, y
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(h, S, rx, ry, dirs, level)

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine.locate import _DX, _DY, _across, _grain_vertices, _param, _sign
+from trisplit.engine.locate import _DX, _DY, _across_in, _grain_vertices, _hyp_region, _param, _sign
 from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 
@@ -71,10 +71,10 @@ def _walk_pm(g, mine, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, par
     spans_m = 0
     raised = -1
     raised_side = 0
+    region = _hyp_region(g, 2 * nx * ny, parent)  # where every body across PM lies
     while True:
-        h, side, t_far, fx, fy = _across(
-            g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
-            parent,
+        h, side, t_far, fx, fy = _across_in(
+            region, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
         )
         if mine >= 0 and h >= 0 and -2 - child[h] >= 0 and -2 - child[h] < mine:
             return 0, 0, -1, 0, 1
