@@ -1,12 +1,13 @@
-"""A chunk's walks on all cores, its splits in order: the same bytes as one core.
+"""A chunk of splits grown and walked on all cores, counted in order: one core's bytes.
 
-:mod:`trisplit.engine.split` walks the splits of a chunk in parallel against
-the tree as it was before the chunk, flags every walk that visited a grain
-splitting earlier in the chunk, and walks those again in order. Here chunks
-are made tiny (so rounds have many, and the class moves of one chunk run on
-the worker thread while the next splits) and every chunk is walked in
-parallel, and each run must equal, column by column, the run where no chunk
-is: for every rule, scheme, sampler and boundary.
+:mod:`trisplit.engine.split` makes a chunk's children first (all cores),
+then walks every split against the tree as it was before that split (all
+cores: a node whose children were made later in the chunk is a leaf to it),
+then counts in order. Here chunks are made tiny (so rounds have many, and
+the class moves of one chunk run on the worker thread while the next is
+counted) and every chunk takes the parallel kernels, and each run must
+equal, column by column, the run where none does: for every rule, scheme,
+sampler and boundary.
 """
 
 import hashlib
@@ -17,7 +18,7 @@ import sys
 import numpy as np
 import pytest
 
-from trisplit.engine import split
+from trisplit.engine import contacts, sampler, split
 from trisplit.engine.classes import ClassIndex
 from trisplit.errors import CapacityError
 from trisplit.io.validate.geometry import check_state
@@ -56,37 +57,42 @@ def _digest(run):
 
 
 @pytest.fixture
-def flagged(monkeypatch):
-    """Count the parallel walks, and the flagged ones, of every chunk walked."""
-    seen = {"walks": 0, "flagged": 0}
-    walk = split._walk_marked
+def walked(monkeypatch):
+    """Count the parallel walks, and those the chunk's own splits changed.
 
-    def counting(ids, leaves, lo, hi, *args):
-        walk(ids, leaves, lo, hi, *args)
+    After each parallel walk pass, the same splits are walked again in the
+    chunk's fully grown tree (no split's ``limit``): a walk that differs
+    met a grain split later in its chunk, so its ``limit`` mattered.
+    """
+    seen = {"walks": 0, "differ": 0}
+    walk = split._walk_all
+
+    def counting(ids, leaves, lo, hi, n_nodes, *args):
+        walk(ids, leaves, lo, hi, n_nodes, *args)
         out = args[-1][: hi - lo]
+        grown = np.empty_like(out)
+        split._walk_seq(ids, leaves, lo, hi, np.iinfo(np.int32).max, *args[:-1], grown)
         seen["walks"] += hi - lo
-        seen["flagged"] += int(((out[:, 1] >> 1) & 1).sum())
+        seen["differ"] += int((grown != out).any(axis=1).sum())
 
-    monkeypatch.setattr(split, "_walk_marked", counting)
+    monkeypatch.setattr(split, "_walk_all", counting)
     return seen
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_parallel_walks_give_the_sequential_bytes(name, monkeypatch, flagged):
+def test_parallel_passes_give_the_sequential_bytes(name, monkeypatch, walked):
     monkeypatch.setattr(split, "_PARALLEL_MIN", 1 << 40)
     sequential = _run(CASES[name])
-    assert flagged["walks"] == 0
+    assert walked["walks"] == 0
     monkeypatch.setattr(split, "CHUNK", 61)
     monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     parallel = _run(CASES[name])
     assert _digest(parallel) == _digest(sequential)
-    # the redo path ran: some walks met a grain that split before them
-    assert flagged["walks"] > 5_000 and flagged["flagged"] > 0
-    state = parallel.state
-    assert (state.child[: state.n_nodes] >= -1).all()  # no mark left behind
+    # the limit was needed: some walks crossed grains split later in their chunk
+    assert walked["walks"] > 5_000 and walked["differ"] > 0
 
 
-def test_parallel_walks_keep_the_geometry_exact(monkeypatch):
+def test_parallel_passes_keep_the_geometry_exact(monkeypatch):
     monkeypatch.setattr(split, "CHUNK", 97)
     monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     state = _run({"loading.sampler": "per-class"}, grains=5_000).state
@@ -94,9 +100,10 @@ def test_parallel_walks_keep_the_geometry_exact(monkeypatch):
     assert report.ok, report.failures
 
 
-def test_a_stop_inside_a_chunk_leaves_no_mark(monkeypatch):
-    """The memory guard stops a per-class run while its class lists grow: the kept
-    state (written as grains.npz of a stopped run) has no marked grain."""
+def test_a_memory_stop_in_the_class_moves_keeps_a_whole_state(monkeypatch):
+    """The memory guard stops a per-class run while its class lists grow (on the worker
+    thread, a chunk behind): the kept state (written as grains.npz of a stopped run)
+    is whole, with its live grains read from the tree."""
     monkeypatch.setattr(split, "CHUNK", 61)
     monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     calls = {"n": 0}
@@ -114,7 +121,48 @@ def test_a_stop_inside_a_chunk_leaves_no_mark(monkeypatch):
     with pytest.raises(CapacityError, match="test stop"):
         _run({"loading.sampler": "per-class"}, grains=200_000)
     state = kept["state"]
-    assert (state.child[: state.n_nodes] >= -1).all()
+    leaves = state.leaf_ids()
+    assert leaves.size == state.n_leaves and (state.child[leaves] == -1).all()
+    assert np.array_equal(np.sort(leaves), np.flatnonzero(state.child[: state.n_nodes] == -1))
+    report = check_state(state)
+    assert report.ok, report.failures
+
+
+@pytest.mark.parametrize("keys, module, name", [
+    ({"loading.sampler": "per-class"}, sampler, "_count_tree"),
+    ({}, contacts, "_count_all_tracked"),
+])
+def test_a_stop_between_the_passes_leaves_the_chunk_unmade(monkeypatch, keys, module, name):
+    """An interrupt after a chunk is grown and walked, before it is counted: the
+    state is the one before the chunk (its links taken back), and whole."""
+    monkeypatch.setattr(split, "CHUNK", 61)
+    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
+    count = getattr(module, name)
+    calls = {"n": 0}
+    kept = {}
+
+    def interrupted(*args):
+        calls["n"] += 1
+        if calls["n"] == 40:
+            kept["nodes"] = int(args[4] if module is sampler else args[6])
+            raise KeyboardInterrupt
+        return count(*args)
+
+    monkeypatch.setattr(module, name, interrupted)
+    scene = load_scene(None, {"output.geometry": False, "output.state": False,
+                              "loading.sigma_max": 1e9, "loading.max_grains": 20_000,
+                              "seed": 3, **keys})
+    from trisplit.model.simulation import Simulation
+
+    sim = Simulation(scene)
+    with pytest.raises(KeyboardInterrupt):
+        sim.run()
+    state = sim.state
+    assert state.n_nodes == kept["nodes"]
+    assert (state.child[: state.n_nodes] < state.n_nodes).all()
+    assert state.leaf_ids().size == state.n_leaves
+    report = check_state(state)
+    assert report.ok, report.failures
 
 
 @pytest.mark.parametrize("sampler", ["per-grain", "per-class"])

@@ -35,7 +35,7 @@ from trisplit.engine.classes import W, _cls
 from trisplit.engine.locate import _across, _grain_vertices, _locate, _side
 from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
-from trisplit.engine.split import _split_one, chunks, walk_chunk
+from trisplit.engine.split import _count, chunks, grow, ungrow
 
 __all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point"]
 
@@ -47,37 +47,11 @@ _AHEAD = 8
 
 
 @_jit
-def _ask_ahead(j, n, ids, leaves, rx, slot, parent, cnt):
-    """Prefetch what split ``j + _AHEAD`` and ``j + _AHEAD // 2`` will read first.
-
-    ``ids`` are leaf positions (``leaves`` given) or node ids (``leaves``
-    empty). The far split's node, then, once it has arrived, the near
-    split's parent and grandparent and its counts: the start of its climb.
-    """
-    far = j + _AHEAD
-    if far < n:
-        g = leaves[ids[far]] if leaves.shape[0] else ids[far]
-        prefetch(rx, g)
-        prefetch(slot, g)
-    near = j + _AHEAD // 2
-    if near < n:
-        g = leaves[ids[near]] if leaves.shape[0] else ids[near]
-        prefetch(cnt[g], 0)
-        p = parent[g]
-        if p >= 0:
-            prefetch(rx, p)
-            q = parent[p]
-            if q >= 0:
-                prefetch(rx, q)
-                prefetch(slot, q)
-
-
-@_jit
-def _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt):
-    """Prefetch the records and counts split ``j + 16`` of a walked chunk will touch.
+def _ask(j, lo, hi, ids, leaves, walks, rx, cnt):
+    """Prefetch the records and counts split ``j + 16`` of a chunk ``lo:hi`` will touch.
 
     The grain's, and the raised body's (known from the split's walk);
-    ``ids`` and ``leaves`` as in :func:`_ask_ahead`.
+    ``ids`` are leaf positions (``leaves`` given) or node ids (``leaves`` empty).
     """
     far = j + 2 * _AHEAD
     if far < hi:
@@ -91,28 +65,13 @@ def _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt):
 
 
 @_jit
-def _ask(j, lo, hi, ids, leaves, walks, rx, slot, parent, cnt):
-    """What split ``j`` of a chunk ``lo:hi`` asks for ahead: from its walks if made."""
-    if walks.shape[0]:
-        _ask_ahead_walked(j, lo, hi, ids, leaves, walks, rx, cnt)
-    else:
-        _ask_ahead(j, hi, ids, leaves, rx, slot, parent, cnt)
-
-
-@_jit
-def _split_all(
-    positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
-    nx, ny, S, periodic, diag,
-    rx, ry, dirs, level, child, parent, birth, cnt,
-    level_counts, level_splits, slot,
-):
-    """Split ``leaves[positions[lo:hi]]`` in order (``walks`` from :func:`walk_chunk`)."""
+def _count_all(positions, lo, hi, walks, leaves, n_leaves, n_nodes,
+               rx, level, cnt, level_counts, level_splits):
+    """The ordered pass of ``leaves[positions[lo:hi]]`` (:mod:`trisplit.engine.split`)."""
     for j in range(lo, hi):
-        _ask(j, lo, hi, positions, leaves, walks, rx, slot, parent, cnt)
+        _ask(j, lo, hi, positions, leaves, walks, rx, cnt)
         pos = positions[j]
-        g = leaves[pos]
-        _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
-                   rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
+        _count(leaves[pos], n_nodes, walks[j - lo], level, cnt, level_counts, level_splits)
         leaves[pos] = n_nodes
         leaves[n_leaves] = n_nodes + 1
         n_nodes += 2
@@ -121,13 +80,9 @@ def _split_all(
 
 
 @_jit
-def _split_all_tracked(
-    positions, lo, hi, walks, leaves, n_leaves, n_nodes, increment,
-    nx, ny, S, periodic, diag,
-    rx, ry, dirs, level, child, parent, birth, cnt,
-    level_counts, level_splits, leaf_class, leaf_pos,
-):
-    """:func:`_split_all`, also keeping each live grain's class in ``leaves`` order.
+def _count_all_tracked(positions, lo, hi, walks, leaves, n_leaves, n_nodes,
+                       rx, level, cnt, level_counts, level_splits, leaf_class, leaf_pos):
+    """:func:`_count_all`, also keeping each live grain's class in ``leaves`` order.
 
     ``leaf_class[i]`` is the (level, C) class of ``leaves[i]`` and
     ``leaf_pos[g]`` the place of live grain ``g`` in ``leaves``: a split
@@ -135,13 +90,11 @@ def _split_all_tracked(
     count it raised.
     """
     for j in range(lo, hi):
-        _ask(j, lo, hi, positions, leaves, walks, rx, leaf_pos, parent, cnt)
-        if walks.shape[0] and j + _AHEAD < hi and walks[j + _AHEAD - lo, 0] >= 0:
+        _ask(j, lo, hi, positions, leaves, walks, rx, cnt)
+        if j + _AHEAD < hi and walks[j + _AHEAD - lo, 0] >= 0:
             prefetch(leaf_class, leaf_pos[walks[j + _AHEAD - lo, 0]])  # its class, now here
         pos = positions[j]
-        g = leaves[pos]
-        h = _split_one(g, j - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
-                       rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
+        h = _count(leaves[pos], n_nodes, walks[j - lo], level, cnt, level_counts, level_splits)
         leaves[pos] = n_nodes
         leaves[n_leaves] = n_nodes + 1
         leaf_pos[n_nodes] = pos
@@ -195,26 +148,28 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, pare
 def apply_splits(state, positions: np.ndarray, increment: int) -> None:
     """Split the grains at ``positions`` of ``state.leaves`` (in that order).
 
-    The final geometry and contact counts do not depend on the order. The
-    walks of each chunk of splits run on all cores (:mod:`trisplit.engine.split`);
-    the splits are applied in order, so the bytes are a sequential run's.
+    The final geometry and contact counts do not depend on the order. Each
+    chunk of splits is grown and walked on all cores, then counted in order
+    (:mod:`trisplit.engine.split`), so the bytes are a sequential run's.
     """
     positions = np.ascontiguousarray(positions, dtype=np.int64)
     state.reserve(positions.size)
-    sp = state.specimen_arrays
     tracked = "leaf_class" in state.leaf_aux  # the per-grain sampler's cache (selection.py)
     parts, out = chunks(positions.size)
     for lo, hi in parts:
-        walks = walk_chunk(state, positions, state.leaves, lo, hi, out)
-        args = (positions, lo, hi, walks, state.leaves, state.n_leaves, state.n_nodes,
-                np.int32(increment), *sp, state.rx, state.ry, state.dirs, state.level,
-                state.child, state.parent, state.birth, state.cnt, state.level_counts,
-                state.level_splits)
-        if tracked:
-            state.n_leaves, state.n_nodes = _split_all_tracked(
-                *args, state.leaf_aux["leaf_class"], state.slot)
-        else:
-            state.n_leaves, state.n_nodes = _split_all(*args, state.slot)
+        first = state.n_nodes
+        try:
+            walks = grow(state, positions, state.leaves, lo, hi, increment, out)
+            args = (positions, lo, hi, walks, state.leaves, state.n_leaves, state.n_nodes,
+                    state.rx, state.level, state.cnt, state.level_counts, state.level_splits)
+            if tracked:
+                state.n_leaves, state.n_nodes = _count_all_tracked(
+                    *args, state.leaf_aux["leaf_class"], state.slot)
+            else:
+                state.n_leaves, state.n_nodes = _count_all(*args)
+        finally:
+            if state.n_nodes == first:  # stopped between the passes: the chunk is not made
+                ungrow(state, positions, state.leaves, lo, hi)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)

@@ -47,7 +47,8 @@ def _sgn(a, b, c):
 
 
 @_jit
-def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child):
+def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, child,
+            limit=_NOWHERE):
     """Leaf containing ``(x, y) + eps*(nxd, nyd) + eps**2*(exd, eyd)``.
 
     Callers on a side pass the direction along the side first and the
@@ -57,6 +58,8 @@ def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, c
     Returns ``(body, sx, sy)``: a grain id (``>= 0``) or a wall id (-1 left,
     -2 right, -3 bottom, -4 top), and the number of periods ``sx, sy`` that
     were subtracted to bring the point into the specimen (periodic only).
+    ``limit``: the tree as it was before node ``limit`` was made (a node
+    whose children are ``limit`` or later is a leaf; :mod:`trisplit.engine.split`).
     """
     qx = x >> S
     if x == (qx << S) and _sgn(0, nxd, exd) < 0:
@@ -85,14 +88,15 @@ def _locate(x, y, nxd, nyd, exd, eyd, nx, ny, S, periodic, diag, rx, ry, dirs, c
         below = _sgn(lx - ly, nxd - nyd, exd - eyd) > 0
     else:
         below = _sgn(lx + ly - (np.int64(1) << S), nxd + nyd, exd + eyd) < 0
-    node = _descend(2 * sq + (0 if below else 1), x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child)
+    node = _descend(2 * sq + (0 if below else 1), x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child,
+                    limit)
     return node, sx, sy
 
 
 @_jit
-def _descend(node, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child):
+def _descend(node, x, y, nxd, nyd, exd, eyd, rx, ry, dirs, child, limit=_NOWHERE):
     """The leaf under ``node`` that holds the perturbed point (as :func:`_locate`)."""
-    while child[node] >= 0:
+    while 0 <= child[node] < limit:
         d = dirs[node]
         dx = _DX[d]
         dy = _DY[d]
@@ -216,12 +220,16 @@ def _across(g, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, 
 
 @_jit
 def _across_in(region, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level,
-               child):
-    """:func:`_across` for a point across a side whose region is known (:func:`_hyp_region`)."""
+               child, limit):
+    """:func:`_across` across a side whose region is known (:func:`_hyp_region`).
+
+    In the tree as it was before node ``limit`` was made (:func:`_locate`).
+    """
     if region >= 0:
-        h = _descend(region, x, y, ex, ey, nxd, nyd, rx, ry, dirs, child)
+        h = _descend(region, x, y, ex, ey, nxd, nyd, rx, ry, dirs, child, limit)
         return _far_end(h, 0, 0, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level)
-    h, sx, sy = _locate(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, child)
+    h, sx, sy = _locate(x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, child,
+                        limit)
     return _far_end(h, sx, sy, x, y, ex, ey, nx, ny, S, rx, ry, dirs, level)
 
 

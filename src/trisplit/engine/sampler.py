@@ -37,7 +37,7 @@ from trisplit.engine.classes import (
 from trisplit.engine.contacts import _ask
 from trisplit.engine.parallel import worker
 from trisplit.engine.prefetch import prefetch
-from trisplit.engine.split import _split_one, unmark, walk_chunk
+from trisplit.engine.split import _count
 
 __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 
@@ -156,12 +156,10 @@ def _reached(lnx, w, key, pool, start, size, out, fill):
 
 
 @_jit
-def _split_tree(sel, lo, hi, walks, n_nodes, increment,
-                nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, birth, cnt,
-                level_counts, level_splits, slot, w, ops):
-    """Split ``sel[lo:hi]`` in order; write the class moves they make to ``ops``.
+def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level_splits, w, ops):
+    """The ordered pass of splits ``sel[lo:hi]``; writes the class moves they make to ``ops``.
 
-    ``walks`` are the chunk's walks (:func:`walk_chunk`).
+    ``walks`` are the chunk's walks (:func:`trisplit.engine.split.grow`).
 
     Per split: the grain leaves its class, its two children join theirs,
     and the raised body (if its class changes) moves from ``C`` to ``C + 1``
@@ -170,13 +168,11 @@ def _split_tree(sel, lo, hi, walks, n_nodes, increment,
     """
     n = 0
     for i in range(lo, hi):
-        _ask(i, lo, hi, sel, _NO_LEAVES, walks, rx, slot, parent, cnt)
+        _ask(i, lo, hi, sel, _NO_LEAVES, walks, rx, cnt)
         g = sel[i]
         ops[n, 0] = -1 - _cls(g, level, cnt, w)
         ops[n, 1] = g
-        h = _split_one(g, i - lo, walks, n_nodes, increment, nx, ny, S, periodic, diag,
-                       rx, ry, dirs, level, child, parent, birth, cnt,
-                       level_counts, level_splits)
+        h = _count(g, n_nodes, walks[i - lo], level, cnt, level_counts, level_splits)
         for c in (n_nodes, n_nodes + 1):
             n += 1
             ops[n, 0] = _cls(c, level, cnt, w)
@@ -196,7 +192,7 @@ def _split_tree(sel, lo, hi, walks, n_nodes, increment,
     return n_nodes, n
 
 
-# at most 5 class moves per split (_split_tree)
+# at most 5 class moves per split (_count_tree)
 _MOVES = 5
 
 
@@ -259,38 +255,42 @@ class PerClassFresh:
         sel = split.space_order(state, sel)
         state.reserve(sel.size)
         self._before_split(state, sel.size)
-        # a chunk's walks on both cores, then its splits in order on this
+        # a chunk grown and walked on both cores, then counted in order on this
         # thread while the class moves of the chunk before are made on the
-        # other (the moves touch only the class lists and ``slot``; the splits
-        # never read them)
+        # other (the moves touch only the class lists and ``slot``; the other
+        # passes never read them)
         # (chunks of 2^15 measured fastest for this: 15.5 s at 10^7 grains, against
         # 17.8 s for 2^13 and 20.8 s for 2^11, whose moves write the records the
         # splitting core has just written)
         parts, walks_out = split.chunks(sel.size)
         bufs = [np.empty((_MOVES * walks_out.shape[0], 2), np.int32) for _ in range(2)]
-        sp = state.specimen_arrays
         pending = None
-        for k, (lo, hi) in enumerate(parts):
-            ops = bufs[k % 2]
-            moving = None
-            try:
-                walks = walk_chunk(state, sel, _NO_LEAVES, lo, hi, walks_out)
-                moving = worker().submit(self._move, state, *pending) if pending else None
-                state.n_nodes, n_ops = _split_tree(
-                    sel, lo, hi, walks, state.n_nodes, np.int32(increment), *sp,
-                    state.rx, state.ry, state.dirs, state.level, state.child, state.parent,
-                    state.birth, state.cnt, state.level_counts, state.level_splits,
-                    state.slot, W, ops)
-            except BaseException:  # the state is kept where it stopped: no marks left in it
-                unmark(state, sel, _NO_LEAVES, lo, hi)
-                raise
-            finally:
-                if moving is not None:
-                    moving.result()
-            state.n_leaves += hi - lo
-            pending = (ops, n_ops)
-        if pending:
-            self._move(state, *pending)
+        try:
+            for k, (lo, hi) in enumerate(parts):
+                ops = bufs[k % 2]
+                moving = None
+                first = state.n_nodes
+                try:
+                    walks = split.grow(state, sel, _NO_LEAVES, lo, hi, increment, walks_out)
+                    moving = worker().submit(self._move, state, *pending) if pending else None
+                    state.n_nodes, n_ops = _count_tree(
+                        sel, lo, hi, walks, state.n_nodes, state.rx, state.level, state.cnt,
+                        state.level_counts, state.level_splits, W, ops)
+                    state.n_leaves += hi - lo
+                finally:
+                    if state.n_nodes == first:  # stopped between the passes: not made
+                        split.ungrow(state, sel, _NO_LEAVES, lo, hi)
+                    if moving is not None:
+                        moving.result()
+                pending = (ops, n_ops)
+            if pending:
+                self._move(state, *pending)
+        except BaseException:
+            # the class lists may lack moves (a full pool the budget cannot
+            # grow): the stopped state's live grains come from its tree instead
+            state.detach_leaves(lambda: np.flatnonzero(
+                state.child[: state.n_nodes] == -1).astype(np.int32))
+            raise
         state.leaves_changed()
 
     def _move(self, state, ops, n_ops):

@@ -1,28 +1,30 @@
-"""One split of a grain, and a chunk of splits walked on every core.
+"""A chunk of splits: the new tree on all cores, the walks on all cores, the counts in order.
 
-A split of grain ``g`` along its altitude ``RM`` does two things
-(:mod:`trisplit.engine.contacts` says which counts change and why):
+A split of grain ``g`` along its altitude ``RM`` (:mod:`trisplit.engine.contacts`
+says which counts change and why) makes two children whose geometry depends
+on ``g`` alone, and changes counts found by a walk: the bodies across the
+half hypotenuse ``PM``, one exact point location each, and the one body
+whose side spans ``M`` (its count rises). The walks are most of a split's
+time (a chain of dependent reads through the tree), and they read only the
+tree's geometry and links, never the counts.
 
-* :func:`_walk_pm` **reads**: it walks the bodies across the half
-  hypotenuse ``PM``, one exact point location each, counting them and
-  finding the body whose side spans ``M``. This is most of a split's time:
-  a chain of dependent reads through the tree.
-* :func:`_apply` **writes**: the two children, the parent's ``child``, the
-  counts, the level tallies, and the one count that rises.
+So a chunk of a round's splits (``j = 0, 1, ...`` in the round's order,
+making nodes ``n + 2j`` and ``n + 2j + 1``) is made in three passes:
 
-The walks of many splits only read, so :func:`walk_chunk` runs a chunk's
-walks on all cores; the caller then applies the splits one by one in the
-round's order, so every byte written is what a sequential run writes.
+1. :func:`grow`: every split's children and its ``child`` link, on all
+   cores (no split reads another's);
+2. the walks, on all cores: split ``j`` walks the tree *as it was before
+   split j*, by treating every node whose children are ``n + 2j`` or later
+   as a leaf (``limit`` in :func:`trisplit.engine.locate._locate`). That is
+   exactly the tree a one-core run walks at that split: the splits before
+   ``j`` are there, the others are not;
+3. the counts and the live-grain bookkeeping, in the round's order (the
+   caller: :func:`trisplit.engine.contacts.apply_splits`, the per-class
+   sampler), from the walks, with what they touch asked for ahead.
 
-A walk made before the chunk's earlier splits were applied is the walk the
-sequential order makes iff no body it visited splits earlier in the chunk:
-a leaf keeps its triangle, so it holds the same points until it splits, and
-the walk's other reads (ancestors, the grain itself) do not change in a
-round. Before walking, :func:`walk_chunk` marks each grain of the chunk in
-``child`` with its place, ``-2 - j`` (still "a leaf" to every ``child < 0``
-test), so a walk that visits a grain which splits before it flags itself;
-the apply pass walks a flagged split again, in order (:func:`_walked`).
-The marks are overwritten as the grains split.
+Every byte written is what a sequential run writes, on any number of cores.
+A chunk is all or nothing: :func:`ungrow` takes its links back if the third
+pass does not run (an interrupt between passes).
 
 Compiled with numba, cached on disk.
 """
@@ -36,25 +38,25 @@ from trisplit.engine.locate import _DX, _DY, _across_in, _grain_vertices, _hyp_r
 from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 
-__all__ = ["chunks", "space_order", "unmark", "walk_chunk"]
+__all__ = ["chunks", "grow", "space_order", "ungrow"]
 
-# splits walked together: the results take 16 bytes a split
+# splits made together: the walks take 16 bytes a split
 CHUNK = 1 << 15
 # below this many splits the threads cost more than they save
 _PARALLEL_MIN = 1 << 11
-_NO_WALKS = np.zeros((0, 2), np.int64)
-_FLAGGED = 2
+
+_jit = nb.njit(cache=True, nogil=True)
+_inline = nb.njit(cache=True, nogil=True, inline="always")
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _walk_pm(g, mine, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent):
-    """The bodies across ``PM`` of leaf ``g``: ``(n_pm, spans_m, raised, side, flagged)``.
+@_inline
+def _walk_pm(g, limit, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent):
+    """The bodies across ``PM`` of grain ``g`` before node ``limit`` was made.
 
-    ``n_pm`` counts the bodies across the open half ``PM``; ``spans_m`` is 1
-    if a body (or a wall) runs past ``M``; ``raised`` is that body if it is a
-    grain (else -1) and ``side`` its side on the line. ``mine >= 0`` is the
-    split's place in a marked chunk: ``flagged`` is 1 if the walk visited a
-    grain marked with a smaller place (it stops there: the result is void).
+    Returns ``(n_pm, spans_m, raised, side)``: ``n_pm`` counts the bodies
+    across the open half ``PM``; ``spans_m`` is 1 if a body (or a wall) runs
+    past ``M``; ``raised`` is that body if it is a grain (else -1) and
+    ``side`` its side on the line.
     """
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
     d = dirs[g]
@@ -75,9 +77,8 @@ def _walk_pm(g, mine, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, par
     while True:
         h, side, t_far, fx, fy = _across_in(
             region, x, y, ex, ey, nxd, nyd, nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
+            limit,
         )
-        if mine >= 0 and h >= 0 and -2 - child[h] >= 0 and -2 - child[h] < mine:
-            return 0, 0, -1, 0, 1
         n_pm += 1
         if h < 0:
             spans_m = 1
@@ -91,45 +92,132 @@ def _walk_pm(g, mine, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, par
             break
         x = fx
         y = fy
-    return n_pm, spans_m, raised, raised_side, 0
+    return n_pm, spans_m, raised, raised_side
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _walked(g, j, walks, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent):
-    """Split ``j`` of a chunk's walk: from :func:`walk_chunk`'s ``walks``, or walked now.
-
-    Walked now (in order, so exact) when there are no walks or this one is flagged.
-    """
-    if walks.shape[0] == 0 or walks[j, 1] & _FLAGGED:
-        n_pm, spans_m, raised, side, _ = _walk_pm(g, -1, nx, ny, S, periodic, diag,
-                                                  rx, ry, dirs, level, child, parent)
-        return n_pm, spans_m, raised, side
-    v = walks[j, 1]
-    return v >> 4, v & 1, walks[j, 0], (v >> 2) & 3
+@_inline
+def _grain(ids, leaves, j):
+    """Split ``j``'s grain: ``ids`` are positions in ``leaves``, or node ids if it is empty."""
+    return leaves[ids[j]] if leaves.shape[0] else ids[j]
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _apply(g, n_pm, spans_m, raised, side, n_nodes, increment, S,
-           rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits):
-    """Split leaf ``g`` into nodes ``n_nodes, n_nodes + 1`` given its walk; returns ``raised``."""
-    if raised >= 0:
-        cnt[raised, side] += 1
+@_inline
+def _grow_one(g, c1, increment, S, rx, ry, dirs, level, child, parent, birth):
     k = level[g]
     d = dirs[g]
     Rx, Ry, Px, Py, Qx, Qy = _grain_vertices(g, S, rx, ry, dirs, level)
     Mx = (Px + Qx) >> 1
     My = (Py + Qy) >> 1
-    c1 = n_nodes
-    c2 = n_nodes + 1
-    for c in (c1, c2):
+    for c in (c1, c1 + 1):
         rx[c] = Mx
         ry[c] = My
         level[c] = k + 1
         child[c] = -1
         parent[c] = g
         birth[c] = increment
-    dirs[c1] = (d + 3) & 7
-    dirs[c2] = (d + 5) & 7
+    dirs[c1] = (d + 3) & 7  # c1 = (M; R, P)
+    dirs[c1 + 1] = (d + 5) & 7  # c2 = (M; Q, R)
+    child[g] = c1
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _grow_all(ids, leaves, lo, hi, n_nodes, increment, S, rx, ry, dirs, level, child, parent,
+              birth):
+    n = hi - lo
+    for j in nb.prange(n):
+        if j + 16 < n:
+            prefetch(rx, _grain(ids, leaves, lo + j + 16))
+        _grow_one(_grain(ids, leaves, lo + j), n_nodes + 2 * j, increment, S,
+                  rx, ry, dirs, level, child, parent, birth)
+
+
+@_jit
+def _grow_seq(ids, leaves, lo, hi, n_nodes, increment, S, rx, ry, dirs, level, child, parent,
+              birth):
+    for j in range(hi - lo):
+        _grow_one(_grain(ids, leaves, lo + j), n_nodes + 2 * j, increment, S,
+                  rx, ry, dirs, level, child, parent, birth)
+
+
+@_inline
+def _ask_region(g, stage, rx, child, parent):
+    """Prefetch the next node a walk from ``g`` reads (:func:`_hyp_region`, then down).
+
+    Stage 0: the region's root if the ids tell it, else the parent; stage
+    1 (once those have arrived): the root's two children (adjacent
+    records), else the grandparent.
+    """
+    p = parent[g]
+    if p < 0:
+        return
+    if ((g ^ p) & 1) == 0:
+        r = p ^ 1
+        if stage == 0:
+            prefetch(rx, r)
+        else:
+            c = child[r]
+            if c >= 0:
+                prefetch(rx, c)
+                prefetch(rx, c + 1)
+    elif stage == 0:
+        prefetch(rx, p)
+    else:
+        q = parent[p]
+        if q >= 0:
+            prefetch(rx, q)
+
+
+@_inline
+def _walk_one(ids, leaves, lo, j, n, n_nodes, nx, ny, S, periodic, diag,
+              rx, ry, dirs, level, child, parent, out):
+    # the walks to come, one node further down each stage, so their misses
+    # overlap this walk: the grain 12 ahead, the start of its region 8
+    # ahead, and the region's children (or the next ancestor) 4 ahead
+    if j + 12 < n:
+        prefetch(rx, _grain(ids, leaves, lo + j + 12))
+    if j + 8 < n:
+        _ask_region(_grain(ids, leaves, lo + j + 8), 0, rx, child, parent)
+    if j + 4 < n:
+        _ask_region(_grain(ids, leaves, lo + j + 4), 1, rx, child, parent)
+    g = _grain(ids, leaves, lo + j)
+    n_pm, spans_m, raised, side = _walk_pm(g, n_nodes + 2 * j, nx, ny, S, periodic, diag,
+                                           rx, ry, dirs, level, child, parent)
+    out[j, 0] = raised
+    out[j, 1] = (n_pm << 4) | (side << 2) | spans_m
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _walk_all(ids, leaves, lo, hi, n_nodes, nx, ny, S, periodic, diag,
+              rx, ry, dirs, level, child, parent, out):
+    n = hi - lo
+    for j in nb.prange(n):
+        _walk_one(ids, leaves, lo, j, n, n_nodes, nx, ny, S, periodic, diag,
+                  rx, ry, dirs, level, child, parent, out)
+
+
+@_jit
+def _walk_seq(ids, leaves, lo, hi, n_nodes, nx, ny, S, periodic, diag,
+              rx, ry, dirs, level, child, parent, out):
+    n = hi - lo
+    for j in range(n):
+        _walk_one(ids, leaves, lo, j, n, n_nodes, nx, ny, S, periodic, diag,
+                  rx, ry, dirs, level, child, parent, out)
+
+
+@_inline
+def _count(g, c1, walk, level, cnt, level_counts, level_splits):
+    """Split ``g``'s counts from its walk (children ``c1, c1 + 1``); returns the raised body.
+
+    ``walk`` is the split's row of :func:`grow`'s walks: the raised body, and
+    ``n_pm << 4 | side << 2 | spans_m``.
+    """
+    raised = walk[0]
+    v = walk[1]
+    n_pm = v >> 4
+    spans_m = v & 1
+    if raised >= 0:
+        cnt[raised, (v >> 2) & 3] += 1
+    c2 = c1 + 1
     # c1 = (M; R, P): sides MR (sibling), MP (half hypotenuse), RP (old leg 0)
     cnt[c1, 0] = 1
     cnt[c1, 1] = n_pm
@@ -138,78 +226,49 @@ def _apply(g, n_pm, spans_m, raised, side, n_nodes, increment, S,
     cnt[c2, 0] = cnt[g, 2] + spans_m - n_pm
     cnt[c2, 1] = 1
     cnt[c2, 2] = cnt[g, 1]
-    child[g] = c1
+    k = level[g]
     level_counts[k] -= 1
     level_counts[k + 1] += 2
     level_splits[k] += 1
     return raised
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _split_one(g, j, walks, n_nodes, increment, nx, ny, S, periodic, diag,
-               rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits):
-    """Split leaf ``g`` (split ``j`` of its chunk); returns the grain whose count rose, or -1."""
-    n_pm, spans_m, raised, side = _walked(g, j, walks, nx, ny, S, periodic, diag,
-                                          rx, ry, dirs, level, child, parent)
-    return _apply(g, n_pm, spans_m, raised, side, n_nodes, increment, S,
-                  rx, ry, dirs, level, child, parent, birth, cnt, level_counts, level_splits)
-
-
-@nb.njit(cache=True, nogil=True, parallel=True)
-def _walk_marked(ids, leaves, lo, hi, nx, ny, S, periodic, diag,
-                 rx, ry, dirs, level, child, parent, out):
-    n = hi - lo
-    for j in range(n):
-        g = leaves[ids[lo + j]] if leaves.shape[0] else ids[lo + j]
-        child[g] = -2 - j
-    for j in nb.prange(n):
-        if j + 8 < n:  # the record of a split to come, so its miss overlaps this walk
-            f = leaves[ids[lo + j + 8]] if leaves.shape[0] else ids[lo + j + 8]
-            prefetch(rx, f)
-            p = parent[leaves[ids[lo + j + 4]] if leaves.shape[0] else ids[lo + j + 4]]
-            if p >= 0:
-                prefetch(rx, p)
-        g = leaves[ids[lo + j]] if leaves.shape[0] else ids[lo + j]
-        n_pm, spans_m, raised, side, flagged = _walk_pm(g, j, nx, ny, S, periodic, diag,
-                                                        rx, ry, dirs, level, child, parent)
-        out[j, 0] = raised
-        out[j, 1] = (n_pm << 4) | (side << 2) | (flagged << 1) | spans_m
-
-
 def chunks(n: int):
-    """The ``(lo, hi)`` chunks of ``n`` splits, and a results buffer for :func:`walk_chunk`."""
+    """The ``(lo, hi)`` chunks of ``n`` splits, and a walks buffer for :func:`grow`."""
     out = np.empty((min(CHUNK, n), 2), np.int64)
     return [(lo, min(lo + CHUNK, n)) for lo in range(0, n, CHUNK)], out
 
 
-def walk_chunk(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int,
-               out: np.ndarray) -> np.ndarray:
-    """Walk splits ``ids[lo:hi]`` on all cores; the walks to hand to the apply loop.
+def grow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int, increment: int,
+         out: np.ndarray) -> np.ndarray:
+    """Passes 1 and 2 for splits ``ids[lo:hi]``: the children, then the walks (returned).
 
-    ``ids`` are positions in ``leaves`` (or node ids if ``leaves`` is empty).
-    Marks the chunk's grains in ``state.child`` (module docstring): every one
-    of them must then be split, in order, before anything else reads the tree.
-    A chunk too small to be worth the threads is not walked (an empty result:
-    the apply loop walks each split itself).
+    ``ids`` are positions in ``leaves`` (or node ids if ``leaves`` is empty);
+    the children of split ``j`` are nodes ``state.n_nodes + 2 (j - lo)`` and
+    the next. ``state.n_nodes`` and the counts are left to the caller's
+    ordered pass, which must run next (or :func:`ungrow`).
     """
-    if hi - lo < _PARALLEL_MIN:
-        return _NO_WALKS
-    on_all_cores(_walk_marked, ids, leaves, lo, hi, *state.specimen_arrays, state.rx, state.ry,
-                 state.dirs, state.level, state.child, state.parent, out)
-    return out[: hi - lo]
+    args = (ids, leaves, lo, hi, state.n_nodes)
+    tree = (state.rx, state.ry, state.dirs, state.level, state.child, state.parent)
+    walks = out[: hi - lo]
+    if hi - lo >= _PARALLEL_MIN:
+        on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth)
+        on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks)
+    else:
+        _grow_seq(*args, np.int32(increment), state.S, *tree, state.birth)
+        _walk_seq(*args, *state.specimen_arrays, *tree, walks)
+    return walks
 
 
-@nb.njit(cache=True, nogil=True)
-def _unmark(ids, leaves, lo, hi, child):
+@_jit
+def _ungrow(ids, leaves, lo, hi, child):
     for j in range(lo, hi):
-        g = leaves[ids[j]] if leaves.shape[0] else ids[j]
-        if child[g] < -1:
-            child[g] = -1
+        child[_grain(ids, leaves, j)] = -1
 
 
-def unmark(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int) -> None:
-    """Clear the marks of splits ``ids[lo:hi]`` not made (a chunk cut short by an error)."""
-    _unmark(ids, leaves, lo, hi, state.child)
+def ungrow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int) -> None:
+    """Take back :func:`grow`'s links for splits ``ids[lo:hi]`` (their ordered pass did not run)."""
+    _ungrow(ids, leaves, lo, hi, state.child)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
