@@ -13,8 +13,8 @@ own class lists instead and rebuilds ``leaves`` from them when it is read
 Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 ``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and
 ``cnt`` 3 x int32 (12), plus a sampler's ``slot`` int32 (4, never saved):
-46 bytes per node (all but ``birth`` and ``cnt`` packed in one 30-byte
-record per node, see ``_HOT``), about 92 per live grain since a
+46 bytes per node (all but ``birth``, ``cnt`` and ``slot`` packed in one
+26-byte record per node, see ``_HOT``), about 92 per live grain since a
 tree with ``N`` leaves has ``2N - N0`` nodes, plus 4 for ``leaves``.
 Every growth is projected from these figures and checked against a memory
 :class:`~trisplit.engine.memory.Budget` first; :meth:`Grains.from_columns`
@@ -47,11 +47,15 @@ _NODE_COLUMNS = {
 # visits about 3x cheaper. ``state.rx`` etc. are strided views of it, so to
 # numpy and numba they are still plain columns.
 # ``slot`` is a sampler's working field, never saved: a live grain's place in
-# the list the sampler draws from (its class block, or ``leaves``), kept
-# where a split already reads the grain.
+# the list the sampler draws from (its class block, or ``leaves``). It has a
+# column of its own: the per-class sampler's class moves write it on another
+# thread while the splits read the records (in the record, those writes took
+# the lines from under the splits: 10^7 grains took 11.7-13.0 s, 11.2 apart),
+# and most of the slots a move writes are of the newest nodes, side by side.
 _HOT = np.dtype([("rx", "<i8"), ("ry", "<i8"), ("child", "<i4"), ("parent", "<i4"),
-                 ("dirs", "i1"), ("level", "i1"), ("slot", "<i4")])
+                 ("dirs", "i1"), ("level", "i1")])
 _COLD = [name for name in _NODE_COLUMNS if name not in _HOT.names]
+_WORK = ["slot"]
 BYTES_PER_NODE = sum(np.dtype(t).itemsize for t in _NODE_COLUMNS.values()) + 3 * 4 + 4
 BYTES_PER_LEAF = 4
 # int32 node ids and int8 levels bound the tree
@@ -133,6 +137,7 @@ class Grains:
         self._bind(np.empty(n, dtype=_HOT))
         for name in _COLD:
             setattr(self, name, np.empty(n, dtype=_NODE_COLUMNS[name]))
+        self.slot = np.empty(n, dtype=np.int32)
         self.cnt = np.empty((n, 3), dtype=np.int32)
 
     def _bind(self, hot: np.ndarray) -> None:
@@ -163,7 +168,7 @@ class Grains:
             if not self.budget.fits(self._projected(new, max(need_leaves, leaf_cap))):
                 new = need_nodes  # grow only as far as the budget allows
             self._bind(self._grow(self._hot, new))
-            for name in (*_COLD, "cnt"):
+            for name in (*_COLD, *_WORK, "cnt"):
                 setattr(self, name, self._grow(getattr(self, name), new))
             for name, old in self.extra.items():
                 self.extra[name] = self._grow(old, new)
@@ -261,7 +266,7 @@ class Grains:
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        base = self._hot.nbytes + sum(getattr(self, n).nbytes for n in (*_COLD, "cnt"))
+        base = self._hot.nbytes + sum(getattr(self, n).nbytes for n in (*_COLD, *_WORK, "cnt"))
         base += 0 if self._leaves is None else self._leaves.nbytes
         return (base + sum(a.nbytes for a in self.extra.values())
                 + sum(a.nbytes for a in self.aux.values())
