@@ -97,6 +97,9 @@ def _skip(reason, check=None):
 def _run_templates(d):  # trisplit run [SCENE] [--out DIR] [--seed N] [--set ...]: every part once
     trisplit("run", "paper_fig5", "--out", "t", "--seed", "2", *SMALL, "--quiet")
     assert json.loads((d / "t" / "summary.json").read_text())["seed"] == 2
+    (d / "t" / "summary.json").unlink()  # [--resume DIR [--max-memory-gb GB]]
+    trisplit("run", "--resume", "t", "--max-memory-gb", "1", "--quiet")
+    assert json.loads((d / "t" / "summary.json").read_text())["seed"] == 2
 
 
 def _paper_fig6(d):
@@ -269,7 +272,8 @@ CASES = {
     'python -c "import vtk; r = vtk.vtkXMLUnstructuredGridReader(); '
     "r.SetFileName('trisplit-out/export/crushing_last.vtu'); r.Update(); "
     'print(r.GetOutput().GetNumberOfCells())"': _vtk_line,
-    "trisplit run [SCENE] [--out DIR] [--seed N] [--set k=v ...] [--resume DIR]": _run_templates,
+    "trisplit run [SCENE] [--out DIR] [--seed N] [--set k=v ...] [--resume DIR [--max-memory-gb GB]]":
+        _run_templates,
     "trisplit run [SCENE] [--out DIR] [--seed N] [--set section.key=value ...]": _run_templates,
     "trisplit run paper_fig6": _paper_fig6,
     "trisplit run --resume DIR": _resume,

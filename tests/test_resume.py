@@ -258,6 +258,41 @@ def test_memory_guard_stops_cleanly_and_keeps_files(tmp_path, capsys):
     assert int(rows[-1].split(",")[2]) * 2 * 42 <= 0.0005e9
 
 
+def test_a_memory_stop_is_resumed_with_a_larger_cap(tmp_path, capsys):
+    """The stop's message names the way on (``--resume DIR --max-memory-gb GB``); a resume
+    under too small a cap stops again naming that option; a larger one finishes the run,
+    the same run as one never capped, with the scene (and run id) it was started with."""
+    keys = ["--set", "loading.sigma_max=3", "--set", "output.checkpoint_every=5",
+            "--set", "output.checkpoint_seconds=0", "--quiet"]
+    out, ref = tmp_path / "o", tmp_path / "ref"
+    assert main(["run", "--out", str(out), "--set", "output.max_memory_gb=0.0005", *keys]) == 2
+    err = capsys.readouterr().err
+    assert "--resume DIR --max-memory-gb GB" in err
+    scene_before = (out / "scene.toml").read_bytes()
+    assert main(["run", "--resume", str(out), "--max-memory-gb", "0.0006", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--max-memory-gb = 0.0006" in err
+    assert "a larger --max-memory-gb" in err
+    assert main(["run", "--resume", str(out), "--max-memory-gb", "2", "--quiet"]) == 0
+    assert (out / "scene.toml").read_bytes() == scene_before
+    assert not (out / "stopped.json").exists()
+    assert main(["run", "--out", str(ref), "--set", "output.max_memory_gb=2", *keys]) == 0
+    for name in ("series.csv", "levels.csv", "distributions.csv"):
+        assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (out, ref))
+    assert a["run_id"] != b["run_id"]  # the scenes differ by their cap, and only by it
+    assert a["grains"] == b["grains"] and a["fractal_dimension"] == b["fractal_dimension"]
+
+
+def test_max_memory_gb_needs_resume(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path / "o"), "--max-memory-gb", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--max-memory-gb: expected --resume DIR" in err and "output.max_memory_gb" in err
+    assert not (tmp_path / "o").exists()
+    assert main(["run", "--resume", str(tmp_path / "o"), "--max-memory-gb", "0"]) == 2
+    assert "--max-memory-gb: expected a number of GB > 0" in capsys.readouterr().err
+
+
 def test_memory_budget_from_the_environment(monkeypatch):
     monkeypatch.setenv(ENV_MAX_MEMORY, "0.000001")  # 1 kB: not even the initial 50 grains
     with pytest.raises(CapacityError, match=ENV_MAX_MEMORY):

@@ -1,4 +1,4 @@
-"""``trisplit run [SCENE] [--out DIR] [--seed N] [--set k=v ...] [--resume DIR]``."""
+"""``trisplit run [SCENE] [--out DIR] [--seed N] [--set k=v ...] [--resume DIR [--max-memory-gb GB]]``."""
 
 from __future__ import annotations
 
@@ -56,18 +56,23 @@ def _cmd_run(args) -> int:
             raise ArgumentError(f"--resume: expected no other scene options (the run's own "
                                  f"scene.toml is used), got {', '.join(given)}")
         out = Path(args.resume)
+        if args.max_memory_gb is not None:
+            Budget(args.max_memory_gb, source="--max-memory-gb")  # a bad value, before anything
         try:
             scene = read_run_scene(out)
             show = not args.quiet and sys.stderr.isatty()
             if show and (out / "checkpoint.npz").is_file():
                 print(f"resuming {out}: checking the checkpoint first (its exact geometry and "
                       f"every contact; a while for big runs)", file=sys.stderr)
-            result = resume_run(out, (_progress(scene, show),))
+            result = resume_run(out, (_progress(scene, show),), args.max_memory_gb)
         except RunDirError as exc:
             # the library says "resume 'DIR': ..."; on the command line that is --resume
             msg = str(exc)
             raise RunDirError("--" + msg if msg.startswith("resume ") else msg) from None
         return _report(result, out, args.quiet)
+    if args.max_memory_gb is not None:
+        raise ArgumentError("--max-memory-gb: expected --resume DIR with it (a new run's cap is "
+                            "the scene's: --set output.max_memory_gb=GB)")
     if args.out is not None and not args.out.strip():
         raise ArgumentError("--out: expected a directory, got an empty name")
     scene = load_scene(args.scene, _overrides(args.set), args.seed)
@@ -153,6 +158,10 @@ def add_parser(sub) -> None:
                      help="override a scene key (repeatable)")
     p.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the unfinished run in DIR from its last checkpoint")
+    p.add_argument("--max-memory-gb", type=float, default=None, metavar="GB",
+                     help="with --resume: cap the resumed run's memory at GB instead of the "
+                          "scene's [output] max_memory_gb (to go on past a memory stop; the "
+                          "scene and its files are unchanged)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace even an unfinished run in --out (one --resume could continue); "
                         "a finished run there is always replaced, its files removed first")

@@ -252,7 +252,7 @@ class ClassIndex:
                 f"memory: expected the grain state to fit in {limit / 1e9:.3g} GB ({why}), "
                 f"got {(state.nbytes + extra) / 1e9:.3g} GB with the class lists of "
                 f"{state.n_leaves} grains; stop earlier ([loading] max_grains or sigma_max) "
-                f"or allow more ([output] max_memory_gb)")
+                f"or allow more ({state.budget.more})")
         grown = np.empty(n, np.int32)
         grown[:keep] = self.pool[:keep]
         self.pool = grown

@@ -201,7 +201,7 @@ class Grains:
                 f"memory: expected the grain state to fit in {limit / 1e9:.3g} GB ({why}), "
                 f"got a projected {need / 1e9:.3g} GB for {leaves} grains ({nodes} tree nodes "
                 f"x {self._projected(1, 0)} bytes); stop earlier ([loading] max_grains or "
-                f"sigma_max) or allow more ([output] max_memory_gb)"
+                f"sigma_max) or allow more ({self.budget.more})"
             )
 
     def _grow(self, old: np.ndarray, new: int) -> np.ndarray:
@@ -349,7 +349,7 @@ class Grains:
                 f"memory: expected the checkpoint's arrays ({held / 1e9:.3g} GB, held while "
                 f"the state is rebuilt) and the grain state of {n_leaves} grains "
                 f"({need / 1e9:.3g} GB) to fit in {limit / 1e9:.3g} GB ({why}), got "
-                f"{(need + held) / 1e9:.3g} GB; allow more ([output] max_memory_gb)")
+                f"{(need + held) / 1e9:.3g} GB; allow more ({state.budget.more_on_resume})")
         cap = min(int(capacity or 0), _MAX_NODES // 2)
         room = (2 * cap) * per_node + cap * BYTES_PER_LEAF
         if cap <= n_leaves or not state.budget.fits(room + held):

@@ -77,6 +77,9 @@ class Budget:
     max_gb : float, optional
         Cap on the state's arrays in GB (1e9 bytes); ``None`` reads
         ``TRISPLIT_MAX_MEMORY_GB`` and then ``MemAvailable``.
+    source : str, optional
+        Where ``max_gb`` comes from, as messages name it (default the scene
+        key; ``resume_run``'s ``max_memory_gb`` says ``--max-memory-gb``).
 
     Examples
     --------
@@ -85,13 +88,14 @@ class Budget:
     (True, False)
     """
 
-    def __init__(self, max_gb: float | None = None):
-        self.source = "[output] max_memory_gb"
+    def __init__(self, max_gb: float | None = None, source: str = "[output] max_memory_gb"):
+        self.source = source
         if max_gb is None and os.environ.get(ENV_MAX_MEMORY):
             max_gb = parse_gb(os.environ[ENV_MAX_MEMORY])
             self.source = ENV_MAX_MEMORY
         elif max_gb is not None:
-            max_gb = parse_gb(repr(max_gb), "output.max_memory_gb")
+            where = "output.max_memory_gb" if source.startswith("[output]") else source
+            max_gb = parse_gb(repr(max_gb), where)
         self.max_bytes = None if max_gb is None else int(max_gb * _GB)
         self.held = 0  # bytes held besides the grain state (records, snapshots)
 
@@ -103,6 +107,18 @@ class Budget:
         if avail is None:
             return None, "unknown"
         return avail, f"MemAvailable = {avail / _GB:.3g} GB"
+
+    @property
+    def more(self) -> str:
+        """How to allow more, for a message: the key, or the resume's option if it set the cap."""
+        if self.source == "--max-memory-gb":
+            return "a larger --max-memory-gb"
+        return "[output] max_memory_gb, or --resume DIR --max-memory-gb GB from a checkpoint"
+
+    @property
+    def more_on_resume(self) -> str:
+        """:attr:`more` for a resume: the scene's key is fixed there (it is in the run id)."""
+        return self.more if self.source == "--max-memory-gb" else "--resume DIR --max-memory-gb GB"
 
     def fits(self, new_bytes: int) -> bool:
         """Whether arrays of ``new_bytes`` may be allocated (beside :attr:`held`, under a cap)."""

@@ -94,7 +94,7 @@ class Recorder:
                 f"{(state.nbytes + b.held + new) / 1e9:.3g} GB with {what} (grain state "
                 f"{state.nbytes / 1e9:.3g} GB, records and snapshots {b.held / 1e9:.3g} GB); "
                 f"snapshot less often ([output] snapshot_every, geometry), take larger steps "
-                f"([loading] dlnsigma) or allow more ([output] max_memory_gb)")
+                f"([loading] dlnsigma) or allow more ({b.more})")
         b.held += new
         self.nbytes += new
 

@@ -102,7 +102,7 @@ class Grains3:
             raise CapacityError(
                 f"memory: expected the 3D grain state to fit in {limit / 1e9:.3g} GB ({why}), "
                 f"got a projected {need / 1e9:.3g} GB for {nodes} tree nodes; stop earlier "
-                f"([loading] max_grains or sigma_max) or allow more ([output] max_memory_gb)")
+                f"([loading] max_grains or sigma_max) or allow more ({self.budget.more})")
 
     def reserve(self, n_splits: int, n_entries: int) -> None:
         """Room for ``n_splits`` more splits taking up to ``n_entries`` new list entries."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from trisplit.engine.memory import Budget
 from trisplit.errors import CapacityError, DepthLimitError, RunDirError, TrisplitError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import Checkpointer
@@ -40,8 +41,8 @@ def _execute(sim: Simulation, d: RunDir) -> Run:
     except MemoryError as exc:
         # numpy or the records could not allocate: the documented clean stop
         err = CapacityError(f"memory: expected the run to fit, got MemoryError at increment "
-                            f"{sim.increment} ({exc or 'allocation failed'}); set "
-                            f"[output] max_memory_gb or free memory, then --resume")
+                            f"{sim.increment} ({exc or 'allocation failed'}); free memory, "
+                            f"then --resume (with --max-memory-gb to set a cap)")
         _write_stopped(sim.result("error"), d, err)
         raise err from None
     t_write = time.perf_counter()
@@ -126,11 +127,17 @@ def read_run_scene(out: str | Path) -> Scene:
         raise RunDirError(f"resume {exc}") from None
 
 
-def resume_run(out: str | Path, observers: tuple = ()) -> Run:
+def resume_run(out: str | Path, observers: tuple = (), max_memory_gb: float | None = None) -> Run:
     """Continue the run in ``out`` from its last checkpoint and finish it.
 
     Without a checkpoint (the run stopped before its first) the run starts
     again from increment 1, which gives the same files as well.
+
+    ``max_memory_gb`` caps the memory of this part of the run in place of
+    the scene's ``[output] max_memory_gb`` (and ``TRISPLIT_MAX_MEMORY_GB``):
+    the way to go on past a memory stop. The scene, its run id and every
+    file are unchanged by it (editing the key in ``scene.toml`` would make
+    the checkpoint a different scene's).
 
     Raises
     ------
@@ -141,16 +148,17 @@ def resume_run(out: str | Path, observers: tuple = ()) -> Run:
     """
     d = RunDir(out)
     scene = read_run_scene(d.path)
+    budget = None if max_memory_gb is None else Budget(max_memory_gb, source="--max-memory-gb")
     with lock(d.path):
-        return _resume(d, scene, observers)
+        return _resume(d, scene, observers, budget)
 
 
-def _resume(d: RunDir, scene: Scene, observers: tuple) -> Run:
+def _resume(d: RunDir, scene: Scene, observers: tuple, budget) -> Run:
     if d.summary.exists():
         raise RunDirError(f"resume {str(d.path)!r}: expected an unfinished run, got a complete "
                           f"one (summary.json exists)")
     d.clean_partial()
-    sim = Simulation(scene, observers)
+    sim = Simulation(scene, observers, budget)
     if d.checkpoint.exists():
         cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget,
                              scene.loading.max_grains)

@@ -70,6 +70,10 @@ class Simulation:
         Told after every increment (``on_increment(state, row)``) and once
         at the stop (``on_end(state, reason)``), after the recorder.
         :attr:`observers` is a list; observers may be added before a step.
+    budget : Budget, optional
+        The memory the run may hold (:mod:`trisplit.engine.memory`); default
+        the scene's ``[output] max_memory_gb``. Not part of the scene: a
+        resumed run may be allowed more than it was started with.
 
     Attributes
     ----------
@@ -85,18 +89,19 @@ class Simulation:
         Wall time spent in :meth:`step` so far (plus a restored run's).
     """
 
-    def __init__(self, scene: Scene, observers=()):
+    def __init__(self, scene: Scene, observers=(), budget: Budget | None = None):
         sp, lo = scene.specimen, scene.loading
+        # the memory the run may hold: the scene's, unless a resume allows more
+        budget = budget if budget is not None else Budget(scene.output.max_memory_gb)
         self.scene = scene
         self._run_increment, self._run_class = run_increment, Run
         if sp.dim == 3:  # tetrahedra: trisplit.engine3d (docs/3d.md)
             from trisplit.model.simulation3 import setup3
 
-            setup3(self, scene)
+            setup3(self, scene, budget)
         else:
             specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-            self.state = Grains(specimen, capacity=_capacity(lo),
-                                budget=Budget(scene.output.max_memory_gb))
+            self.state = Grains(specimen, capacity=_capacity(lo), budget=budget)
             self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
             self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
                                      self.state.budget)
