@@ -68,56 +68,61 @@ def _class_counts(rng, pf, w, size, m_out):
 
 
 @_jit
-def _swaps(blk, nb, pool, slot, out, n):
-    """The swaps ``blk[:nb]`` of a partial Fisher-Yates shuffle, in order, from ``out[n]``.
+def _draws(rng, m_in, size, rows):
+    """The draws of a partial Fisher-Yates shuffle of ``m_in[c]`` members of each class.
 
-    A row is ``(block start, j, r)``: swap members ``j`` and ``r`` of the
-    block, and member ``j`` is drawn. The members and their ``slot`` are
-    asked for ahead: each is a cache miss in a large pool.
+    A row is ``(class, j, r)``: swap members ``j`` and ``r`` of the class's
+    block, and member ``j`` is drawn. The draws need the classes' sizes only,
+    so they are made while the last class moves of a round are still being
+    made (:meth:`PerClassFresh.select`): the same numbers in the same order.
     """
-    for k in range(nb):
-        if k + 16 < nb:
-            prefetch(pool, blk[k + 16, 0] + blk[k + 16, 2])
-        if k + 8 < nb:
-            prefetch(slot, pool[blk[k + 8, 0] + blk[k + 8, 2]])
-            prefetch(slot, pool[blk[k + 8, 0] + blk[k + 8, 1]])
-        b = blk[k, 0]
-        j = blk[k, 1]
-        r = blk[k, 2]
+    n = 0
+    for c in range(m_in.shape[0]):
+        m = m_in[c]
+        s = size[c]
+        for j in range(m):
+            rows[n, 0] = c
+            rows[n, 1] = j
+            rows[n, 2] = j + rng.integers(0, s - j)
+            n += 1
+
+
+@_jit
+def _swaps(rows, pool, start, slot, out):
+    """Make the swaps ``rows`` (:func:`_draws`) in order; ``out`` gets the drawn grains.
+
+    The members and their ``slot`` are asked for ahead: each is a cache miss
+    in a large pool.
+    """
+    n = rows.shape[0]
+    for k in range(n):
+        if k + 16 < n:
+            prefetch(pool, start[rows[k + 16, 0]] + rows[k + 16, 2])
+        if k + 8 < n:
+            b8 = start[rows[k + 8, 0]]
+            prefetch(slot, pool[b8 + rows[k + 8, 2]])
+            prefetch(slot, pool[b8 + rows[k + 8, 1]])
+        b = start[rows[k, 0]]
+        j = rows[k, 1]
+        r = rows[k, 2]
         a = pool[b + j]
         z = pool[b + r]
         pool[b + j] = z
         pool[b + r] = a
         slot[z] = j
         slot[a] = r
-        out[n] = z
-        n += 1
-    return n
+        out[k] = z
 
 
 @_jit
-def _sample(rng, m_in, pool, start, size, slot, out):
-    """A uniform sample of ``m_in[c]`` grains per class: a partial Fisher-Yates shuffle.
-
-    The draws of a block of swaps are made first (they do not depend on the
-    swaps: the same numbers in the same order), then the swaps.
-    """
-    blk = np.empty((4096, 3), np.int64)
-    nb = 0
-    n = 0
-    for c in range(m_in.shape[0]):
-        m = m_in[c]
-        s = size[c]
-        b = start[c]
-        for j in range(m):
-            blk[nb, 0] = b
-            blk[nb, 1] = j
-            blk[nb, 2] = j + rng.integers(0, s - j)
-            nb += 1
-            if nb == blk.shape[0]:
-                n = _swaps(blk, nb, pool, slot, out, n)
-                nb = 0
-    return _swaps(blk, nb, pool, slot, out, n)
+def _sizes_after(ops, n, size):
+    """``size`` as it will be once the class moves ``ops[:n]`` are made."""
+    for i in range(n):
+        c = ops[i, 0]
+        if c >= 0:
+            size[c] += 1
+        else:
+            size[-1 - c] -= 1
 
 
 @_jit
@@ -198,6 +203,16 @@ _MOVES = 5
 
 
 
+def _from_tree(state):
+    """Read the stopped state's live grains from its tree, not the class lists.
+
+    After a failed class move (a full pool the budget cannot grow) the lists
+    may lack moves.
+    """
+    state.detach_leaves(lambda: np.flatnonzero(
+        state.child[: state.n_nodes] == -1).astype(np.int32))
+
+
 class PerClassFresh:
     """The paper's scheme drawn per (level, C) class (module docstring).
 
@@ -211,6 +226,27 @@ class PerClassFresh:
         self.rule, self.rng = rule, rng
         self.index = ClassIndex(state)
         self._m = np.zeros(self.index.n_classes, np.int64)
+        self._after_moves(state)
+
+    def _after_moves(self, state):
+        """Reading the class lists waits for a round's last moves (:meth:`split`)."""
+        self._moving, self._sizes, self._state = None, None, state
+        state.detach_leaves(self._live)
+
+    def _live(self):
+        """The live grains, class by class (:meth:`ClassIndex.leaves`), once the moves are made."""
+        self._wait(self._state)
+        return self.index.leaves()
+
+    def _wait(self, state):
+        """Wait for the class moves still being made, if any."""
+        moving, self._moving = self._moving, None
+        if moving is not None:
+            try:
+                moving.result()
+            except BaseException:
+                _from_tree(state)
+                raise
 
     def at_stress(self, sigma, n_levels):
         """The ``Pf[level, C]`` table of the stress ``sigma`` (eq. 13)."""
@@ -219,11 +255,20 @@ class PerClassFresh:
                                           dtype=np.float64)
 
     def select(self, state):
-        """Node ids selected this round: class counts, then uniform samples, then the tail."""
+        """Node ids selected this round: class counts, then uniform samples, then the tail.
+
+        The counts and the draws need the classes' sizes only: while the last
+        class moves of the round before are still being made, they use the
+        sizes those moves will leave; the swaps wait for the moves.
+        """
         ix = self.index
-        total = _class_counts(self.rng, self.table, W, ix.size, self._m)
+        size = self._sizes if self._moving is not None else ix.size
+        total = _class_counts(self.rng, self.table, W, size, self._m)
+        rows = np.empty((total, 3), np.int32)
+        _draws(self.rng, self._m, size, rows)
+        self._wait(state)
         sel = np.empty(total, np.int32)
-        _sample(self.rng, self._m, ix.pool, ix.start, ix.size, ix.slot, sel)
+        _swaps(rows, ix.pool, ix.start, ix.slot, sel)
         tail = self._tail(state)
         if tail.size:
             sel = np.concatenate([sel, tail])
@@ -283,14 +328,13 @@ class PerClassFresh:
                     if moving is not None:
                         moving.result()
                 pending = (ops, n_ops)
-            if pending:
-                self._move(state, *pending)
         except BaseException:
-            # the class lists may lack moves (a full pool the budget cannot
-            # grow): the stopped state's live grains come from its tree instead
-            state.detach_leaves(lambda: np.flatnonzero(
-                state.child[: state.n_nodes] == -1).astype(np.int32))
+            _from_tree(state)
             raise
+        if pending:  # made while the next round draws (select)
+            self._sizes = self.index.size.copy()
+            _sizes_after(*pending, self._sizes)
+            self._moving = worker().submit(self._move, state, *pending)
         state.leaves_changed()
 
     def _move(self, state, ops, n_ops):
@@ -338,6 +382,7 @@ class PerClassQuenched(PerClassFresh):
         self.index = ClassIndex(state)
         ix = self.index
         _heapify(state.extra["ln_strength"], ix.pool, ix.start, ix.size, ix.slot)
+        self._after_moves(state)
 
     def _draw(self, state, first, last):
         if last > first:
@@ -359,6 +404,7 @@ class PerClassQuenched(PerClassFresh):
 
     def select(self, state):
         """Node ids whose strength the load reaches: heap tops, then the tail."""
+        self._wait(state)
         ix, key = self.index, state.extra["ln_strength"]
         n = _reached(self.table, W, key, ix.pool, ix.start, ix.size, self._nokey_i, False)
         sel = np.empty(n, np.int32)
