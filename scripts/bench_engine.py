@@ -138,7 +138,8 @@ def sizes_table(sizes, samplers) -> None:
                   f"{r['grains'] / r['wall']:>9.3g} {r['peak'] / 2**20:>8.0f} {per:>8.1f} "
                   f"{r['state_bytes'] / r['grains']:>10.1f} {r['increments']:>5} "
                   f"{r['D']:>6.3f} {r['load']:>5.2f}", flush=True)
-        if len({r["grains"] for r in rows}) >= 2:
+        sizes_seen = [r["grains"] for r in rows]
+        if max(sizes_seen) >= 10 * min(sizes_seen):  # a slope needs sizes apart
             print(f"{sampler:>9}: cost grows as grains^{_slope(rows):.2f} "
                   f"(least squares over the sizes above)")
 
