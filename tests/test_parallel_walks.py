@@ -5,8 +5,8 @@ then walks every split against the tree as it was before that split (all
 cores: a node whose children were made later in the chunk is a leaf to it),
 then counts in order. Here chunks are made tiny (so rounds have many, and
 the class moves of one chunk run on the worker thread while the next is
-counted) and every chunk takes the parallel kernels, and each run must
-equal, column by column, the run where none does: for every rule, scheme,
+counted), and each run must equal, column by column, the run whose
+kernels have one thread and chunks of 2^15: for every rule, scheme,
 sampler and boundary.
 """
 
@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 
+import numba
 import numpy as np
 import pytest
 
@@ -71,7 +72,7 @@ def walked(monkeypatch):
         walk(ids, leaves, lo, hi, n_nodes, *args)
         out = args[-1][: hi - lo]
         grown = np.empty_like(out)
-        split._walk_seq(ids, leaves, lo, hi, np.iinfo(np.int32).max, *args[:-1], grown)
+        walk(ids, leaves, lo, hi, np.iinfo(np.int32).max, *args[:-1], grown)
         seen["walks"] += hi - lo
         seen["differ"] += int((grown != out).any(axis=1).sum())
 
@@ -81,11 +82,14 @@ def walked(monkeypatch):
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_parallel_passes_give_the_sequential_bytes(name, monkeypatch, walked):
-    monkeypatch.setattr(split, "_PARALLEL_MIN", 1 << 40)
-    sequential = _run(CASES[name])
-    assert walked["walks"] == 0
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # every pass on this thread, in order: the one-core run
+    try:
+        sequential = _run(CASES[name])
+    finally:
+        numba.set_num_threads(threads)
+    walked.update(walks=0, differ=0)
     monkeypatch.setattr(split, "CHUNK", 61)
-    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     parallel = _run(CASES[name])
     assert _digest(parallel) == _digest(sequential)
     # the limit was needed: some walks crossed grains split later in their chunk
@@ -94,7 +98,6 @@ def test_parallel_passes_give_the_sequential_bytes(name, monkeypatch, walked):
 
 def test_parallel_passes_keep_the_geometry_exact(monkeypatch):
     monkeypatch.setattr(split, "CHUNK", 97)
-    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     state = _run({"loading.sampler": "per-class"}, grains=5_000).state
     report = check_state(state)
     assert report.ok, report.failures
@@ -105,7 +108,6 @@ def test_a_memory_stop_in_the_class_moves_keeps_a_whole_state(monkeypatch):
     thread, a chunk behind): the kept state (written as grains.npz of a stopped run)
     is whole, with its live grains read from the tree."""
     monkeypatch.setattr(split, "CHUNK", 61)
-    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     calls = {"n": 0}
     grow = ClassIndex.make_room
     kept = {}
@@ -136,7 +138,6 @@ def test_a_stop_between_the_passes_leaves_the_chunk_unmade(monkeypatch, keys, mo
     """An interrupt after a chunk is grown and walked, before it is counted: the
     state is the one before the chunk (its links taken back), and whole."""
     monkeypatch.setattr(split, "CHUNK", 61)
-    monkeypatch.setattr(split, "_PARALLEL_MIN", 1)
     count = getattr(module, name)
     calls = {"n": 0}
     kept = {}

@@ -42,8 +42,6 @@ __all__ = ["chunks", "grow", "space_order", "ungrow"]
 
 # splits made together: the walks take 16 bytes a split
 CHUNK = 1 << 15
-# below this many splits the threads cost more than they save
-_PARALLEL_MIN = 1 << 11
 
 _jit = nb.njit(cache=True, nogil=True)
 _inline = nb.njit(cache=True, nogil=True, inline="always")
@@ -131,14 +129,6 @@ def _grow_all(ids, leaves, lo, hi, n_nodes, increment, S, rx, ry, dirs, level, c
                   rx, ry, dirs, level, child, parent, birth)
 
 
-@_jit
-def _grow_seq(ids, leaves, lo, hi, n_nodes, increment, S, rx, ry, dirs, level, child, parent,
-              birth):
-    for j in range(hi - lo):
-        _grow_one(_grain(ids, leaves, lo + j), n_nodes + 2 * j, increment, S,
-                  rx, ry, dirs, level, child, parent, birth)
-
-
 @_inline
 def _ask_region(g, stage, rx, child, parent):
     """Prefetch the next node a walk from ``g`` reads (:func:`_hyp_region`, then down).
@@ -195,15 +185,6 @@ def _walk_all(ids, leaves, lo, hi, n_nodes, nx, ny, S, periodic, diag,
                   rx, ry, dirs, level, child, parent, out)
 
 
-@_jit
-def _walk_seq(ids, leaves, lo, hi, n_nodes, nx, ny, S, periodic, diag,
-              rx, ry, dirs, level, child, parent, out):
-    n = hi - lo
-    for j in range(n):
-        _walk_one(ids, leaves, lo, j, n, n_nodes, nx, ny, S, periodic, diag,
-                  rx, ry, dirs, level, child, parent, out)
-
-
 @_inline
 def _count(g, c1, walk, level, cnt, level_counts, level_splits):
     """Split ``g``'s counts from its walk (children ``c1, c1 + 1``); returns the raised body.
@@ -251,12 +232,11 @@ def grow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int, increment
     args = (ids, leaves, lo, hi, state.n_nodes)
     tree = (state.rx, state.ry, state.dirs, state.level, state.child, state.parent)
     walks = out[: hi - lo]
-    if hi - lo >= _PARALLEL_MIN:
-        on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth)
-        on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks)
-    else:
-        _grow_seq(*args, np.int32(increment), state.S, *tree, state.birth)
-        _walk_seq(*args, *state.specimen_arrays, *tree, walks)
+    # on all cores even for a handful of splits: entering the threads costs
+    # microseconds (runs of 10^4-10^6 grains took the same time with a
+    # one-core path below 2 048 splits)
+    on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth)
+    on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks)
     return walks
 
 
