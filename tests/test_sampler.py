@@ -13,7 +13,7 @@ from trisplit.engine.classes import W
 from trisplit.engine.grains import Grains
 from trisplit.engine.loading import Loading, crush
 from trisplit.engine.specimen import Specimen
-from trisplit.errors import SceneError
+from trisplit.errors import DepthLimitError, SceneError
 from trisplit.io.rundir import resume_run, run_scene
 from trisplit.io.validate.geometry import check_state
 from trisplit.model.run import simulate
@@ -96,6 +96,45 @@ def test_tail_grains_beyond_the_table_are_drawn_exactly(monkeypatch):
                     observers=(EveryIncrement(_assert_ok, every=20),))
     tail = state.cnt[state.leaf_ids()].sum(axis=1) >= 5
     assert tail.any() and (state.level_splits > 0).sum() > 5
+
+
+@pytest.mark.parametrize("width", [W, 6])
+def test_deepest_selected_level_comes_from_the_classes_drawn(monkeypatch, width):
+    # the depth check reads the deepest class a round drew from (and the tail's
+    # grains) instead of every selected grain: the same number, round by round
+    monkeypatch.setattr(classes, "W", width)
+    monkeypatch.setattr(sampler, "W", width)
+    monkeypatch.setitem(globals(), "W", width)
+    seen = {"drawn": 0, "truncated": 0}
+    deepest = sampler.PerClassFresh.deepest
+
+    def checked(self, state, sel):
+        seen["drawn" if sel is self._deepest[0] else "truncated"] += 1
+        got = deepest(self, state, sel)
+        assert got == int(state.level[sel].max())
+        return got
+
+    monkeypatch.setattr(sampler.PerClassFresh, "deepest", checked)
+    state = Grains(Specimen(5, 5))
+    crush(state, PaperRule(5.0, 2.0), Loading(sigma_max=1e9, max_grains=30_000,
+                                              sampler="per-class"),
+          np.random.default_rng(2), start_stress(5.0))
+    assert state.n_leaves == 30_000 and int(state.levels().max()) > 12
+    assert seen["drawn"] > 100 and seen["truncated"] == 1
+
+
+@pytest.mark.parametrize("scheme", ["paper", "quenched"])
+def test_per_class_stops_at_the_lattice_depth(monkeypatch, scheme):
+    # a lattice pretended 6 levels deep: the first round that selects a grain
+    # at level 6 stops the run before splitting it
+    monkeypatch.setattr(Specimen, "max_level", property(lambda self: 6))
+    state = Grains(Specimen(5, 5))
+    with pytest.raises(DepthLimitError, match="a grain at level 6 was selected to split"):
+        crush(state, PaperRule(5.0, 5.0), Loading(sigma_max=1e9, sampler="per-class",
+                                                  scheme=scheme),
+              np.random.default_rng(0), start_stress(5.0))
+    assert int(state.levels().max()) == 6
+    _assert_ok(state)
 
 
 def _digest(state):

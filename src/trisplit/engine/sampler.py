@@ -156,28 +156,46 @@ class PerClassFresh:
         self._wait(state)
         sel = np.empty(total, np.int32)
         _swaps(rows, ix.pool, ix.start, ix.slot, sel)
+        drawn = np.flatnonzero(self._m)
+        deepest = int(drawn[-1]) // W if drawn.size else -1
         tail = self._tail(state)
         if tail.size:
             sel = np.concatenate([sel, tail])
+            deepest = max(deepest, int(state.level[tail].max()))
+        self._deepest = (sel, deepest)
         return sel
 
     def _tail(self, state):
         """Grains with ``C >= TABLE_COORD``: the rule's exact ``Pf`` per grain."""
-        picked = []
-        for k in range(self.table.shape[0]):
-            ids = self.index.members(k * W + W - 1)
-            if ids.size:
-                ids = ids.copy()
-                p = self.rule.probability(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
-                picked.append(ids[self.rng.random(ids.size) <= p])
-        return np.concatenate(picked).astype(np.int32) if picked else np.empty(0, np.int32)
+        ids = self._tail_members()
+        if not ids.size:
+            return ids
+        p = self.rule.probability(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+        return ids[self.rng.random(ids.size) <= p]
+
+    def _tail_members(self):
+        """The tail classes' grains, level by level (a copy)."""
+        ix = self.index
+        levels = np.flatnonzero(ix.size[W - 1 : self.table.shape[0] * W : W])
+        if not levels.size:
+            return np.empty(0, np.int32)
+        return np.concatenate([ix.members(k * W + W - 1) for k in levels]).astype(np.int32)
 
     def truncate(self, sel, keep):
         """A uniform sample of ``keep`` of the selected grains (the ``max_grains`` cap)."""
         return sel[np.sort(self.rng.choice(sel.size, keep, replace=False))]
 
+    _deepest = (None, -1)
+
     def deepest(self, state, sel):
-        """Deepest level among the selected (the depth-limit check)."""
+        """Deepest level among the selected (the depth-limit check).
+
+        For a selection as :meth:`select` made it, the deepest class drawn
+        from says (no grain is read); else (a truncated one) the grains.
+        """
+        made, deepest = self._deepest
+        if sel is made:
+            return deepest
         return int(state.level[sel].max())
 
     def split(self, state, sel, increment):
@@ -296,14 +314,11 @@ class PerClassQuenched(PerClassFresh):
         n = _reached(self.table, W, key, ix.pool, ix.start, ix.size, self._nokey_i, False)
         sel = np.empty(n, np.int32)
         _reached(self.table, W, key, ix.pool, ix.start, ix.size, sel, True)
-        picked = [sel]
-        for k in range(self.table.shape[0]):
-            ids = ix.members(k * W + W - 1)
-            if ids.size:
-                ids = ids.copy()
-                lnx = self.rule.log_load(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
-                picked.append(ids[key[ids] <= lnx].astype(np.int32))
-        return np.concatenate(picked) if len(picked) > 1 else sel
+        ids = self._tail_members()
+        if not ids.size:
+            return sel
+        lnx = self.rule.log_load(state.level[ids], state.cnt[ids].sum(axis=1), self.sigma)
+        return np.concatenate([sel, ids[key[ids] <= lnx]])
 
     _nokey_i = np.zeros(1, np.int32)
 
