@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from trisplit.engine import pages
 from trisplit.engine.lattice import to_float, vertices
 from trisplit.engine.memory import Budget
 from trisplit.engine.specimen import Specimen
@@ -174,6 +175,7 @@ class Grains:
                 self.extra[name] = self._grow(old, new)
             for name, old in self.aux.items():
                 self.aux[name] = self._grow(old, new)
+        self._fault_ahead(2 * need_nodes - self.n_nodes)
         if self._leaf_source is not None:
             self._leaves = None  # detached: rebuilt from the sampler on demand
         elif need_leaves > self.leaves.shape[0]:
@@ -185,6 +187,20 @@ class Grains:
                 col = np.empty(new_leaves, dtype=old.dtype)
                 col[: self.n_leaves] = old[: self.n_leaves]
                 self.leaf_aux[name] = col
+
+    def _fault_ahead(self, nodes: int) -> None:
+        """Have the pages of the nodes up to ``nodes`` (and 2^20 more) faulted in now.
+
+        On an idle thread (:mod:`trisplit.engine.pages`), so the splits do not
+        wait for the kernel when they first write there. :meth:`reserve` asks
+        for this round's nodes and as many again (the next round is about as
+        large), within the reserved capacity only: at most one round's nodes
+        and 46 MB are resident before they are used.
+        """
+        upto = min(self.node_capacity, nodes + (1 << 20))
+        for col in (self._hot, *(getattr(self, n) for n in (*_COLD, *_WORK, "cnt")),
+                    *self.extra.values(), *self.aux.values()):
+            pages.ahead(col, upto)
 
     def _projected(self, nodes: int, leaves: int) -> int:
         """Bytes of the state's arrays at ``nodes`` node and ``leaves`` leaf capacity."""
