@@ -29,7 +29,9 @@ def _assert_ok(state):
 def _assert_classes(state):
     """Every live grain sits in the block of its (level, C) class at its slot."""
     live = np.sort(state.leaf_ids())  # (once the sampler's class moves are made)
-    ix = state._leaf_source.__self__.index
+    scheme = state._leaf_source.__self__
+    ix = scheme.index
+    assert not scheme._moving and np.array_equal(scheme._sizes, ix.size)  # the draws' sizes
     assert np.array_equal(live, np.flatnonzero(state.child[: state.n_nodes] == -1))
     c = np.minimum(state.cnt[live].sum(axis=1), W - 1) + state.level[live].astype(np.int64) * W
     assert np.array_equal(ix.pool[ix.start[c] + ix.slot[live]], live)

@@ -90,17 +90,6 @@ def _swaps(rows, pool, start, slot, out):
 
 
 @_jit
-def _sizes_after(ops, n, size):
-    """``size`` as it will be once the class moves ``ops[:n]`` are made."""
-    for i in range(n):
-        c = ops[i, 0]
-        if c >= 0:
-            size[c] += 1
-        else:
-            size[-1 - c] -= 1
-
-
-@_jit
 def _reached(lnx, w, key, pool, start, size, out, fill):
     """Grains whose ``ln t <= ln x[level, C]``: the top of each class's heap.
 

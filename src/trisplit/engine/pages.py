@@ -32,6 +32,8 @@ import weakref
 
 import numpy as np
 
+from trisplit.engine.parallel import idle_priority
+
 __all__ = ["ahead", "enabled"]
 
 _POPULATE_WRITE = 23  # <linux/mman.h>
@@ -94,10 +96,7 @@ class _Faulter:
                 self.ready.wait()
 
     def _run(self):
-        try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        except (AttributeError, OSError):  # pragma: no cover - not Linux
-            pass
+        idle_priority()
         while True:
             start, n = self._next()
             # a range freed meanwhile fails (ENOMEM) or faults in memory that a

@@ -22,6 +22,8 @@ tested one by one with the rule's exact formula.
 
 from __future__ import annotations
 
+import collections
+
 import numba as nb
 import numpy as np
 
@@ -35,7 +37,7 @@ from trisplit.engine.classes import (
     apply_ops,
 )
 from trisplit.engine.contacts import _ask
-from trisplit.engine.draws import _class_counts, _draws, _reached, _sizes_after, _swaps
+from trisplit.engine.draws import _class_counts, _draws, _reached, _swaps
 from trisplit.engine.parallel import worker
 from trisplit.engine.split import _count
 
@@ -48,7 +50,8 @@ _NO_LEAVES = np.zeros(0, np.int32)  # selections are node ids (contacts._ask_ahe
 
 
 @_jit
-def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level_splits, w, ops):
+def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level_splits, w, ops,
+                sizes):
     """The ordered pass of splits ``sel[lo:hi]``; writes the class moves they make to ``ops``.
 
     ``walks`` are the chunk's walks (:func:`trisplit.engine.split.grow`).
@@ -56,19 +59,24 @@ def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level
     Per split: the grain leaves its class, its two children join theirs,
     and the raised body (if its class changes) moves from ``C`` to ``C + 1``
     (rows as :func:`trisplit.engine.classes.apply_ops` reads them).
+    ``sizes`` (the class sizes once every move written is made) follows.
     Returns ``(n_nodes, number of moves)``.
     """
     n = 0
     for i in range(lo, hi):
         _ask(i, lo, hi, sel, _NO_LEAVES, walks, rx, cnt)
         g = sel[i]
-        ops[n, 0] = -1 - _cls(g, level, cnt, w)
+        c = _cls(g, level, cnt, w)
+        ops[n, 0] = -1 - c
         ops[n, 1] = g
+        sizes[c] -= 1
         h = _count(g, n_nodes, walks[i - lo], level, cnt, level_counts, level_splits)
-        for c in (n_nodes, n_nodes + 1):
+        for child in (n_nodes, n_nodes + 1):
             n += 1
-            ops[n, 0] = _cls(c, level, cnt, w)
-            ops[n, 1] = c
+            c = _cls(child, level, cnt, w)
+            ops[n, 0] = c
+            ops[n, 1] = child
+            sizes[c] += 1
         n += 1
         n_nodes += 2
         if h >= 0:
@@ -80,12 +88,19 @@ def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level
                 ops[n, 1] = h
                 ops[n + 1, 0] = cn
                 ops[n + 1, 1] = h
+                sizes[co] -= 1
+                sizes[cn] += 1
                 n += 2
     return n_nodes, n
 
 
 # at most 5 class moves per split (_count_tree)
 _MOVES = 5
+# chunks whose class moves may wait for the worker (each holds a buffer of
+# 1.3 MB): the worker runs only on a core the splits leave idle
+# (engine/parallel.py), so the moves fall behind during the walks and catch
+# up during the ordered passes and the draws
+_LAG = 4
 
 
 
@@ -116,8 +131,14 @@ class PerClassFresh:
         self._after_moves(state)
 
     def _after_moves(self, state):
-        """Reading the class lists waits for a round's last moves (:meth:`split`)."""
-        self._moving, self._sizes, self._state = None, None, state
+        """Reading the class lists waits for the moves still being made (:meth:`split`)."""
+        self._state = state
+        # the class moves handed to the worker and not yet waited for, in
+        # order: (future, buffer); the sizes the classes have once they are made
+        self._moving = collections.deque()
+        self._sizes = self.index.size.copy()
+        self._buffers: list = []
+        self._stop = False  # a move failed (or the run stopped): skip the rest
         state.detach_leaves(self._live)
 
     def _live(self):
@@ -125,15 +146,28 @@ class PerClassFresh:
         self._wait(self._state)
         return self.index.leaves()
 
-    def _wait(self, state):
-        """Wait for the class moves still being made, if any."""
-        moving, self._moving = self._moving, None
-        if moving is not None:
+    def _wait(self, state, keep: int = 0):
+        """Wait until at most ``keep`` chunks of class moves are still to be made."""
+        try:
+            while len(self._moving) > keep:
+                future, buffer = self._moving[0]
+                future.result()
+                self._moving.popleft()
+                self._buffers.append(buffer)
+        except BaseException:
+            self._abandon(state)
+            raise
+
+    def _abandon(self, state):
+        """Stop making class moves (the run stops): the live grains come from the tree."""
+        self._stop = True
+        for future, _ in self._moving:
             try:
-                moving.result()
+                future.result()  # let the one being made finish (the rest return at once)
             except BaseException:
-                _from_tree(state)
-                raise
+                pass
+        self._moving.clear()
+        _from_tree(state)
 
     def at_stress(self, sigma, n_levels):
         """The ``Pf[level, C]`` table of the stress ``sigma`` (eq. 13)."""
@@ -149,10 +183,9 @@ class PerClassFresh:
         sizes those moves will leave; the swaps wait for the moves.
         """
         ix = self.index
-        size = self._sizes if self._moving is not None else ix.size
-        total = _class_counts(self.rng, self.table, W, size, self._m)
+        total = _class_counts(self.rng, self.table, W, self._sizes, self._m)
         rows = np.empty((total, 3), np.int32)
-        _draws(self.rng, self._m, size, rows)
+        _draws(self.rng, self._m, self._sizes, rows)
         self._wait(state)
         sel = np.empty(total, np.int32)
         _swaps(rows, ix.pool, ix.start, ix.slot, sel)
@@ -206,50 +239,52 @@ class PerClassFresh:
         state.reserve(sel.size)
         self._before_split(state, sel.size)
         # a chunk grown and walked on both cores, then counted in order on this
-        # thread while the class moves of the chunk before are made on the
-        # other (the moves touch only the class lists and ``slot``; the other
-        # passes never read them)
+        # thread; its class moves are made on the worker, in order, while the
+        # next chunks are split and the next round draws (the moves touch only
+        # the class lists and ``slot``; the splits never read them)
         # (chunks of 2^15 measured fastest for this: 15.5 s at 10^7 grains, against
         # 17.8 s for 2^13 and 20.8 s for 2^11, whose moves write the records the
         # splitting core has just written)
         parts, walks_out = split.chunks(sel.size)
-        bufs = [np.empty((_MOVES * walks_out.shape[0], 2), np.int32) for _ in range(2)]
-        pending = None
         try:
-            for k, (lo, hi) in enumerate(parts):
-                ops = bufs[k % 2]
-                moving = None
+            for lo, hi in parts:
+                ops = self._buffer(state)
                 first = state.n_nodes
                 try:
                     walks = split.grow(state, sel, _NO_LEAVES, lo, hi, increment, walks_out)
-                    moving = worker().submit(self._move, state, *pending) if pending else None
                     state.n_nodes, n_ops = _count_tree(
                         sel, lo, hi, walks, state.n_nodes, state.rx, state.level, state.cnt,
-                        state.level_counts, state.level_splits, W, ops)
+                        state.level_counts, state.level_splits, W, ops, self._sizes)
                     state.n_leaves += hi - lo
                 finally:
                     if state.n_nodes == first:  # stopped between the passes: not made
                         split.ungrow(state, sel, _NO_LEAVES, lo, hi)
-                    if moving is not None:
-                        moving.result()
-                pending = (ops, n_ops)
+                        self._buffers.append(ops)
+                self._moving.append((worker().submit(self._move, state, ops, n_ops), ops))
         except BaseException:
-            _from_tree(state)
+            self._abandon(state)
             raise
-        if pending:  # made while the next round draws (select)
-            self._sizes = self.index.size.copy()
-            _sizes_after(*pending, self._sizes)
-            self._moving = worker().submit(self._move, state, *pending)
         state.leaves_changed()
+
+    def _buffer(self, state):
+        """A buffer for a chunk's class moves, once at most ``_LAG`` chunks wait for the worker."""
+        self._wait(state, _LAG)
+        if self._buffers:
+            return self._buffers.pop()
+        return np.empty((_MOVES * split.CHUNK, 2), np.int32)
 
     def _move(self, state, ops, n_ops):
         """Make the class moves ``ops[:n_ops]``, growing the pool when it is full."""
         ix, i = self.index, 0
-        while True:
-            i = apply_ops(ops, i, n_ops, self._heap, self._key(state), *ix.arrays())
-            if i >= n_ops:
-                return
-            ix.make_room()
+        try:
+            while not self._stop:
+                i = apply_ops(ops, i, n_ops, self._heap, self._key(state), *ix.arrays())
+                if i >= n_ops:
+                    return
+                ix.make_room()
+        except BaseException:
+            self._stop = True  # the moves after these must not be made on broken lists
+            raise
 
     def _key(self, state):
         return self._nokey
