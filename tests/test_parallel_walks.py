@@ -231,3 +231,22 @@ def test_runs_in_threads_of_one_process_share_the_parallel_kernels():
         return h.hexdigest()
 
     assert (pc, pg) == (alone("per-class"), alone("per-grain"))
+
+
+@pytest.mark.parametrize("nx, ny, boundary", [(5, 5, "walls"), (15, 15, "walls"),
+                                              (6, 6, "periodic"), (20, 20, "walls")])
+def test_space_order_is_numpys_stable_argsort_of_the_cells(nx, ny, boundary):
+    # the counting sort of 16-bit cell keys (and the argsort fallback of wide
+    # specimens) give the order the bytes of per-class runs were made with
+    scene = load_scene(None, ["output.geometry=false", "output.state=false",
+                              f"specimen.nx={nx}", f"specimen.ny={ny}",
+                              f"specimen.boundary={boundary}", "loading.max_grains=20000"],
+                       seed=3)
+    state = simulate(scene).state
+    rng = np.random.default_rng(0)
+    sel = rng.permutation(state.leaf_ids()).astype(np.int32)
+    sh = state.S - 4
+    key = (state.ry[sel] >> sh) * ((nx + 1) << 4) + (state.rx[sel] >> sh)
+    assert key.max() < ((ny + 1) << 4) * ((nx + 1) << 4)
+    assert np.unique(key).size > 500  # many cells, many grains in each
+    assert np.array_equal(split.space_order(state, sel), sel[np.argsort(key, kind="stable")])

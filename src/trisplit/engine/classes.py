@@ -32,7 +32,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine import pages
 from trisplit.engine.prefetch import prefetch
 from trisplit.errors import CapacityError
 
@@ -258,7 +257,6 @@ class ClassIndex:
         grown[:keep] = self.pool[:keep]
         self.pool = grown
         state.side_bytes = self.pool.nbytes
-        pages.ahead(grown, n)  # blocks move to the pool's end as they fill
 
     def make_room(self) -> None:
         """After a failed add: compact the pool, and grow it if still short."""

@@ -253,7 +253,7 @@ def ungrow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int) -> None
 
 @nb.njit(cache=True, nogil=True, parallel=True)
 def _space_keys(sel, rx, ry, sh, row, out):
-    """``(ry >> sh) * row + (rx >> sh)`` of each selected grain, on all cores.
+    """``(ry >> sh) * row + (rx >> sh)`` of each selected grain into ``out`` (16 or 64 bits), on all cores.
 
     The grains' records are scattered: numpy's gather waits for each in
     turn (about 90 ns a grain at 10^7), this asks for them ahead (about 12).
@@ -266,18 +266,38 @@ def _space_keys(sel, rx, ry, sh, row, out):
         out[j] = (ry[g] >> sh) * row + (rx[g] >> sh)
 
 
+@_jit
+def _by_key(sel, key, n_keys, out):
+    """``sel`` stably sorted by ``key`` (``0 <= key < n_keys``) into ``out``: a counting sort."""
+    start = np.zeros(n_keys + 1, np.int64)
+    for j in range(key.shape[0]):
+        start[key[j] + 1] += 1
+    for k in range(n_keys):
+        start[k + 1] += start[k]
+    for j in range(key.shape[0]):
+        k = key[j]
+        out[start[k]] = sel[j]
+        start[k] += 1
+
+
 def space_order(state, sel: np.ndarray) -> np.ndarray:
     """Grains ``sel`` (node ids) in space order: rows of 1/16 squares, stable.
 
     Consecutive point locations then walk the same top of the tree (fewer
     cache misses). The per-class sampler splits in this order; its bytes
-    depend on it.
+    depend on it. Where the cells number at most 2^16 (specimens up to
+    about 15 x 15 squares) the keys are 16-bit and sorted by counting
+    (6 bytes a grain); else by numpy's stable argsort of 64-bit keys.
     """
     sel = np.ascontiguousarray(sel, dtype=np.int32)
     sh = max(state.S - 4, 0)
     row = (state.specimen.nx + 1) << 4
-    key = np.empty(sel.size, np.int64)
+    n_keys = ((state.specimen.ny + 1) << 4) * row
+    small = n_keys <= np.iinfo(np.uint16).max + 1
+    key = np.empty(sel.size, np.uint16 if small else np.int64)
     on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key)
-    if ((state.specimen.ny + 1) << 4) * row <= np.iinfo(np.uint16).max:
-        key = key.astype(np.uint16)  # the same stable order, by radix sort
-    return sel[np.argsort(key, kind="stable")]
+    if not small:
+        return sel[np.argsort(key, kind="stable")]
+    out = np.empty_like(sel)
+    _by_key(sel, key, n_keys, out)
+    return out
