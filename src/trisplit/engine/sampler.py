@@ -100,7 +100,7 @@ _MOVES = 5
 # 1.3 MB): the worker runs only on a core the splits leave idle
 # (engine/parallel.py), so the moves fall behind during the walks and catch
 # up during the ordered passes and the draws
-_LAG = 4
+_LAG = 2
 
 
 
