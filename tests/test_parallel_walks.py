@@ -250,3 +250,32 @@ def test_space_order_is_numpys_stable_argsort_of_the_cells(nx, ny, boundary):
     assert key.max() < ((ny + 1) << 4) * ((nx + 1) << 4)
     assert np.unique(key).size > 500  # many cells, many grains in each
     assert np.array_equal(split.space_order(state, sel), sel[np.argsort(key, kind="stable")])
+
+
+@numba.njit(parallel=True)
+def _thread_ids(out):
+    for i in numba.prange(out.shape[0]):
+        out[i] = numba.get_thread_id()
+
+
+def test_a_small_kernel_runs_on_the_calling_thread_and_the_threads_come_back():
+    from trisplit.engine.parallel import SMALL, on_all_cores
+
+    threads = numba.get_num_threads()
+    small = np.full(SMALL - 1, -1, np.int64)
+    on_all_cores(_thread_ids, small, items=small.size)
+    assert (small == 0).all() and numba.get_num_threads() == threads
+    big = np.full(1 << 16, -1, np.int64)
+    on_all_cores(_thread_ids, big, items=big.size)
+    assert (big >= 0).all() and np.unique(big).size == threads  # every thread took a part
+
+
+@pytest.mark.parametrize("preset", [None, "ACTIVE"])
+def test_openmp_threads_sleep_between_kernels_unless_the_user_says(preset):
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if preset:
+        env["OMP_WAIT_POLICY"] = preset
+    code = "import os, trisplit.engine.split; print(os.environ['OMP_WAIT_POLICY'])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == (preset or "PASSIVE")

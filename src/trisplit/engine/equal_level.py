@@ -126,7 +126,7 @@ def equal_neighbours(state, finest: int) -> np.ndarray:
         on_all_cores(_flag_all, state.leaf_ids(), *sp, *args, flags)
     elif seen < state.n_nodes:
         on_all_cores(_flag_new, np.int64(seen), np.int64(state.n_nodes), *sp, *args,
-                     state.aux["equal_level"])
+                     state.aux["equal_level"], items=state.n_nodes - seen)
     state.memo["equal_level_nodes"] = state.n_nodes
     out = np.empty(state.n_leaves, dtype=np.int64)
     n = _flagged(state.leaves, state.n_leaves, np.int64(finest), state.level,

@@ -10,6 +10,15 @@ engine is entered through :func:`on_all_cores`, which holds one lock. A
 second run's thread waits for the kernel, not for the whole run; within one
 run the kernels never overlap, so the lock costs nothing there.
 
+numba's OpenMP threads (its threading layer where an OpenMP runtime is
+installed) spin for milliseconds after each kernel by default, on the core
+the class moves need (measured: 4 s of a 10^7-grain run's 17 s of CPU).
+Unless the user set it, ``OMP_WAIT_POLICY`` is made ``PASSIVE`` when this
+module is imported (before numba starts the runtime), so they sleep; a
+kernel with little work runs on the calling thread alone (``small`` in
+:func:`on_all_cores`), which then costs no wake-up. 10^7 grains took
+9.4-9.8 s against 10.0-11.5 with spinning threads, back to back.
+
 :func:`worker` is the one thread beside the caller's that a run may use
 (the per-class sampler's class moves, :mod:`trisplit.engine.sampler`). It
 runs at the lowest priority (``SCHED_IDLE`` on Linux): only on a core that
@@ -23,15 +32,34 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402 (after the wait policy)
+
 __all__ = ["idle_priority", "on_all_cores", "worker"]
 
 _LOCK = threading.Lock()
+# below this many items a kernel runs on the calling thread: waking the
+# others costs more than they would save (about 0.1 ms a kernel)
+SMALL = 1024
 
 
-def on_all_cores(kernel, *args):
-    """``kernel(*args)``, a ``parallel=True`` kernel, entered under the process's one lock."""
+def on_all_cores(kernel, *args, items: int | None = None):
+    """``kernel(*args)``, a ``parallel=True`` kernel, entered under the process's one lock.
+
+    ``items``: how much work it has; under :data:`SMALL` it runs on this
+    thread alone (the same result: the kernels give the same bytes on any
+    number of threads).
+    """
     with _LOCK:
-        return kernel(*args)
+        if items is None or items >= SMALL:
+            return kernel(*args)
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return kernel(*args)
+        finally:
+            numba.set_num_threads(threads)
 
 
 _WORKER: list = [None, None]  # the executor, and the process it belongs to

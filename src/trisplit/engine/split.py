@@ -235,8 +235,9 @@ def grow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int, increment
     # on all cores even for a handful of splits: entering the threads costs
     # microseconds (runs of 10^4-10^6 grains took the same time with a
     # one-core path below 2 048 splits)
-    on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth)
-    on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks)
+    on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth,
+                 items=hi - lo)
+    on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks, items=hi - lo)
     return walks
 
 
@@ -295,7 +296,7 @@ def space_order(state, sel: np.ndarray) -> np.ndarray:
     n_keys = ((state.specimen.ny + 1) << 4) * row
     small = n_keys <= np.iinfo(np.uint16).max + 1
     key = np.empty(sel.size, np.uint16 if small else np.int64)
-    on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key)
+    on_all_cores(_space_keys, sel, state.rx, state.ry, sh, row, key, items=sel.size)
     if not small:
         return sel[np.argsort(key, kind="stable")]
     out = np.empty_like(sel)
