@@ -175,7 +175,6 @@ class Grains:
                 self.extra[name] = self._grow(old, new)
             for name, old in self.aux.items():
                 self.aux[name] = self._grow(old, new)
-        self._fault_ahead(2 * need_nodes - self.n_nodes)
         if self._leaf_source is not None:
             self._leaves = None  # detached: rebuilt from the sampler on demand
         elif need_leaves > self.leaves.shape[0]:
@@ -188,16 +187,16 @@ class Grains:
                 col[: self.n_leaves] = old[: self.n_leaves]
                 self.leaf_aux[name] = col
 
-    def _fault_ahead(self, nodes: int) -> None:
-        """Have the pages of the nodes up to ``nodes`` (and 2^20 more) faulted in now.
+    def fault_ahead(self, nodes: int) -> None:
+        """Have the pages of the columns up to node ``nodes`` faulted in now, on an idle thread.
 
-        On an idle thread (:mod:`trisplit.engine.pages`), so the splits do not
-        wait for the kernel when they first write there. :meth:`reserve` asks
-        for this round's nodes and as many again (the next round is about as
-        large), within the reserved capacity only: at most one round's nodes
-        and 46 MB are resident before they are used.
+        So the splits do not wait for the kernel when they first write there
+        (:mod:`trisplit.engine.pages`); within the reserved capacity only.
+        :func:`trisplit.engine.split.grow` asks for a few chunks' nodes
+        ahead of the ones it makes, so at most that many (12 MB) are resident
+        before they are used.
         """
-        upto = min(self.node_capacity, nodes + (1 << 20))
+        upto = min(self.node_capacity, nodes)
         for col in (self._hot, *(getattr(self, n) for n in (*_COLD, *_WORK, "cnt")),
                     *self.extra.values(), *self.aux.values()):
             pages.ahead(col, upto)

@@ -248,7 +248,7 @@ class PerClassFresh:
         parts, walks_out = split.chunks(sel.size)
         try:
             for lo, hi in parts:
-                ops = self._buffer(state)
+                ops = self._buffer(state, _MOVES * (hi - lo))
                 first = state.n_nodes
                 try:
                     walks = split.grow(state, sel, _NO_LEAVES, lo, hi, increment, walks_out)
@@ -266,12 +266,14 @@ class PerClassFresh:
             raise
         state.leaves_changed()
 
-    def _buffer(self, state):
-        """A buffer for a chunk's class moves, once at most ``_LAG`` chunks wait for the worker."""
+    def _buffer(self, state, rows):
+        """A buffer of ``rows`` class moves, once at most ``_LAG`` chunks wait for the worker."""
         self._wait(state, _LAG)
-        if self._buffers:
-            return self._buffers.pop()
-        return np.empty((_MOVES * split.CHUNK, 2), np.int32)
+        while self._buffers:
+            ops = self._buffers.pop()
+            if ops.shape[0] >= rows:
+                return ops
+        return np.empty((rows, 2), np.int32)  # (small rounds keep small buffers)
 
     def _move(self, state, ops, n_ops):
         """Make the class moves ``ops[:n_ops]``, growing the pool when it is full."""

@@ -42,6 +42,9 @@ __all__ = ["chunks", "grow", "space_order", "ungrow"]
 
 # splits made together: the walks take 16 bytes a split
 CHUNK = 1 << 15
+# nodes whose pages are faulted in ahead of the ones being made: 4 chunks (12 MB), or
+# 1/64 of the tree if less (what a run reserved beyond its end is not touched)
+_AHEAD = 8 * CHUNK
 
 _jit = nb.njit(cache=True, nogil=True)
 _inline = nb.njit(cache=True, nogil=True, inline="always")
@@ -232,6 +235,8 @@ def grow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int, increment
     args = (ids, leaves, lo, hi, state.n_nodes)
     tree = (state.rx, state.ry, state.dirs, state.level, state.child, state.parent)
     walks = out[: hi - lo]
+    # the pages of the next chunks' nodes, faulted in while this one is made
+    state.fault_ahead(state.n_nodes + 2 * (hi - lo) + min(_AHEAD, state.n_nodes // 64))
     # on all cores even for a handful of splits: entering the threads costs
     # microseconds (runs of 10^4-10^6 grains took the same time with a
     # one-core path below 2 048 splits)
