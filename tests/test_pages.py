@@ -1,6 +1,9 @@
 """Pages faulted in ahead (engine/pages.py): resident afterwards, not a byte changed."""
 
 import gc
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -106,3 +109,34 @@ def test_a_run_asks_for_its_next_chunks_pages_within_its_capacity(monkeypatch):
                 assert rows == capacity and upto == min(capacity, nodes)
         beyond = max(nodes for _, nodes, _, _ in calls) - state.n_nodes
         assert 0 <= beyond <= 2 * 512 + state.n_nodes // 64  # what is touched before use
+
+
+_FORK = r"""
+import os, threading
+import numpy as np
+from trisplit.engine import pages, parallel
+held, release = threading.Event(), threading.Event()
+def hold():
+    with parallel._LOCK, pages._LOCK:
+        held.set()
+        release.wait()
+t = threading.Thread(target=hold)
+t.start()
+held.wait()
+pid = os.fork()
+if pid == 0:  # both locks were held at the fork, by a thread the child does not have
+    a = np.full(8 << 20, 3, np.uint8)
+    pages.ahead(a, a.size)
+    parallel.on_all_cores(lambda: None)
+    os._exit(0 if (a == 3).all() else 1)
+release.set()
+t.join()
+print(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork")
+def test_a_forked_child_neither_hangs_on_a_lock_nor_loses_the_faulter():
+    out = subprocess.run([sys.executable, "-c", _FORK], capture_output=True, text=True,
+                         timeout=120, check=True).stdout.strip()
+    assert out == "0"

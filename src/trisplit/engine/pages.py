@@ -108,6 +108,17 @@ _STATE: list = [None, None]  # the madvise function (False: unavailable), the fa
 _LOCK = threading.Lock()
 
 
+def _after_fork() -> None:
+    """A forked child has no faulter thread, and a lock held at the fork stays held: start over."""
+    global _LOCK
+    _LOCK = threading.Lock()
+    _STATE[1] = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
+
+
 def _faulter():
     with _LOCK:
         if _STATE[0] is None:

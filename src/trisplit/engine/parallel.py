@@ -39,6 +39,16 @@ import numba  # noqa: E402 (after the wait policy)
 __all__ = ["idle_priority", "on_all_cores", "worker"]
 
 _LOCK = threading.Lock()
+
+
+def _after_fork() -> None:
+    """In a forked child the lock may be held by a thread that does not exist there."""
+    global _LOCK
+    _LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork)
 # below this many items a kernel runs on the calling thread: waking the
 # others costs more than they would save (about 0.1 ms a kernel)
 SMALL = 1024
