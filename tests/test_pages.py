@@ -78,37 +78,44 @@ def test_an_array_freed_before_its_pages_are_faulted_in():
         assert all(entry[0]() is not None for entry in faulter.wanted.values())
 
 
-def test_a_run_asks_for_its_next_chunks_pages_within_its_capacity(monkeypatch):
+CASES = [("per-grain", "paper", "paper"), ("per-class", "paper", "paper"),
+         ("per-grain", "quenched", "paper"), ("per-class", "quenched", "paper"),
+         ("per-class", "paper", "weibull"), ("per-grain", "paper", "sammis"),
+         ("per-grain", "paper", "epstein"), ("per-grain", "paper", "palmer-sanderson")]
+
+
+@pytest.mark.parametrize("sampler, scheme, rule", CASES)
+def test_a_run_asks_for_its_next_chunks_pages_within_its_capacity(monkeypatch, sampler, scheme,
+                                                                   rule):
     from trisplit.engine import grains, split
-    from trisplit.engine.breakage import PaperRule, start_stress
-    from trisplit.engine.loading import Loading, crush
-    from trisplit.engine.specimen import Specimen
+    from trisplit.model.run import simulate
+    from trisplit.model.scene import load_scene
 
     calls, asked = [], []
     fault_ahead = grains.Grains.fault_ahead
 
     def watched(self, nodes):
-        calls.append((self.n_nodes, nodes, self.node_capacity, len(asked)))
+        first = len(asked)
         fault_ahead(self, nodes)
+        calls.append((self.n_nodes, nodes, self.node_capacity, asked[first:],
+                      len(list(self._node_arrays()))))
 
     monkeypatch.setattr(grains.Grains, "fault_ahead", watched)
     monkeypatch.setattr(grains.pages, "ahead", lambda col, upto: asked.append((col.shape[0], upto)))
     monkeypatch.setattr(split, "CHUNK", 512)  # many chunks a round
-    for sampler in ("per-grain", "per-class"):
-        calls.clear()
-        state = grains.Grains(Specimen(5, 5), capacity=60_000)  # room beyond the run's end
-        crush(state, PaperRule(5.0, 5.0), Loading(sigma_max=1e9, max_grains=40_000,
-                                                  sampler=sampler),
-              np.random.default_rng(1), start_stress(5.0))
-        assert len(calls) > 100  # one a chunk
-        for n_nodes, nodes, capacity, k in calls:
-            # the chunk's nodes and at most 4 chunks or 1/64 of the tree more
-            assert n_nodes < nodes <= n_nodes + 2 * 512 + min(split._AHEAD, n_nodes // 64)
-            # every column, up to there, within the capacity
-            for rows, upto in asked[k : k + 4]:
-                assert rows == capacity and upto == min(capacity, nodes)
-        beyond = max(nodes for _, nodes, _, _ in calls) - state.n_nodes
-        assert 0 <= beyond <= 2 * 512 + state.n_nodes // 64  # what is touched before use
+    state = simulate(load_scene(None, [
+        "output.geometry=false", "output.state=false", "loading.sigma_max=1e9",
+        "loading.max_grains=40000", f"loading.sampler={sampler}", f"loading.scheme={scheme}",
+        f"breakage.rule={rule}"], seed=1)).state
+    assert len(calls) > 50  # one a chunk
+    for n_nodes, nodes, capacity, requests, columns in calls:
+        # the chunk's nodes and at most 4 chunks or 1/64 of the tree more
+        assert n_nodes < nodes <= n_nodes + 2 * 512 + min(split._AHEAD, n_nodes // 64)
+        # every per-node array (quenched strengths, rules' flags included), within the capacity
+        assert len(requests) == columns >= 4
+        assert all(rows == capacity and upto == min(capacity, nodes) for rows, upto in requests)
+    beyond = max(nodes for _, nodes, _, _, _ in calls) - state.n_nodes
+    assert 0 <= beyond <= 2 * 512 + state.n_nodes // 64  # what is touched before use
 
 
 _FORK = r"""

@@ -197,9 +197,16 @@ class Grains:
         before they are used.
         """
         upto = min(self.node_capacity, nodes)
-        for col in (self._hot, *(getattr(self, n) for n in (*_COLD, *_WORK, "cnt")),
-                    *self.extra.values(), *self.aux.values()):
+        for col in self._node_arrays():
             pages.ahead(col, upto)
+
+    def _node_arrays(self):
+        """Every array with a row per node (capacity included): record, columns, extra, aux."""
+        yield self._hot
+        for name in (*_COLD, *_WORK, "cnt"):
+            yield getattr(self, name)
+        yield from self.extra.values()
+        yield from self.aux.values()
 
     def _projected(self, nodes: int, leaves: int) -> int:
         """Bytes of the state's arrays at ``nodes`` node and ``leaves`` leaf capacity."""
@@ -281,11 +288,9 @@ class Grains:
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        base = self._hot.nbytes + sum(getattr(self, n).nbytes for n in (*_COLD, *_WORK, "cnt"))
+        base = sum(a.nbytes for a in self._node_arrays())
         base += 0 if self._leaves is None else self._leaves.nbytes
-        return (base + sum(a.nbytes for a in self.extra.values())
-                + sum(a.nbytes for a in self.aux.values())
-                + sum(a.nbytes for a in self.leaf_aux.values()) + self.side_bytes)
+        return base + sum(a.nbytes for a in self.leaf_aux.values()) + self.side_bytes
 
     # -- views of the live grains ---------------------------------------
     def leaf_ids(self) -> np.ndarray:

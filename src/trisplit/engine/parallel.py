@@ -15,9 +15,10 @@ installed) spin for milliseconds after each kernel by default, on the core
 the class moves need (measured: 4 s of a 10^7-grain run's 17 s of CPU).
 Unless the user set it, ``OMP_WAIT_POLICY`` is made ``PASSIVE`` when this
 module is imported (before numba starts the runtime), so they sleep; a
-kernel with little work runs on the calling thread alone (``small`` in
-:func:`on_all_cores`), which then costs no wake-up. 10^7 grains took
-9.4-9.8 s against 10.0-11.5 with spinning threads, back to back.
+kernel with fewer than :data:`SMALL` items runs on the calling thread alone
+(``items`` in :func:`on_all_cores`), which then costs no wake-up. 10^7
+grains took 9.4-10.7 s against 10.0-11.7 with spinning threads (6 pairs
+back to back), and 10^5 the same time.
 
 :func:`worker` is the one thread beside the caller's that a run may use
 (the per-class sampler's class moves, :mod:`trisplit.engine.sampler`). It
@@ -49,6 +50,7 @@ def _after_fork() -> None:
 
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork)
+
 # below this many items a kernel runs on the calling thread: waking the
 # others costs more than they would save (about 0.1 ms a kernel)
 SMALL = 1024

@@ -237,9 +237,8 @@ def grow(state, ids: np.ndarray, leaves: np.ndarray, lo: int, hi: int, increment
     walks = out[: hi - lo]
     # the pages of the next chunks' nodes, faulted in while this one is made
     state.fault_ahead(state.n_nodes + 2 * (hi - lo) + min(_AHEAD, state.n_nodes // 64))
-    # on all cores even for a handful of splits: entering the threads costs
-    # microseconds (runs of 10^4-10^6 grains took the same time with a
-    # one-core path below 2 048 splits)
+    # one kernel for any number of splits: a small chunk runs it on this
+    # thread alone (``items``, engine/parallel.py), which wakes no other
     on_all_cores(_grow_all, *args, np.int32(increment), state.S, *tree, state.birth,
                  items=hi - lo)
     on_all_cores(_walk_all, *args, *state.specimen_arrays, *tree, walks, items=hi - lo)
