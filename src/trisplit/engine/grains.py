@@ -314,6 +314,27 @@ class Grains:
         """Vertices in length units (``d0`` per square side), ``(n, 3, 2)`` float64."""
         return to_float(self.vertices(ids), self.S, d0)
 
+    #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
+    GRAIN_COLUMN_BYTES = 4 + 8 + 8 + 1 + 1 + 4 + 4 + 4
+    #: Whether the split kernels keep the per-grain class cache (:func:`trisplit.engine.selection.track_classes`).
+    KEEPS_CLASS_CACHE = True
+
+    def specimen_record(self) -> np.ndarray:
+        """``[nx, ny, S, periodic]``: the specimen as ``grains.npz`` keeps it."""
+        sp = self.specimen
+        return np.array([sp.nx, sp.ny, self.S, int(sp.periodic)], dtype=np.int64)
+
+    def grain_columns(self) -> dict[str, np.ndarray]:
+        """Lattice columns of the live grains, enough to rebuild every triangle (a snapshot's)."""
+        ids = self.leaf_ids()
+        return {
+            "node": ids.copy(),
+            "rx": self.rx[ids], "ry": self.ry[ids],
+            "dirs": self.dirs[ids], "level": self.level[ids],
+            "coordination": self.cnt[ids].sum(axis=1).astype(np.int32),
+            "parent": self.parent[ids], "birth": self.birth[ids],
+        }
+
     def columns(self) -> dict[str, np.ndarray]:
         """Every node's columns, trimmed to the nodes in use (for saving)."""
         n = self.n_nodes

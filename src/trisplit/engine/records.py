@@ -42,18 +42,6 @@ class Snapshot:
     geometry: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
-def geometry_columns(state) -> dict[str, np.ndarray]:
-    """Lattice columns of the live grains, enough to rebuild every polygon."""
-    ids = state.leaf_ids()
-    return {
-        "node": ids.copy(),
-        "rx": state.rx[ids], "ry": state.ry[ids],
-        "dirs": state.dirs[ids], "level": state.level[ids],
-        "coordination": state.cnt[ids].sum(axis=1).astype(np.int32),
-        "parent": state.parent[ids], "birth": state.birth[ids],
-    }
-
-
 # Python's own cost of one row beyond its two count arrays (5 list slots and
 # scalars, 2 array headers), measured with sys.getsizeof
 _ROW_OVERHEAD = 5 * (8 + 32) + 2 * 112
@@ -126,15 +114,13 @@ class Recorder:
         self.level_splits.append(row.level_splits.copy())
         self.level_counts.append(state.level_counts.copy())
         if row.increment % self.snapshot_every == 0:
-            per_grain = sum(np.dtype(t).itemsize for t in (np.int32, np.int64, np.int64, np.int8,
-                                                          np.int8, np.int32, np.int32, np.int32))
             self._hold(state, state.level_counts.nbytes
-                       + (per_grain * state.n_leaves if self.geometry else 0),
+                       + (state.GRAIN_COLUMN_BYTES * state.n_leaves if self.geometry else 0),
                        f"snapshot {snapshot_label(len(self.snapshots))}")
             self.snapshots.append(Snapshot(
                 snapshot_label(len(self.snapshots)), row.increment, row.sigma,
                 state.level_counts.copy(),
-                geometry_columns(state) if self.geometry else None,
+                state.grain_columns() if self.geometry else None,
             ))
 
     def on_end(self, state, reason: str) -> None:

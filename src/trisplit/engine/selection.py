@@ -80,8 +80,10 @@ def track_classes(state) -> bool:
     saved; :func:`trisplit.engine.contacts.apply_splits` keeps it, with each
     grain's place in ``leaves`` in the state's ``slot`` field. Returns
     False, keeping nothing, if the cache (2 bytes per grain) does not fit
-    the memory budget.
+    the memory budget or the state's split kernel keeps no such cache.
     """
+    if not state.KEEPS_CLASS_CACHE:
+        return False
     wide = state.level_counts.size * W >= np.iinfo(np.int16).max
     try:
         if "leaf_class" not in state.leaf_aux:

@@ -66,6 +66,7 @@ class Specimen:
     ny: int = 5
     pattern: str = "alike"
     boundary: str = "walls"
+    dim = 2  # not a field: the geometry (trisplit.engine.geometry.geometry_of)
 
     def __post_init__(self):
         for key in ("nx", "ny"):

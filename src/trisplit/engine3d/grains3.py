@@ -51,7 +51,7 @@ class Grains3:
         self.S = specimen.S
         self.budget = budget if budget is not None else Budget()
         self.extra: dict[str, np.ndarray] = {}
-        self.aux: dict[str, np.ndarray] = {}       # always empty (add_aux)
+        self.aux: dict[str, np.ndarray] = {}       # always empty (KEEPS_CLASS_CACHE)
         self.leaf_aux: dict[str, np.ndarray] = {}
         self.increment, self.round = 1, 0
         n0 = specimen.n_grains
@@ -139,18 +139,6 @@ class Grains3:
                 grown[:used] = old[:used]
                 setattr(self, name, grown)
 
-    def add_aux(self, name: str, dtype) -> np.ndarray:
-        """Refuse a per-node working array of the 2D loop (a cache its 2D split kernel keeps).
-
-        The 3D split kernel does not update such caches, so none is held:
-        the ``CapacityError`` makes the loop fall back to reading each grain's
-        level and ``C`` (the same selections). ``aux`` and ``leaf_aux`` stay
-        empty.
-        """
-        raise CapacityError(f"aux {name!r}: the 3D state keeps no 2D working arrays")
-
-    add_leaf_aux = add_aux
-
     def add_column(self, name: str, dtype) -> np.ndarray:
         """A per-node column only some schemes need (quenched strengths)."""
         self.extra[name] = np.empty(self.node_capacity, dtype=dtype)
@@ -184,8 +172,22 @@ class Grains3:
         """Vertices in length units (``d0`` per cube side)."""
         return self.vertices(ids).astype(np.float64) * (d0 / float(1 << self.S))
 
+    #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
+    GRAIN_COLUMN_BYTES = 4 + 96 + 1 + 4 + 4 + 4
+    #: The 3D split kernel keeps no 2D working caches, so the loop reads each grain's level and C.
+    KEEPS_CLASS_CACHE = False
+
     def columns(self) -> dict[str, np.ndarray]:
-        """The live grains' columns (what ``grains.npz`` and snapshots keep in 3D)."""
+        """The live grains' columns: what ``grains.npz`` keeps of a 3D state."""
+        return self.grain_columns()
+
+    def specimen_record(self) -> np.ndarray:
+        """``[nx, ny, nz, S]``: the specimen as ``grains.npz`` keeps it."""
+        sp = self.specimen
+        return np.array([sp.nx, sp.ny, sp.nz, self.S], np.int64)
+
+    def grain_columns(self) -> dict[str, np.ndarray]:
+        """The live grains' columns (what snapshots keep)."""
         ids = self.leaf_ids()
         return {"node": ids.copy(), "vertices": self.V[ids], "level": self.level[ids],
                 "coordination": self.coordination().astype(np.int32),

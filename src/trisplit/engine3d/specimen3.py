@@ -82,7 +82,7 @@ class Specimen3:
     ny: int = 3
     nz: int = 3
     boundary: str = "walls"
-    dim = 3  # not a field: what checkpoints and writers dispatch on
+    dim = 3  # not a field: the geometry (trisplit.engine.geometry.geometry_of)
 
     def __post_init__(self):
         for name in ("nx", "ny", "nz"):

@@ -20,9 +20,7 @@ the state: a run writes the same results with or without them.
 Examples
 --------
 >>> import numpy as np, tempfile, pathlib
->>> from trisplit.engine.specimen import Specimen
->>> from trisplit.engine.grains import _MAX_NODES, Grains
->>> from trisplit.engine.records import Recorder
+>>> >>> >>> from trisplit.engine.records import Recorder
 >>> rng = np.random.default_rng(4)
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint.npz"
 >>> _ = save(path, Grains(Specimen(2, 1)), rng, Recorder(), next_increment=1)
@@ -43,12 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.engine.grains import _MAX_NODES, Grains
 from trisplit.engine.memory import Budget
 from trisplit.engine.records import Recorder, Snapshot
-from trisplit.engine.specimen import Specimen
 from trisplit.errors import RunDirError
 from trisplit.io import checkpoint_check
+from trisplit.io.checkpoint_state import ENCODINGS as _ENCODINGS
 from trisplit.io.files import read_npz, write_npz
 
 __all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER",
@@ -108,24 +105,19 @@ def rng_of(path: Path, meta: dict) -> np.random.Generator:
     return np.random.Generator(bitgen)
 
 
-def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
+def save(path, state, rng, recorder: Recorder, next_increment: int,
          elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None) -> Path:
     """Write a checkpoint of a run between increments (atomically).
 
+    The state goes in as its geometry's encoding (:data:`_ENCODINGS`);
     ``meta`` holds a SHA-256 digest of the scene, the run id and every
     array (:func:`trisplit.io.checkpoint_check.digest`), checked on load.
     """
-    if getattr(state, "dim", 2) == 3:  # tetrahedra: their split history (checkpoint3)
-        from trisplit.io import checkpoint3
-
-        return checkpoint3.save(path, state, rng, recorder, next_increment, elapsed, scene,
-                                run_id)
-    arrays = {f"g_{k}": v for k, v in state.columns().items()}
-    arrays["g_level_counts"] = state.level_counts
-    arrays["g_level_splits"] = state.level_splits
+    encoding = _ENCODINGS[state.specimen.dim]
+    arrays = encoding.arrays(state)
     snaps = recorder_arrays(recorder, arrays)
     meta = {
-        "format": _FORMAT, "next_increment": int(next_increment),
+        "format": _FORMAT, **encoding.meta, "next_increment": int(next_increment),
         "rng": rng.bit_generator.state, "elapsed": float(elapsed),
         "snapshots": snaps, "scene": scene, "run_id": run_id,
     }
@@ -138,7 +130,7 @@ def save(path, state: Grains, rng, recorder: Recorder, next_increment: int,
 class Checkpoint:
     """A run rebuilt from its checkpoint, ready to continue."""
 
-    state: Grains
+    state: object
     rng: np.random.Generator
     recorder: Recorder
     next_increment: int
@@ -169,42 +161,40 @@ def _read(path: Path, budget: Budget | None) -> tuple[dict, dict]:
     return z, meta
 
 
-def load(path, specimen: Specimen, recorder: Recorder | None = None,
+def load(path, specimen, recorder: Recorder | None = None,
          budget: Budget | None = None, capacity: int | None = None) -> Checkpoint:
     """Read a checkpoint written by :func:`save`, check it, and rebuild the run from it.
 
     ``capacity`` (live grains, e.g. the scene's ``max_grains``) reserves
-    room in the rebuilt state (:meth:`Grains.from_columns`).
+    room in a rebuilt 2D state (:meth:`Grains.from_columns`).
 
-    Every array is checked before it is used
-    (:func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
-    ranges, the split tree, contact counts, rows, snapshot labels), and the
-    digest of a format-2 checkpoint against its content.
+    Every array is checked before it is used (a 2D state's by
+    :func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
+    ranges, the split tree, contact counts, rows, snapshot labels; a 3D
+    history by replaying it through the split kernel), and the digest of a
+    format-2 checkpoint against its content.
 
     Raises
     ------
     RunDirError
-        The file is missing, truncated, damaged, crafted, or not a trisplit
-        checkpoint.
+        The file is missing, truncated, damaged, crafted, of the other
+        dimension, or not a trisplit checkpoint.
     """
     path = Path(path)
-    if getattr(specimen, "dim", 2) == 3:  # tetrahedra (checkpoint3)
-        from trisplit.io import checkpoint3
-
-        return checkpoint3.load(path, specimen, recorder, budget)
     z, meta = _read(path, budget)
-    checkpoint_check.check_arrays(path, z, meta, specimen, _MAX_NODES)
-    # the columns leave z, and each is freed once the state holds it: the
-    # file's arrays and the state are never both whole in memory (~8 GB each
-    # at 10^8 grains)
-    columns = {k[2:]: z.pop(k) for k in list(z)
-               if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
-    state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
-                                budget, capacity, consume=True)
-    checkpoint_check.check_contacts(path, state)
-    rng = rng_of(path, meta)
-    rec = restore_recorder(z, meta, recorder)
-    return Checkpoint(state, rng, rec, int(meta["next_increment"]),
+    encoding = _ENCODINGS[specimen.dim]
+    if meta.get("dim", 2) != specimen.dim:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of a "
+                          f"{specimen.dim}D run, got one of a {meta.get('dim', 2)}D run")
+    state = encoding.state(path, z, meta, specimen, budget, capacity)
+    try:
+        rec = restore_recorder(z, meta, recorder)
+        rows = rec.arrays()
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a consistent checkpoint, got "
+                          f"unreadable records ({type(exc).__name__}: {exc})") from None
+    encoding.check_records(path, state, rows, z)
+    return Checkpoint(state, rng_of(path, meta), rec, int(meta["next_increment"]),
                       float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"))
 
 

@@ -10,8 +10,6 @@ passes in; the file names come from :class:`~trisplit.io.rundir.RunDir`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from trisplit.analysis import measures as analysis
@@ -27,20 +25,20 @@ _DISTRIBUTION_COLUMNS = ["snapshot", "sigma", "level", "d_mm", "count", "number_
 _FIT_COLUMNS = ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"]
 
 
-def write_tables(d, run, sizes: Callable, percent_finer: Callable, fractal_fits: Callable) -> None:
+def write_tables(d, run) -> None:
     """Write ``run``'s four tables into the run directory ``d``.
+
+    The sizes of a level, the % finer by mass (area or volume) and the fit
+    of eq. (25) are those of the run's geometry
+    (:class:`~trisplit.engine.geometry.Geometry`).
 
     Parameters
     ----------
     d : trisplit.io.rundir.RunDir
     run : trisplit.model.run.Run
-    sizes : callable
-        ``sizes(n_levels, d0)``: the size of each level in mm.
-    percent_finer : callable
-        ``percent_finer(counts)``: % finer by mass (2D) or volume (3D) per level.
-    fractal_fits : callable
-        ``fractal_fits(list of counts)``: one eq. (25) fit per snapshot.
     """
+    geo = run.geometry
+    sizes, percent_finer, fractal_fits = geo.sizes, geo.percent_finer, geo.fractal_fits
     s = run.series
     write_csv(d.series, SERIES_COLUMNS, zip(*(s[c] for c in SERIES_COLUMNS)))
     snaps = run.snapshots

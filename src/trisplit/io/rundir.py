@@ -57,7 +57,6 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from trisplit.analysis import measures as analysis
 from trisplit.engine.lattice import scale_exponent, vertices
 from trisplit.engine.records import Snapshot
 from trisplit.errors import RunDirError
@@ -326,29 +325,17 @@ class RunDir:
         atomic_write(self.scene, tomli_w.dumps(scene.to_dict()).encode())
 
     def write_results(self, run: Run) -> None:
-        """Every file of ``run`` but ``scene.toml`` and ``summary.json``."""
-        if getattr(run, "dim", 2) == 3:  # tetrahedra: trisplit.io.rundir3
-            from trisplit.io.rundir3 import write_results3
-
-            return write_results3(self, run)
-        write_tables(self, run, analysis.sizes, analysis.percent_finer_by_mass,
-                     analysis.fractal_fits)
-        rid = np.array(run_id(run.scene.to_dict()))
+        """Every file of ``run`` but ``scene.toml`` and ``summary.json``, in either dimension."""
+        write_tables(self, run)
+        rid = {"run_id": np.array(run_id(run.scene.to_dict()))}
+        mark = dict(run.geometry.file_keys)
         for sn in run.snapshots:
             if sn.geometry is not None:
                 write_npz(self.snapshot(sn.label), {**sn.geometry, "increment": np.int64(sn.increment),
-                                                    "sigma": np.float64(sn.sigma), "run_id": rid})
+                                                    "sigma": np.float64(sn.sigma), **mark, **rid})
         if run.scene.output.state and run.state is not None:
-            sp = run.state.specimen
-            write_npz(self.grains, {
-                **run.state.columns(),
-                "specimen": np.array([sp.nx, sp.ny, run.state.S, int(sp.periodic)], dtype=np.int64),
-                "run_id": rid,
-            })
-        if run.scene.output.figures:
-            from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
-
-            write_run_figures(self.path)
+            write_npz(self.grains, {**run.state.columns(), **mark,
+                                    "specimen": run.state.specimen_record(), **rid})
         write_json(self.path / self.TIMING, {"wall_time_s": round(run.wall_time, 3)})
 
     def write_summary(self, summary: dict) -> None:

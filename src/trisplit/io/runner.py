@@ -48,10 +48,19 @@ def _execute(sim: Simulation, d: RunDir) -> Run:
     t_write = time.perf_counter()
     d.write_results(result)
     d.write_summary(result.summary)
+    _figures(result, d)
     d.finish()
     result.path = d.path
     result.write_time = time.perf_counter() - t_write
     return result
+
+
+def _figures(run: Run, d: RunDir) -> None:
+    """The run's figures, if its scene asks for them (``[output] figures``)."""
+    if run.scene.output.figures:
+        from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
+
+        write_run_figures(d.path)
 
 
 def _write_stopped(result: Run, d: RunDir, exc: Exception) -> None:
@@ -69,6 +78,7 @@ def _write_stopped(result: Run, d: RunDir, exc: Exception) -> None:
     result.recorder.release()  # what it holds goes to disk now; free it first
     try:
         d.write_results(result)
+        _figures(result, d)
     except (MemoryError, OSError):
         info["files"] = "not written; see the last checkpoint"
     d.write_stopped(info)

@@ -28,13 +28,13 @@ import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.engine.breakage import start_stress
-from trisplit.engine.grains import Grains
+from trisplit.engine.geometry import Geometry, geometry_of
 from trisplit.engine.loading import stress_at
 from trisplit.engine.numerics import beyond, floor_count
 from trisplit.engine.records import Recorder
 from trisplit.model.scene import Scene
 
-__all__ = ["Run", "RunResult", "simulate", "n_increments", "run_id", "negative_from",
+__all__ = ["Run", "simulate", "n_increments", "run_id", "negative_from",
            "VoidsRatioWarning"]
 
 
@@ -70,7 +70,7 @@ class Run:
     """
 
     scene: Scene
-    state: Grains | None
+    state: object | None
     recorder: Recorder | None
     reason: str
     sigma_start: float
@@ -81,7 +81,7 @@ class Run:
     """Seconds spent writing the run directory (``trisplit run``), beside ``wall_time``."""
 
     @classmethod
-    def from_records(cls, scene: Scene, state: Grains | None, summary: dict, series: dict,
+    def from_records(cls, scene: Scene, state,  summary: dict, series: dict,
                      snapshots: list, wall_time: float = 0.0) -> Run:
         """A run rebuilt from its records (a run directory), not from a recorder."""
         run = cls(scene, state, None, summary["stop_reason"], summary["sigma_start"], wall_time)
@@ -104,6 +104,10 @@ class Run:
         from trisplit.io.rundir import write_run
 
         self.path = write_run(self, path, overwrite)
+        if self.scene.output.figures:
+            from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
+
+            write_run_figures(self.path)
         return self.path
 
     @cached_property
@@ -125,38 +129,38 @@ class Run:
                 "increment": np.array([sn.increment for sn in snaps], np.int64),
                 "sigma": np.array([sn.sigma for sn in snaps], np.float64), "counts": counts}
 
+    @property
+    def geometry(self) -> Geometry:
+        """The grains' dimension (:func:`trisplit.engine.geometry.geometry_of`)."""
+        return geometry_of(self.scene)
+
     @cached_property
     def series(self) -> dict[str, np.ndarray]:
         """Per-increment columns of ``series.csv`` (plus the per-level arrays)."""
         arr = self.recorder.arrays()
-        surface = analysis.new_surface(arr["level_splits"])
-        sp = self.scene.specimen
+        geo = self.geometry
+        surface = geo.new_surface(arr["level_splits"])
         arr["new_surface"] = surface
-        arr["voids_ratio"] = analysis.voids_ratio(surface, arr["sigma"], sp.nx * sp.ny,
-                                                  self.scene.material)
-        arr["uniformity"] = analysis.uniformity(arr["level_counts"]) if len(surface) else surface
+        arr["voids_ratio"] = geo.voids_ratio(surface, arr["sigma"], self.scene.specimen,
+                                             self.scene.material)
+        arr["uniformity"] = geo.uniformity(arr["level_counts"]) if len(surface) else surface
         return arr
 
     @cached_property
     def summary(self) -> dict:
-        """The content of ``summary.json``."""
-        s = self.series
-        fit = analysis.fractal_dimension(self.state.level_counts)
-        return {**self._summary_of(fit, analysis.spacing_slope(s["sigma"], s["level_counts"])),
-                "run_id": run_id(self.scene.to_dict()),
-                "voids_ratio_negative_from": negative_from(s["increment"], s["voids_ratio"])}
+        """The content of ``summary.json``.
 
-    def _summary_of(self, fit, spacing_slope: float, extra: dict | None = None) -> dict:
-        """The keys of ``summary.json`` every dimension shares, in their order.
-
-        ``fit`` (eq. 25) and ``spacing_slope`` (eq. 33) are the dimension's
-        own; ``extra`` keys go after ``level_counts``.
+        The keys every dimension shares, in their order; a 3D run's start
+        with ``dim`` and add ``theory_D_linear`` (eq. 46) and ``theory_q``
+        (eq. 43 in 3D at the measured ``D``) after ``level_counts``.
         """
-        s = self.series
+        s, geo = self.series, self.geometry
+        fit = geo.fractal_dimension(self.state.level_counts)
         counts = self.state.level_counts
         deepest = int(np.flatnonzero(counts)[-1]) if counts.any() else 0
         last = lambda key, default: float(s[key][-1]) if len(s[key]) else default  # noqa: E731
         return {
+            **dict(geo.summary_head),
             "grains": int(self.state.n_leaves),
             "sigma": last("sigma", self.sigma_start),
             "sigma_start": self.sigma_start,
@@ -170,16 +174,18 @@ class Run:
             "compression_index": analysis.compression_index(s["sigma"], s["voids_ratio"]),
             "compression_exponent": analysis.compression_exponent(
                 s["sigma"], s["voids_ratio"], every=self.scene.output.snapshot_every),
-            "spacing_slope": spacing_slope,
+            "spacing_slope": geo.spacing_slope(s["sigma"], s["level_counts"]),
             "voids_ratio": last("voids_ratio", self.scene.material.e0),
             "uniformity": last("uniformity", 1.0),
             "deepest_level": deepest,
             "level_counts": [int(c) for c in counts[: deepest + 1]],
-            **(extra or {}),
+            **geo.theory(fit.D, self.scene.material.m),
             "stop_reason": self.reason,
             "seed": self.scene.seed,
             "scene": self.scene.to_dict(),
             "lattice_scale_exponent": self.state.S,
+            "run_id": run_id(self.scene.to_dict()),
+            "voids_ratio_negative_from": negative_from(s["increment"], s["voids_ratio"]),
         }
 
 
@@ -229,5 +235,3 @@ def simulate(scene: Scene, observers: tuple = ()) -> Run:
 
     return Simulation(scene, observers).run()
 
-
-RunResult = Run  # the 0.1 name

@@ -13,8 +13,7 @@ import math
 from typing import TYPE_CHECKING
 
 from trisplit.engine import rules as _rules
-from trisplit.engine.lattice import max_level, scale_exponent
-from trisplit.engine.specimen import check_periodic
+from trisplit.engine.geometry import geometry_of
 from trisplit.errors import SceneError
 
 if TYPE_CHECKING:
@@ -41,7 +40,7 @@ CROSS_CHECKS = (
     "float64 (`1 + dlnsigma > 1`), stay finite up to `sigma_max` and reach it within "
     f"{MAX_INCREMENTS:.0e} increments (or set `loading.max_increments`).",
     "The voids-ratio arithmetic of eq. (24) must hold in float64: `d0` (in m), "
-    "`d0**2 nx ny`, `sigma0` (in Pa) times the stresses of the run and "
+    "`d0**2 nx ny` (`d0**3 nx ny nz` in 3D), `sigma0` (in Pa) times the stresses of the run and "
     "`gamma / ((1 - mu) sigma0 d0)` finite and non-zero.",
     "`breakage.p` absent: the rule's default (`trisplit.engine.rules.DEFAULT_P`), "
     "recorded in the run's scene.toml.",
@@ -52,16 +51,16 @@ CROSS_CHECKS = (
 
 
 def check_scene(scene: Scene) -> None:
-    """Check what involves several keys (:data:`CROSS_CHECKS`).
+    """Check what involves several keys (:data:`CROSS_CHECKS`), in either dimension.
 
-    A failure raises a :class:`SceneError` naming the keys.
+    What one dimension alone refuses (a periodic box's size, 3D's pattern,
+    rules and samplers) is its geometry's check
+    (:meth:`trisplit.engine.geometry.Geometry.check`). A failure raises a
+    :class:`SceneError` naming the keys.
     """
     sp, lo = scene.specimen, scene.loading
-    if sp.dim == 3:
-        from trisplit.engine3d.scene3 import check_scene3
-
-        return check_scene3(scene)
-    check_periodic(sp.nx, sp.ny, sp.boundary)
+    geo = geometry_of(scene)
+    geo.check(scene)
     rule = scene.breakage.rule
     if rule in _rules.SELECTING_RULES and lo.scheme != "paper":
         raise SceneError(f"loading.scheme: rule {rule!r} chooses its grains itself, so "
@@ -69,17 +68,18 @@ def check_scene(scene: Scene) -> None:
     if rule in _rules.STRESS_FREE_RULES and lo.max_grains is None and lo.max_increments is None:
         raise SceneError(f"loading.max_grains, loading.max_increments: rule {rule!r} grows "
                          f"without bound, expected at least one of them, got neither")
-    deepest = max_level(scale_exponent(sp.nx, sp.ny))
+    deepest = geo.max_level(sp)
     if lo.max_level is not None and lo.max_level > deepest:
+        shape = " x ".join(str(n) for n in (sp.nx, sp.ny, sp.nz)[: geo.dim])
         raise SceneError(f"loading.max_level: expected an integer <= {deepest} (the exact "
-                         f"lattice depth of a {sp.nx} x {sp.ny} specimen), got {lo.max_level}")
+                         f"lattice depth of a {shape} specimen), got {lo.max_level}")
     if scene.material.mu >= 1.0:
         raise SceneError(f"material.M, material.K0: the work equation (20) needs "
                          f"mu = 2/9 M (1 + 2 K0) < 1, got mu = {scene.material.mu:.4g}")
-    _check_arithmetic(scene)
+    _check_arithmetic(scene, geo)
 
 
-def _check_arithmetic(scene: Scene) -> None:
+def _check_arithmetic(scene: Scene, geo) -> None:
     """Refuse keys whose float64 arithmetic cannot hold (eqs. 23, 24; issue 16.6)."""
     from trisplit.engine.breakage import start_stress
 
@@ -103,7 +103,7 @@ def _check_arithmetic(scene: Scene) -> None:
                          f"{MAX_INCREMENTS:.0e} increments to reach sigma_max (or "
                          f"loading.max_increments), got {n:.3g}")
     d0 = ma.d0 * 1e-3
-    vs = sp.nx * sp.ny * d0 * d0
+    vs = geo.n_cells(sp) * d0 ** geo.w
     lowest = s0 * ma.sigma0 * 1e6
     coeff = ma.gamma / ((1.0 - ma.mu) * lowest * vs) * d0 if lowest * vs > 0 else math.inf
     if not all(0 < v < math.inf for v in (d0, vs, lowest)) or not math.isfinite(coeff):

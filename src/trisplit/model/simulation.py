@@ -34,30 +34,15 @@ import time
 
 import numpy as np
 
-from trisplit.engine.grains import Grains
-from trisplit.engine.loading import Increment, make_scheme, run_increment, stopped_before
+from trisplit.engine.geometry import geometry_of
+from trisplit.engine.loading import Increment, make_scheme, stopped_before
 from trisplit.engine.memory import Budget
 from trisplit.engine.records import Recorder
-from trisplit.engine.rules import make_rule
-from trisplit.engine.specimen import Specimen
 from trisplit.model.run import Run
 from trisplit.model.scene import Scene
 from trisplit.model.voids_stop import STOP_REASON, VoidsRatioStop
 
 __all__ = ["Simulation"]
-
-
-def _capacity(lo) -> int | None:
-    """Live grains to reserve room for: ``max_grains``, with the per-grain sampler's overshoot.
-
-    That sampler stops after the increment that crosses ``max_grains``
-    (up to about 20 % past it); room reserved up front costs no memory
-    until used, while growing at the end would hold two copies of the
-    node records at once.
-    """
-    if lo.max_grains is None:
-        return None
-    return lo.max_grains if lo.sampler == "per-class" else int(lo.max_grains * 1.25)
 
 
 class Simulation:
@@ -77,9 +62,10 @@ class Simulation:
 
     Attributes
     ----------
-    scene, state, rule, rng, recorder, sigma_start
-        The run's parts; ``sigma_start`` is the stress of increment 1
-        (eq. 21 for the scene's rule).
+    scene, geometry, state, rule, rng, recorder, sigma_start
+        The run's parts; ``geometry`` is the grains' dimension
+        (:func:`trisplit.engine.geometry.geometry_of`), ``sigma_start`` the
+        stress of increment 1 (eq. 21 for the scene's rule).
     increment : int
         The next increment :meth:`step` runs (1-based).
     reason : str or None
@@ -90,21 +76,16 @@ class Simulation:
     """
 
     def __init__(self, scene: Scene, observers=(), budget: Budget | None = None):
-        sp, lo = scene.specimen, scene.loading
+        lo = scene.loading
         # the memory the run may hold: the scene's, unless a resume allows more
         budget = budget if budget is not None else Budget(scene.output.max_memory_gb)
         self.scene = scene
-        self._run_increment, self._run_class = run_increment, Run
-        if sp.dim == 3:  # tetrahedra: trisplit.engine3d (docs/3d.md)
-            from trisplit.model.simulation3 import setup3
-
-            setup3(self, scene, budget)
-        else:
-            specimen = Specimen(sp.nx, sp.ny, sp.pattern, sp.boundary)
-            self.state = Grains(specimen, capacity=_capacity(lo), budget=budget)
-            self.rule = make_rule(scene)  # [breakage] rule, trisplit.engine.rules
-            self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
-                                     self.state.budget)
+        self.geometry = geometry_of(scene)  # triangles or tetrahedra (trisplit.engine.geometry)
+        specimen = self.geometry.specimen(scene.specimen)
+        self.state = self.geometry.state(specimen, lo, budget)
+        self.rule = self.geometry.rule(scene)  # [breakage] rule
+        self.recorder = Recorder(scene.output.snapshot_every, scene.output.geometry,
+                                 self.state.budget)
         self.rng = np.random.default_rng(scene.seed)
         self.sigma_start = float(self.rule.start_stress(lo.start_survival))
         self.observers = list(observers)
@@ -120,7 +101,7 @@ class Simulation:
         """Whether the run has reached a stop (:attr:`reason` says which)."""
         return self.reason is not None
 
-    def restore(self, state: Grains, rng: np.random.Generator, next_increment: int,
+    def restore(self, state, rng: np.random.Generator, next_increment: int,
                 elapsed: float = 0.0) -> None:
         """Continue from a checkpoint (:func:`trisplit.io.checkpoint.load`).
 
@@ -161,7 +142,7 @@ class Simulation:
             if reason is not None:
                 self._end(reason)
                 return None
-        row, reason = self._run_increment(self.state, self._scheme, lo, self.increment,
+        row, reason = self.geometry.run_increment(self.state, self._scheme, lo, self.increment,
                                           self.sigma_start)
         if row is not None:
             for obs in (self.recorder, *self.observers):
@@ -187,5 +168,5 @@ class Simulation:
 
     def result(self, reason: str | None = None) -> Run:
         """The run as it stands (``reason`` overrides :attr:`reason`, e.g. ``"error"``)."""
-        return self._run_class(self.scene, self.state, self.recorder,
+        return Run(self.scene, self.state, self.recorder,
                                reason or self.reason or "running", self.sigma_start, self.elapsed)
