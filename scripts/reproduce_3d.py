@@ -167,6 +167,7 @@ def sections(figdir: Path) -> None:
     """A picture of one specimen (m = 5, a = 2.5, seed 1, to sigma/sigma0 = 2): outside and cuts."""
     import tempfile
 
+    from trisplit.io.export import load_frames
     from trisplit.model.run import simulate
     from trisplit.model.scene import load_scene
     from trisplit.plots.sections import write_section_figures
@@ -176,8 +177,7 @@ def sections(figdir: Path) -> None:
         "specimen.dim": 3, "specimen.nx": nx, "specimen.ny": ny, "specimen.nz": nz,
         "material.a": 2.5, "loading.sigma_max": 2.0, "output.geometry": False}, seed=1)
     with tempfile.TemporaryDirectory() as tmp:
-        simulate(scene).write(tmp)
-        for p in write_section_figures(tmp, Path(tmp) / "s", at="last"):
+        for p in write_section_figures(load_frames(simulate(scene), "last"), Path(tmp) / "s"):
             atomic_write(figdir / "3d_sections.png", p.read_bytes())
 
 

@@ -148,7 +148,7 @@ def test_cli_run_export_validate(tmp_path):
 
 def test_validate_catches_a_corrupted_file(tmp_path):
     from trisplit.io.files import read_npz, write_npz
-    from trisplit.io.validate.three import validate_run3
+    from trisplit.io.validate.files import validate_run
 
     run = simulate(Scene.from_dict(SMALL))
     path = run.write(tmp_path / "r")
@@ -156,7 +156,7 @@ def test_validate_catches_a_corrupted_file(tmp_path):
     z["coordination"] = z["coordination"].copy()
     z["coordination"][3] += 1
     write_npz(path / "grains.npz", z)
-    reps = validate_run3(path, "last")
+    reps = validate_run(path, "last")
     (rep,) = reps.values()
     assert not rep.ok and "coordination" in rep.failures
 

@@ -55,14 +55,6 @@ def test_docs_user_rule_block_runs():
         rules.RULE_SOURCES.pop("exp-c", None)
 
 
-def test_export_and_validate_need_a_directory():
-    run = ts.simulate(ts.load_scene(set={"loading.sigma_max": 1.1}))
-    with pytest.raises(ts.RunDirError, match=r"export: expected a run with a directory"):
-        ts.export(run)
-    with pytest.raises(ts.RunDirError, match=r"validate: expected a run with a directory"):
-        ts.validate(run)
-
-
 def test_write_then_open_keeps_the_path(tmp_path):
     run = ts.simulate(ts.load_scene(set={"loading.sigma_max": 1.1}))
     assert run.path is None

@@ -1,9 +1,9 @@
 """The few functions a user of the Python API needs, over a run or a path.
 
 :func:`export` and :func:`validate` take what :func:`trisplit.simulate`,
-:func:`trisplit.open_run` or ``trisplit run`` give: a :class:`~trisplit.model.run.Run`
-that has a directory (read with ``open_run``, or written with
-``run.write(path)``), or the path of a run directory.
+:func:`trisplit.open_run` or ``trisplit run`` give: a :class:`~trisplit.model.run.Run`,
+in memory or read back, or the path of a run directory. A run in memory
+and the same run read back give the same files and reports.
 
 Examples
 --------
@@ -24,19 +24,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from trisplit.errors import RunDirError
 from trisplit.model.run import Run
 
 __all__ = ["export", "validate"]
-
-
-def _directory(run: Run | str | Path, what: str) -> Path:
-    if isinstance(run, Run):
-        if run.path is None:
-            raise RunDirError(f"{what}: expected a run with a directory, got one in memory only; "
-                              f"write it first (run.write(path)) or open one (open_run(path))")
-        return Path(run.path)
-    return Path(run)
 
 
 def export(run: Run | str | Path, out: str | Path | None = None, format: str | None = None, *,
@@ -47,7 +37,7 @@ def export(run: Run | str | Path, out: str | Path | None = None, format: str | N
     Parameters
     ----------
     run : trisplit.model.run.Run or path
-        A run with a directory, or a run directory.
+        A run (in memory, read back, or written) or a run directory.
     out : path, optional
         Output file; its extension picks the format unless ``format`` is given
         (default ``RUN_DIR/export/crushing.<ext>``).
@@ -58,14 +48,14 @@ def export(run: Run | str | Path, out: str | Path | None = None, format: str | N
     """
     from trisplit.io.export import export as _export
 
-    return _export(_directory(run, "export"), format, at, roi, color, out, flat=flat, width=width)
+    return _export(run, format, at, roi, color, out, flat=flat, width=width)
 
 
 def validate(run: Run | str | Path, at: str = "all") -> dict:
-    """Independent geometry checks of a run (or a ``.vtu``/``.pvd``); one report per frame.
+    """Independent geometry checks of a run, a run directory, or a ``.vtu``/``.pvd``; one report per frame.
 
     Each :class:`~trisplit.io.validate.geometry.Report` has ``ok`` and ``lines()``.
     """
-    from trisplit.io.validate.files import validate_path
+    from trisplit.io.validate.files import validate_path, validate_run
 
-    return validate_path(_directory(run, "validate"), at)
+    return validate_run(run, at) if isinstance(run, Run) else validate_path(run, at)

@@ -70,6 +70,10 @@ class Geometry:
         """Level sizes ``d_k = d0 2**(-k/w)`` for ``k < n_levels``."""
         raise NotImplementedError
 
+    def size_of(self, levels, d0: float = 1.0) -> np.ndarray:
+        """The size ``d0 2**(-k/w)`` of grains at ``levels``."""
+        raise NotImplementedError
+
     def n_cells(self, specimen_keys) -> int:
         """Squares or cubes of the initial array (``Vs = n_cells d0**w``, eq. 20)."""
         raise NotImplementedError
@@ -124,6 +128,12 @@ class Geometry:
     file_keys: tuple = ()
     """Arrays the state and snapshot files carry besides the grains (``dim`` in 3D)."""
 
+    tree_state: bool = True
+    """Whether ``grains.npz`` holds the whole split tree (2D) or the live grains' columns (3D)."""
+
+    grain_columns: tuple = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
+    """The columns of a snapshot file (and of the final grains): the state's ``grain_columns()``."""
+
     # -- the engine parts ---------------------------------------------------
     def specimen(self, specimen_keys):
         """The initial array of a scene's ``[specimen]``."""
@@ -156,6 +166,11 @@ class _Triangles(Geometry):
         from trisplit.analysis.grading import sizes
 
         return sizes(n_levels, d0)
+
+    def size_of(self, levels, d0=1.0):
+        from trisplit.engine.lattice import leg_length
+
+        return leg_length(levels, d0)
 
     def n_cells(self, sp):
         return sp.nx * sp.ny
@@ -211,11 +226,17 @@ class _Triangles(Geometry):
 class _Tetrahedra(Geometry):
     summary_head: tuple = (("dim", 3),)
     file_keys: tuple = (("dim", np.int64(3)),)
+    tree_state: bool = False
+    grain_columns: tuple = ("node", "vertices", "level", "coordination", "parent", "birth")
 
     def sizes(self, n_levels, d0=1.0):
         from trisplit.engine3d.lattice3 import sizes3
 
         return sizes3(n_levels, d0)
+
+    def size_of(self, levels, d0=1.0):
+        levels = np.asarray(levels)
+        return self.sizes(int(levels.max()) + 1 if levels.size else 1, d0)[levels]
 
     def n_cells(self, sp):
         return sp.nx * sp.ny * sp.nz

@@ -26,8 +26,12 @@ __all__ = ["open_run"]
 
 
 def _restore_state(d: RunDir, scene: Scene) -> Grains | None:
-    """The final state from ``grains.npz`` (counts per level rebuilt from the tree)."""
-    if not d.grains.is_file():
+    """The final state from a ``grains.npz`` holding the split tree (counts rebuilt from it).
+
+    ``None`` without one, or where the file holds the live grains only (3D):
+    the run's frames are then read from the files (:meth:`Run.frame`).
+    """
+    if not d.grains.is_file() or not d.geometry.tree_state:
         return None
     z = d.read_grains()
     sp = scene.specimen

@@ -68,7 +68,7 @@ from trisplit.model.run import Run, run_id
 from trisplit.model.scene import Scene, load_scene
 
 __all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run",  # noqa: F822 - lazy
-           "read_run_scene", "run_dir_file", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
+           "read_run_scene", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
 
 STOPPED = "stopped.json"
 
@@ -128,6 +128,20 @@ class RunDir:
     stopped = property(lambda self: self.path / self.STOPPED)
     figures = property(lambda self: self.path / self.FIGURES)
     export = property(lambda self: self.path / self.EXPORT)
+
+    @property
+    def geometry(self):
+        """The run's :class:`~trisplit.engine.geometry.Geometry` (``[specimen] dim`` of scene.toml)."""
+        if "_geometry" not in self.__dict__:
+            from trisplit.engine.geometry import GEOMETRIES
+
+            sp = self.read_scene_dict().get("specimen", {}) if self.scene.is_file() else {}
+            dim = sp.get("dim", 2) if isinstance(sp, dict) else None
+            if type(dim) is not int or dim not in GEOMETRIES:
+                raise RunDirError(f"{str(self.scene)!r}: expected specimen.dim in "
+                                  f"{sorted(GEOMETRIES)}, got {dim!r}")
+            self._geometry = GEOMETRIES[dim]
+        return self._geometry
 
     def snapshot(self, label: str) -> Path:
         """``snapshots/<label>.npz``; a label is ``A .. Z, AA, ...`` (never a path)."""
@@ -214,21 +228,18 @@ class RunDir:
             raise RunDirError(f"{str(self.levels)!r}: unreadable records ({exc})") from None
 
     def read_snapshot(self, label: str) -> tuple[int, float, dict[str, np.ndarray]]:
-        """``(increment, sigma, columns)`` of ``snapshots/<label>.npz``."""
+        """``(increment, sigma, columns)`` of ``snapshots/<label>.npz`` (the geometry's columns)."""
         path = self.snapshot(label)
+        names = self.geometry.grain_columns
         try:
             z = read_npz(path, _MAX_FILE)
-            cols = {k: z[k] for k in GRAIN_COLUMNS}
-            n = cols["node"].shape
-            if any(c.ndim != 1 or c.shape != n or c.dtype.kind not in "iu"
-                   for c in cols.values()):
-                raise ValueError("columns of unequal length or not integers")
+            cols = _grain_columns(z, names, self.geometry)
             out = int(np.asarray(z["increment"]).reshape(-1)[0]), \
                 float(np.asarray(z["sigma"]).reshape(-1)[0]), cols
         except (OSError, ValueError, KeyError, IndexError, TypeError, MemoryError,
                 zipfile.BadZipFile) as exc:
             raise RunDirError(f"snapshot {label!r} in {str(self.path)!r}: expected an npz "
-                              f"with {', '.join(GRAIN_COLUMNS)}; got {type(exc).__name__}: "
+                              f"with {', '.join(names)}; got {type(exc).__name__}: "
                               f"{exc}") from None
         self.check_run_id(z.get("run_id"), f"{self.SNAPSHOTS}/{label}.npz")
         return out
@@ -254,7 +265,22 @@ class RunDir:
         return z
 
     def final_grains(self) -> dict[str, np.ndarray]:
-        """The live grains of ``grains.npz`` as snapshot columns (:data:`GRAIN_COLUMNS`)."""
+        """The live grains of ``grains.npz`` as snapshot columns (the geometry's ``grain_columns``).
+
+        A 2D ``grains.npz`` holds the whole split tree, whose live rows are
+        taken; a 3D one holds the live grains' columns themselves.
+        """
+        if not self.geometry.tree_state:
+            names = self.geometry.grain_columns
+            try:
+                z = read_npz(self.grains, _MAX_FILE, {*names, "run_id"})
+                cols = _grain_columns(z, names, self.geometry)
+            except (OSError, ValueError, KeyError, TypeError, MemoryError,
+                    zipfile.BadZipFile) as exc:
+                raise RunDirError(f"{str(self.grains)!r}: expected the grain columns "
+                                  f"({', '.join(names)}), got {type(exc).__name__}: {exc}") from None
+            self.check_run_id(z.get("run_id"), self.GRAINS)
+            return cols
         z = self.read_grains(_FINAL_KEYS)
         try:
             ids = z.pop("leaves")
@@ -352,10 +378,16 @@ class RunDir:
         self.stopped.unlink(missing_ok=True)
 
 
-def run_dir_file(out: str | Path, name: str, what: str = "a run directory",
-                 hint: str = "") -> Path:
-    """``out / name``, or a :class:`RunDirError` saying which of the two is missing."""
-    return RunDir(out).require(name, what, hint)
+def _grain_columns(z, names: tuple, geometry) -> dict[str, np.ndarray]:
+    """The columns ``names`` of an npz: integers, one row per grain (vertices ``(n, 4, 3)`` in 3D)."""
+    cols = {k: z[k] for k in names}
+    n = cols["node"].shape[:1]
+    for k, c in cols.items():
+        shape = (geometry.n_vertices, geometry.dim) if k == "vertices" else ()
+        if c.shape[:1] != n or c.shape[1:] != shape or c.dtype.kind not in "iu":
+            raise ValueError(f"column {k!r}: expected {n[0] if n else 0} rows of integers "
+                             f"of shape {shape}, got {c.dtype} {c.shape}")
+    return cols
 
 
 def write_run(result: Run, out: str | Path, overwrite: bool = False) -> Path:

@@ -34,8 +34,17 @@ from trisplit.engine.numerics import beyond, floor_count
 from trisplit.engine.records import Recorder
 from trisplit.model.scene import Scene
 
-__all__ = ["Run", "simulate", "n_increments", "run_id", "negative_from",
-           "VoidsRatioWarning"]
+#: The columns of ``series.csv``, in order (``Run.series`` has these and the per-level arrays).
+SERIES_COLUMNS = ["increment", "sigma", "grains", "splits", "rounds",
+                  "new_surface", "voids_ratio", "uniformity"]
+#: The columns of ``distributions.csv`` (:attr:`Run.distributions`).
+DISTRIBUTION_COLUMNS = ["snapshot", "sigma", "level", "d_mm", "count", "number_larger",
+                        "percent_larger", "percent_finer_by_mass"]
+#: The columns of ``fits.csv`` (:attr:`Run.fits`).
+FIT_COLUMNS = ["snapshot", "sigma", "D", "A", "first_level", "last_level", "r2"]
+
+__all__ = ["Run", "simulate", "n_increments", "run_id", "negative_from", "VoidsRatioWarning",
+           "SERIES_COLUMNS", "DISTRIBUTION_COLUMNS", "FIT_COLUMNS"]
 
 
 def run_id(scene: dict) -> str:
@@ -133,6 +142,123 @@ class Run:
     def geometry(self) -> Geometry:
         """The grains' dimension (:func:`trisplit.engine.geometry.geometry_of`)."""
         return geometry_of(self.scene)
+
+    @cached_property
+    def distributions(self) -> dict[str, np.ndarray]:
+        """The table of ``distributions.csv``: per snapshot and level (Fig. 5(a)-(d)).
+
+        Columns (one row per snapshot and level ``0 .. deepest``):
+        ``snapshot`` (str), ``sigma`` (float64, sigma/sigma0), ``level``
+        (int64), ``d_mm`` (float64, ``d0 2**(-k/w)``), ``count`` (int64),
+        ``number_larger`` (int64, ``N(L >= d)``), ``percent_larger`` (float64,
+        by number) and ``percent_finer_by_mass`` (float64, by area in 2D and
+        volume in 3D).
+        """
+        geo, snaps = self.geometry, self.snapshots
+        deepest = max([int(np.flatnonzero(sn.level_counts)[-1]) for sn in snaps] + [0])
+        n = deepest + 1
+        size = geo.sizes(n, self.scene.material.d0)
+        cols = {k: [] for k in DISTRIBUTION_COLUMNS}
+        for sn in snaps:
+            c = np.asarray(sn.level_counts[:n])
+            cols["snapshot"].append(np.full(n, sn.label))
+            cols["sigma"].append(np.full(n, sn.sigma, np.float64))
+            cols["level"].append(np.arange(n, dtype=np.int64))
+            for k, v in zip(DISTRIBUTION_COLUMNS[3:], (size, c, analysis.number_larger(c),
+                                                       analysis.percent_larger(c),
+                                                       geo.percent_finer(c))):
+                cols[k].append(v)
+        empty = {"snapshot": str, "level": np.int64, "count": np.int64, "number_larger": np.int64}
+        return {k: np.concatenate(v) if v else np.empty(0, empty.get(k, np.float64))
+                for k, v in cols.items()}
+
+    @cached_property
+    def fits(self) -> dict[str, np.ndarray]:
+        """The table of ``fits.csv``: eq. (25) fitted at each snapshot.
+
+        Columns: ``snapshot`` (str), ``sigma`` (float64), ``D``, ``A``
+        (float64, NaN where nothing could be fitted), ``first_level``,
+        ``last_level`` (int64, the levels fitted) and ``r2`` (float64).
+        """
+        snaps = self.snapshots
+        fits = self.geometry.fractal_fits([sn.level_counts for sn in snaps]) if snaps else []
+        return {"snapshot": np.array([sn.label for sn in snaps], dtype=str),
+                "sigma": np.array([sn.sigma for sn in snaps], np.float64),
+                "D": np.array([f.D for f in fits], np.float64),
+                "A": np.array([f.A for f in fits], np.float64),
+                "first_level": np.array([f.levels[0] for f in fits], np.int64),
+                "last_level": np.array([f.levels[1] for f in fits], np.int64),
+                "r2": np.array([f.r2 for f in fits], np.float64)}
+
+    def to_pandas(self, table: str | None = None):
+        """A table of the run as a :class:`pandas.DataFrame` (all four as a dict by default).
+
+        ``table`` is ``"series"`` (one row per increment, the columns of
+        ``series.csv``), ``"levels"`` (one row per snapshot: ``snapshot,
+        increment, sigma`` and ``level_0 ..``), ``"distributions"`` or
+        ``"fits"`` (as :attr:`distributions`, :attr:`fits`). Needs pandas
+        (``pip install 'trisplit[pandas]'``).
+        """
+        try:
+            import pandas as pd
+        except ImportError:  # pragma: no cover - the optional extra
+            from trisplit.errors import TrisplitError
+
+            raise TrisplitError("to_pandas: expected pandas installed (pip install "
+                                "'trisplit[pandas]'), got none") from None
+        lv = self.levels
+        tables = {
+            "series": lambda: pd.DataFrame({k: self.series[k] for k in SERIES_COLUMNS}),
+            "levels": lambda: pd.DataFrame({
+                "snapshot": lv["snapshot"], "increment": lv["increment"], "sigma": lv["sigma"],
+                **{f"level_{k}": lv["counts"][:, k] for k in range(lv["counts"].shape[1])}}),
+            "distributions": lambda: pd.DataFrame(self.distributions),
+            "fits": lambda: pd.DataFrame(self.fits),
+        }
+        if table is None:
+            return {k: make() for k, make in tables.items()}
+        if table not in tables:
+            from trisplit.errors import TrisplitError
+
+            raise TrisplitError(f"table={table!r}: expected one of {list(tables)}, got {table!r}")
+        return tables[table]()
+
+    def frame(self, at: str = "last"):
+        """The grains at snapshot ``at`` (a label) or ``"last"`` (the final state).
+
+        A :class:`~trisplit.io.export.Frame`: exact lattice ``vertices``
+        ``(n, 3, 2)`` or ``(n, 4, 3)`` int64, ``verts_mm()``, the per-grain
+        ``cells`` (``level``, ``coordination``, ``size_mm``, ``birth_stress``,
+        ...), ``contacts()``, ``adjacency()``, ``to_meshio()`` and
+        ``to_pyvista()``; the same for a run in memory and read back.
+        """
+        from trisplit.io.export._load import load_frames
+
+        if not isinstance(at, str) or at == "all" or "," in at:
+            from trisplit.errors import TrisplitError
+
+            raise TrisplitError(f"at={at!r}: expected one snapshot label or 'last' (frames() "
+                                f"gives several), got {at!r}")
+        return load_frames(self, at)[0]
+
+    def frames(self, at: str = "all") -> list:
+        """The frames at ``at`` (``"all"``, labels, ``"last"``, comma-separated), as :meth:`frame`."""
+        from trisplit.io.export._load import load_frames
+
+        return load_frames(self, at)
+
+    def contacts(self, at: str = "last") -> np.ndarray:
+        """``(m, 2)`` int64 pairs ``i < j`` of grains of :meth:`frame` ``at`` that touch.
+
+        Grains touch over a segment of positive length (2D) or a face region of
+        positive area (3D); indices are the frame's rows (``frame.cells["grain_id"]``
+        maps them to node ids). Recomputed exactly from the integer vertices.
+        """
+        return self.frame(at).contacts()
+
+    def adjacency(self, at: str = "last"):
+        """The contact graph of :meth:`frame` ``at`` as a symmetric ``scipy.sparse`` CSR matrix."""
+        return self.frame(at).adjacency()
 
     @cached_property
     def series(self) -> dict[str, np.ndarray]:

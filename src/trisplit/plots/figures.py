@@ -152,12 +152,13 @@ def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
     written.
     """
     out = Path(out) if out is not None else Path(run_dir) / "figures"
-    from trisplit.io.export.vtu3d import is_3d
+    from trisplit.io.rundir import RunDir
 
-    if is_3d(run_dir):  # tetrahedra: outside view and plane cuts (trisplit.plots.sections)
+    if RunDir(run_dir).geometry.dim == 3:  # tetrahedra: outside view and plane cuts
+        from trisplit.io.export._load import load_frames
         from trisplit.plots.sections import write_section_figures
 
-        return write_section_figures(run_dir, out / "sections", "all", formats)
+        return write_section_figures(load_frames(run_dir, "all"), out / "sections", formats)
     rec = read_run(run_dir)
     sp, mat = rec.scene.get("specimen", {}), rec.scene.get("material", {})
     d0 = float(mat.get("d0", 0.5))

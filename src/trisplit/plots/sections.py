@@ -119,25 +119,28 @@ def draw_exterior(ax, verts_mm, levels, d0: float):
     return pc
 
 
-def write_section_figures(run_dir, out_stem, at: str = "last", formats=("png",)) -> list[Path]:
-    """For each frame of a 3D run: the outside view and sections through x, y and z."""
+def section_figure(frame):
+    """The outside view and sections through x, y and z of one 3D frame."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    from trisplit.io.export.vtu3d import load_frames3
+    d0 = frame.d0
+    v = frame.vertices.astype(np.float64) * (d0 / float(1 << frame.S))
+    lev = np.asarray(frame.cells["level"])
+    fig = new_figure(15, 4.2)
+    ax0 = fig.add_subplot(1, 4, 1, projection="3d")
+    pc = draw_exterior(ax0, v, lev, d0)
+    ax0.set_title(f"outside, sigma/sigma0 = {frame.sigma:.3g}")
+    for j, axis in enumerate((2, 1, 0)):
+        draw_section(fig.add_subplot(1, 4, j + 2), v, lev, d0, axis)
+    fig.colorbar(pc, ax=fig.axes, shrink=0.8, label="log2 d (mm), d = d0 2^(-k/3)")
+    return fig
 
+
+def write_section_figures(frames, out_stem, formats=("png",)) -> list[Path]:
+    """:func:`section_figure` of each frame (:func:`trisplit.io.export.load_frames`), as ``<out_stem>_<label>``."""
+    stem = Path(out_stem)
     written = []
-    for f in load_frames3(run_dir, at):
-        d0 = f.fields["d0_mm"]
-        v = f.vertices.astype(np.float64) * (d0 / float(1 << f.S))
-        lev = np.asarray(f.cells["level"])
-        fig = new_figure(15, 4.2)
-        ax0 = fig.add_subplot(1, 4, 1, projection="3d")
-        pc = draw_exterior(ax0, v, lev, d0)
-        ax0.set_title(f"outside, sigma/sigma0 = {f.sigma:.3g}")
-        for j, axis in enumerate((2, 1, 0)):
-            draw_section(fig.add_subplot(1, 4, j + 2), v, lev, d0, axis)
-        fig.colorbar(pc, ax=fig.axes, shrink=0.8, label="log2 d (mm), d = d0 2^(-k/3)")
-        stem = Path(out_stem)
-        written += save(fig, stem.with_name(f"{stem.name}_{f.label}"), formats=formats)
+    for f in frames:
+        written += save(section_figure(f), stem.with_name(f"{stem.name}_{f.label}"), formats=formats)
     return written

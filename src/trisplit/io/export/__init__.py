@@ -76,7 +76,15 @@ def _cut(frame: Frame, box: tuple[float, float, float, float], roi) -> Frame:
     return cut
 
 
-def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
+def _geometry(run):
+    """The geometry of a :class:`~trisplit.model.run.Run` or run directory."""
+    from trisplit.io.rundir import RunDir
+    from trisplit.model.run import Run
+
+    return run.geometry if isinstance(run, Run) else RunDir(run).geometry
+
+
+def export(run_dir, fmt: str | None = None, at: str | None = None,
            roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
            out: str | Path | None = None, flat: bool = False, width: int = 1600,
            conforming: bool = False) -> list[Path]:
@@ -84,8 +92,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
 
     Parameters
     ----------
-    run_dir : path
-        A finished run directory (as written by ``trisplit run``).
+    run_dir : trisplit.model.run.Run or path
+        A run (in memory, or read with :func:`trisplit.open_run`) or a
+        finished run directory (as written by ``trisplit run``).
     fmt : str, optional
         A registered format name; default: from ``out``'s extension.
     at : str, optional
@@ -96,7 +105,8 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     color : {"size", "coordination", "birth"}
         What images and meshes are coloured by.
     out : path, optional
-        Output file; default ``RUN_DIR/export/crushing.<ext>``. With several
+        Output file; default ``RUN_DIR/export/crushing.<ext>`` (a run in
+        memory has no directory: give ``out``). With several
         frames and a single-frame format, one file per frame is written as
         ``<stem>_<label><ext>``.
     flat : bool
@@ -115,9 +125,9 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     RunDirError
         If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
-    from trisplit.io.export.vtu3d import export3d, is_3d
+    from trisplit.io.export.vtu3d import _run_path, export3d
 
-    if is_3d(run_dir):  # tetrahedra: VTK_TETRA cells (trisplit.io.export.vtu3d)
+    if _geometry(run_dir).dim == 3:  # tetrahedra: VTK_TETRA cells (trisplit.io.export.vtu3d)
         return export3d(run_dir, fmt, at, out)
     spec = get_format(fmt, out)
     check_at(at)
@@ -128,7 +138,7 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     frames = load_frames(run_dir, at or spec.at)
     if box is not None:
         frames = [_cut(f, box, roi) for f in frames]
-    target = Path(out) if out is not None else default_out(run_dir, spec)
+    target = Path(out) if out is not None else default_out(_run_path(run_dir), spec)
     target.parent.mkdir(parents=True, exist_ok=True)
     if spec.multi:
         return list(spec.writer(frames, target, options))

@@ -28,9 +28,7 @@ import trimesh
 
 from trisplit.io.files import atomic_write
 
-__all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_png3", "MESH_FORMATS3"]
-
-MESH_FORMATS3 = ("stl", "ply", "glb")
+__all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_png3"]
 # outward faces of a positively oriented tetrahedron (v0, v1, v2, v3)
 _OUT = np.array([(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)])
 
@@ -105,15 +103,15 @@ def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path
     return written
 
 
-def write_png3(run_dir, frames, out) -> list[Path]:
+def write_png3(frames, out) -> list[Path]:
     """The outside view and three plane cuts per frame (:mod:`trisplit.plots.sections`)."""
-    from trisplit.plots.sections import write_section_figures  # matplotlib only when asked for
+    from trisplit.plots.sections import section_figure  # matplotlib only when asked for
+    from trisplit.plots.common import save
 
-    out = Path(out)
     written = []
-    for f, path in zip(frames, _targets(frames, out, ".png")):
+    for f, path in zip(frames, _targets(frames, Path(out), ".png")):
         tmp = path.with_name(f".{path.stem}")
-        (made,) = write_section_figures(run_dir, tmp, at=f.label)  # tmp_<label>.png
+        (made,) = save(section_figure(f), tmp, formats=("png",))
         os.replace(made, path)  # a rename: the figure was written atomically
         written.append(path)
     return written

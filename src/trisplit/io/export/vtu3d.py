@@ -10,124 +10,29 @@ points); a frame is a snapshot with geometry or the final state
 (``periodic`` 1 for a periodic box). ``failure_probability`` only for the
 rules with a per-grain Pf, as in 2D. ``trisplit export`` and
 :func:`trisplit.export` come here for a 3D run (:func:`export3d`), which also
-writes PNG, STL, PLY and GLB through :mod:`trisplit.io.export.mesh3d`.
+writes PNG, STL, PLY and GLB through :mod:`trisplit.io.export.mesh3d`. The
+frames are :func:`trisplit.io.export.load_frames`' (either dimension).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import meshio
 import numpy as np
 
-from trisplit.engine.loading import stress_at
-from trisplit.engine3d.lattice3 import sizes3
-from trisplit.engine3d.rules3 import make_rule3
-from trisplit.errors import ExportError, RunDirError
-from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT
+from trisplit.errors import ExportError
+from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, load_frames
 from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
-from trisplit.io.files import read_npz
-from trisplit.io.rundir import RunDir
-from trisplit.model.scene import Scene
 
-__all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d"]
+__all__ = ["frame_mesh3", "write_frames3", "export3d"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
            "failure_probability": np.float64}
 
 
-@dataclass
-class Frame3:
-    """The grains of one moment of a 3D run: exact vertices and cell data."""
-
-    label: str
-    increment: int
-    sigma: float
-    vertices: np.ndarray   # (n, 4, 3) lattice integers
-    S: int
-    fields: dict
-    cells: dict
-
-
-def is_3d(run_dir) -> bool:
-    """Whether ``run_dir``'s scene has ``[specimen] dim = 3``."""
-    try:
-        return int(RunDir(run_dir).read_scene_dict().get("specimen", {}).get("dim", 2)) == 3
-    except (RunDirError, OSError, ValueError):
-        return False
-
-
-def _frame(label, increment, sigma, cols, scene, summary) -> Frame3:
-    mat, lo = scene["material"], scene.get("loading", {})
-    level = np.asarray(cols["level"], np.int64)
-    C = np.asarray(cols["coordination"], np.int64)
-    rule = make_rule3(Scene.from_dict(scene))  # the run's rule, comminution limit included
-    a = float(getattr(rule, "a", mat.get("a", 0.0)))  # the selecting rules have none
-    birth = np.asarray(cols["birth"], np.int64)
-    s0, dl = float(summary["sigma_start"]), float(lo.get("dlnsigma", 0.01))
-    cells = {
-        "grain_id": np.asarray(cols["node"], np.int64), "level": level,
-        "size_mm": sizes3(int(level.max()) + 1 if level.size else 1, float(mat["d0"]))[level],
-        "coordination": C, "parent_id": np.asarray(cols["parent"], np.int64),
-        "birth_stress": np.where(birth > 0, stress_at(np.maximum(birth, 1), s0, dl), 0.0),
-    }
-    if hasattr(rule, "probability"):  # rules with a per-grain Pf only, as in 2D
-        cells["failure_probability"] = rule.probability(level, C, sigma)
-    sp = scene["specimen"]
-    S = int(summary["lattice_scale_exponent"])
-    fields = {"TimeValue": float(sigma), "sigma": float(sigma),
-              "sigma_MPa": float(sigma * mat["sigma0"]), "increment": int(increment),
-              "d0_mm": float(mat["d0"]), "m": float(mat["m"]), "a": a, "nx": int(sp["nx"]),
-              "ny": int(sp["ny"]), "nz": int(sp.get("nz", 1)),
-              "periodic": int(sp.get("boundary", "walls") == "periodic"), "dim": 3, "S": S,
-              "max_level": -1 if rule.max_level is None else int(rule.max_level)}
-    return Frame3(label, int(increment), float(sigma), np.asarray(cols["vertices"], np.int64),
-                  S, fields, cells)
-
-
-def load_frames3(run_dir, at: str = "all") -> list[Frame3]:
-    """Frames of a 3D run: snapshot labels, ``"last"``, ``"all"`` or a comma list."""
-    d = RunDir(run_dir)
-    scene, summary = d.read_scene_dict(), d.read_summary("; run the scene into it first")
-    labels = d.snapshot_labels()
-
-    def snap(label):
-        z = read_npz(d.snapshot(label))
-        return _frame(label, int(z["increment"].ravel()[0]), float(z["sigma"].ravel()[0]), z,
-                      scene, summary)
-
-    def last():
-        if not d.grains.exists():
-            if not labels:
-                raise RunDirError(f"{str(d.path)!r}: expected grains.npz or a snapshot with "
-                                  f"geometry, got neither")
-            return snap(labels[-1])
-        return _frame("last", summary["increments"], summary["sigma"], read_npz(d.grains),
-                      scene, summary)
-
-    frames = []
-    for w in [w.strip() for w in str(at).split(",") if w.strip()]:
-        if w == "all":
-            frames += [snap(lab) for lab in labels]
-            if d.grains.exists():
-                f = last()
-                if not frames or f.increment > frames[-1].increment:
-                    frames.append(f)
-        elif w == "last":
-            frames.append(last())
-        elif w in labels:
-            frames.append(snap(w))
-        else:
-            raise RunDirError(f"at={w!r}: expected a snapshot with geometry in {str(d.path)!r} "
-                              f"(one of {', '.join(labels + ['last', 'all'])}), got none by that name")
-    if not frames:
-        raise RunDirError(f"at={at!r}: expected at least one frame, got none")
-    return frames
-
-
-def frame_mesh3(frame: Frame3) -> meshio.Mesh:
+def frame_mesh3(frame: Frame) -> meshio.Mesh:
     """A meshio tetra mesh (VTK_TETRA) of one frame, points in mm, shared on the lattice."""
     pts, inv = np.unique(frame.vertices.reshape(-1, 3), axis=0, return_inverse=True)
     tets = inv.reshape(-1, 4).astype(np.int64)
@@ -141,7 +46,7 @@ def frame_mesh3(frame: Frame3) -> meshio.Mesh:
     return meshio.Mesh(pts.astype(np.float64) * scale, [("tetra", tets)], cell_data=cell_data)
 
 
-def write_frames3(frames: list[Frame3], out) -> list[Path]:
+def write_frames3(frames: list[Frame], out) -> list[Path]:
     """One ``.vtu`` (``out`` ends in ``.vtu``, one frame) or ``<stem>_<label>.vtu`` + ``.pvd``."""
     out = Path(out)
     comment = (f"trisplit 3D frame: points in {LENGTH_UNIT}, VTK_TETRA cells, stresses as "
@@ -172,22 +77,32 @@ def _format3(fmt: str | None, out) -> str:
     return fmt
 
 
-def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None,
+def export3d(run, fmt: str | None = None, at: str | None = None, out=None,
              **ignored) -> list[Path]:
     """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
 
-    PNG, STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`;
-    the 2D-only formats are refused by name.
+    ``run`` is a :class:`~trisplit.model.run.Run` or a run directory; ``out``
+    defaults to ``RUN_DIR/export/crushing.<ext>`` (a run in memory needs
+    ``out``). PNG, STL, PLY and GLB are written by
+    :mod:`trisplit.io.export.mesh3d`; the 2D-only formats are refused by name.
     """
     fmt = _format3(fmt, out)
-    frames = load_frames3(run_dir, at or ("all" if fmt == "vtu" else "last"))
+    frames = load_frames(run, at or ("all" if fmt == "vtu" else "last"))
     ext = ".pvd" if fmt == "vtu" else f".{fmt}"
-    target = Path(out) if out is not None else Path(run_dir) / "export" / f"crushing{ext}"
+    target = Path(out) if out is not None else _run_path(run) / "export" / f"crushing{ext}"
     target.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "vtu":
         return write_frames3(frames, target)
     from trisplit.io.export import mesh3d
 
     if fmt == "png":
-        return mesh3d.write_png3(run_dir, frames, target)
+        return mesh3d.write_png3(frames, target)
     return mesh3d.write_mesh3(frames, target, fmt)
+
+
+def _run_path(run) -> Path:
+    path = getattr(run, "path", run)
+    if path is None:
+        raise ExportError("out: expected an output path for a run in memory (it has no run "
+                          "directory to write export/ into), got none")
+    return Path(path)

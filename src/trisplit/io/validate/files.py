@@ -147,26 +147,40 @@ def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level,
     return report
 
 
-def validate_run(run_dir, at: str = "all", full: bool = False,
-                 sample: int = DEFAULT_SAMPLE) -> dict[str, Report]:
-    """Check every frame of a run directory (``at`` as in ``trisplit export``).
+def _check_tetrahedra(f, full: bool, sample: int) -> Report:
+    """Exact checks of a frame of tetrahedra; contacts through ``C`` (the recorded against the recomputed)."""
+    from trisplit.io.validate.three import check_tetrahedra
 
-    The final state is also checked against ``summary.json``: grain count and
-    counts per level.
+    box = np.array([f.nx, f.ny, f.nz], np.int64) << f.S
+    return check_tetrahedra(f.lattice, f.cells["level"], f.S, box, f.cells["coordination"],
+                            periodic=f.periodic)
+
+
+def _check_triangles(f, full: bool, sample: int) -> Report:
+    return check_frame(f.lattice, f.cells, f.nx, f.ny, f.S, f.periodic, f.d0, f.sigma, f.m,
+                       f.a, f.max_level, full, sample, inplace=True)
+
+
+# the checks of a frame, by the name of its grains' geometry (trisplit.engine.geometry)
+_FRAME_CHECKS = {"triangles": _check_triangles, "tetrahedra": _check_tetrahedra}
+
+
+def validate_run(run, at: str = "all", full: bool = False,
+                 sample: int = DEFAULT_SAMPLE) -> dict[str, Report]:
+    """Check every frame of a run (``at`` as in ``trisplit export``), in either dimension.
+
+    ``run`` is a :class:`~trisplit.model.run.Run` (in memory or read back)
+    or a run directory. The final state is also checked against the run's
+    summary: grain count and counts per level.
     """
     from trisplit.io.export._load import load_frames
-    from trisplit.io.export.vtu3d import is_3d
     from trisplit.io.rundir import RunDir
+    from trisplit.model.run import Run
 
-    if is_3d(run_dir):  # tetrahedra (trisplit.io.validate.three)
-        from trisplit.io.validate.three import validate_run3
-
-        return validate_run3(run_dir, at)
     out: dict[str, Report] = {}
-    summary = RunDir(run_dir).read_summary()
-    for f in load_frames(run_dir, at):
-        rep = check_frame(f.lattice, f.cells, f.nx, f.ny, f.S, f.periodic, f.d0, f.sigma, f.m,
-                          f.a, f.max_level, full, sample, inplace=True)
+    summary = run.summary if isinstance(run, Run) else RunDir(run).read_summary()
+    for f in load_frames(run, at):
+        rep = _FRAME_CHECKS[f.geometry.name](f, full, sample)
         if f.label == "last":
             want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []

@@ -347,34 +347,6 @@ def check_state3(state) -> Report:
                             state.coordination(), kept, state.specimen.boundary == "periodic")
 
 
-def validate_run3(run_dir, at: str = "all") -> dict[str, Report]:
-    """Check every frame of a 3D run directory (``at`` as in ``trisplit export``).
-
-    Contacts are checked through ``C`` (the recorded coordination against the
-    recomputed one); the final state also against ``summary.json``.
-    """
-    from trisplit.io.export.vtu3d import load_frames3
-    from trisplit.io.rundir import RunDir
-
-    d = RunDir(run_dir)
-    summary, scene = d.read_summary(), d.read_scene_dict()
-    sp = scene["specimen"]
-    S = int(summary["lattice_scale_exponent"])
-    box = np.array([sp["nx"], sp["ny"], sp.get("nz", 1)], np.int64) << S
-    out = {}
-    for f in load_frames3(run_dir, at):
-        rep = check_tetrahedra(f.vertices, f.cells["level"], S, box, f.cells["coordination"],
-                               periodic=sp.get("boundary", "walls") == "periodic")
-        if f.label == "last":
-            have = np.bincount(np.asarray(f.cells["level"], np.int64)).tolist()
-            same = len(f.vertices) == summary["grains"] and have == summary["level_counts"]
-            rep.add("grains match summary.json", None if same else
-                    f"{len(f.vertices)} grains, per level {have}; summary.json: "
-                    f"{summary['grains']}, {summary['level_counts']}")
-        out[f"{f.label} (increment {f.increment}, {len(f.vertices)} grains)"] = rep
-    return out
-
-
 def validate_vtu3(mesh) -> Report:
     """Check a 3D ``.vtu`` (a meshio mesh of tetra cells written by ``trisplit export``)."""
     report = Report()
