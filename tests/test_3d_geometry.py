@@ -19,7 +19,7 @@ from trisplit.engine3d.lattice3 import (
     volume6,
 )
 from trisplit.engine3d.loading3 import run_increment3
-from trisplit.engine3d.rules3 import PaperRule3
+from trisplit.engine.breakage import PaperRule
 from trisplit.engine3d.specimen3 import Specimen3
 from trisplit.errors import DepthLimitError, SceneError
 
@@ -106,7 +106,7 @@ def test_depth_limit_is_a_clear_error():
     state = Grains3(Specimen3(1, 1, 1))
     state.level[: state.n_leaves] = state.specimen.max_level  # pretend the grains are deepest
     lo = Loading(sigma_max=1e9)
-    rule = PaperRule3(5.0, 0.0)
+    rule = PaperRule(5.0, 0.0, w=3)
     scheme = make_scheme(state, rule, lo, np.random.default_rng(0))
     with pytest.raises(DepthLimitError, match="deepest the exact 3D lattice"):
         run_increment3(state, scheme, lo, 1, 1e8)   # Pf = 1 at any level

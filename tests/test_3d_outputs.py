@@ -32,16 +32,22 @@ def test_scene_keys_and_2d_dicts_unchanged():
     assert Scene.from_dict(s3.to_dict()) == s3
     with pytest.raises(SceneError, match="specimen.dim"):
         Scene.from_dict({"specimen": {"dim": 4}})
-    # every built-in rule runs in 3D; a rule registered for 2D grains is refused by name
-    from trisplit.engine.rules import RULE_SOURCES, RULES, register_rule
+    # every built-in rule runs in 3D; a rule registered for 2D grains is refused by name,
+    # one registered for both runs with w = 3
+    from trisplit.engine.rules import RULE_DIMS, RULE_SOURCES, RULES, make_rule, register_rule
 
     register_rule("only-2d", RULES["paper"], "a 2D-only test rule")
+    register_rule("both", RULES["paper"], "a test rule for either dimension", dims=(2, 3))
     try:
         with pytest.raises(SceneError, match="breakage.rule: expected one of .* when dim = 3"):
             Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "only-2d"}})
+        both = Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "both"}})
+        assert make_rule(both).w == 3
     finally:
-        RULES.pop("only-2d")
-        RULE_SOURCES.pop("only-2d")
+        for name in ("only-2d", "both"):
+            RULES.pop(name)
+            RULE_SOURCES.pop(name)
+            RULE_DIMS.pop(name)
     with pytest.raises(SceneError, match="loading.max_level"):
         Scene.from_dict({"specimen": {"dim": 3}, "loading": {"max_level": 127}})
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from trisplit.engine.rules import epstein_levels
+from trisplit.engine.breakage import PaperRule
+from trisplit.engine.rules import SammisRule, epstein_levels, make_rule
 from trisplit.engine3d.lattice3 import sizes3
-from trisplit.engine3d.rules3 import PaperRule3, SammisRule3, make_rule3
 from trisplit.errors import SceneError
 from trisplit.io.validate.three import check_state3, recompute_contacts
 from trisplit.model.run import simulate
@@ -50,10 +50,10 @@ def test_every_3d_rule_is_reproducible(rule, tmp_path):
 
 
 def test_the_paper_rule_is_the_2d_function_with_w_3():
-    r = PaperRule3(5.0, 5.0)
-    assert r.w == 3 and np.isnan(r.table(1.0, 3, 8)[:, :4]).all()
+    r = make_rule(_scene("paper"))
+    assert r == PaperRule(5.0, 5.0, w=3) and np.isnan(r.table(1.0, 3, 8)[:, :4]).all()
     assert r.probability(2, 5, 1.3) == pytest.approx(-np.expm1(-2.0**-2 * 1.3**5 / 2.0**5))
-    assert make_rule3(_scene("weibull")).a == 0.0
+    assert make_rule(_scene("weibull")).a == 0.0 and make_rule(_scene("weibull")).w == 3
 
 
 def test_3d_scene_checks_of_the_selecting_rules():
@@ -65,7 +65,7 @@ def test_3d_scene_checks_of_the_selecting_rules():
         _scene("paper", sampler="per-class")
     # min_size as in 2D: the deepest level still at least that size
     assert min_size_level(0.5, 3) == 3 and min_size_level(0.4, 3) == 3
-    assert make_rule3(_scene("paper", min_size=0.4)).max_level == 3
+    assert make_rule(_scene("paper", min_size=0.4)).max_level == 3
 
 
 @pytest.mark.parametrize("p", [0.7, 0.9])
@@ -100,7 +100,7 @@ def test_epstein_3d_mass_by_level_is_binomial():
 def test_sammis_3d_equal_neighbours_match_the_recompute():
     sim = Simulation(_scene("sammis", seed=4, stop_fraction=0.0))
     rule = sim.rule
-    assert isinstance(rule, SammisRule3)
+    assert isinstance(rule, SammisRule)
     for _ in range(60):
         if sim.step() is None:
             break

@@ -208,8 +208,7 @@ def test_did_you_mean_is_shared():
 @pytest.fixture
 def user_rule():
     name = "test-heavy-weibull"
-    rules.register_rule(name, lambda s: rules.WeibullRule(2.0 * s.material.m,
-                                                          s.loading.comminution_level),
+    rules.register_rule(name, lambda q: rules.WeibullRule(2.0 * q.m, q.max_level, q.w),
                         "a test rule: Weibull with twice the modulus")
     try:
         yield name

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trisplit.errors import SceneError
+
 __all__ = ["Geometry", "TRIANGLES", "TETRAHEDRA", "geometry_of", "GEOMETRIES"]
 
 
@@ -144,8 +146,10 @@ class Geometry:
         raise NotImplementedError
 
     def rule(self, scene):
-        """The scene's ``[breakage] rule`` for these grains."""
-        raise NotImplementedError
+        """The scene's ``[breakage] rule`` for these grains (built with ``w = dim``)."""
+        from trisplit.engine.rules import make_rule
+
+        return make_rule(scene)
 
     def run_increment(self, *args):
         """One stress increment of section 3's loop (``(row, reason)``)."""
@@ -200,21 +204,21 @@ class _Triangles(Geometry):
             lo.max_grains if lo.sampler == "per-class" else int(lo.max_grains * 1.25)
         return Grains(specimen, capacity=cap, budget=budget)
 
-    def rule(self, scene):
-        from trisplit.engine.rules import make_rule
-
-        return make_rule(scene)
-
     def run_increment(self, *args):
         from trisplit.engine.loading import run_increment
 
         return run_increment(*args)
 
     def check(self, scene):
+        from trisplit.engine.rules import RULE_DIMS
         from trisplit.engine.specimen import check_periodic
 
         sp = scene.specimen
         check_periodic(sp.nx, sp.ny, sp.boundary)
+        rule = scene.breakage.rule
+        if 2 not in RULE_DIMS.get(rule, (2,)):
+            raise SceneError(f"breakage.rule: rule {rule!r} was registered for dims "
+                             f"{RULE_DIMS[rule]}, got dim = 2")
 
     def max_level(self, sp):
         from trisplit.engine.lattice import max_level, scale_exponent
@@ -267,11 +271,6 @@ class _Tetrahedra(Geometry):
 
         return Grains3(specimen, capacity=lo.max_grains, budget=budget)
 
-    def rule(self, scene):
-        from trisplit.engine3d.rules3 import make_rule3
-
-        return make_rule3(scene)
-
     def run_increment(self, *args):
         from trisplit.engine3d.loading3 import run_increment3
 
@@ -299,6 +298,4 @@ def geometry_of(dim) -> Geometry:
     try:
         return GEOMETRIES[int(dim)]
     except (KeyError, TypeError, ValueError):
-        from trisplit.errors import SceneError
-
         raise SceneError(f"specimen.dim: expected one of {sorted(GEOMETRIES)}, got {dim!r}") from None

@@ -319,6 +319,12 @@ class Grains:
     #: Whether the split kernels keep the per-grain class cache (:func:`trisplit.engine.selection.track_classes`).
     KEEPS_CLASS_CACHE = True
 
+    def equal_level_neighbours(self, finest: int) -> np.ndarray:
+        """Positions of live grains at level ``<= finest`` touching a grain of their own level."""
+        from trisplit.engine.equal_level import equal_neighbours  # numba: only when a rule asks
+
+        return equal_neighbours(self, finest)
+
     def specimen_record(self) -> np.ndarray:
         """``[nx, ny, S, periodic]``: the specimen as ``grains.npz`` keeps it."""
         sp = self.specimen

@@ -74,6 +74,9 @@ from trisplit.engine.numerics import floor_count
 __all__ = [
     "RULES",
     "RULE_SOURCES",
+    "RULE_DIMS",
+    "RuleParams",
+    "rule_params",
     "DEFAULT_P",
     "SELECTING_RULES",
     "STRESS_FREE_RULES",
@@ -279,12 +282,8 @@ class SammisRule:
         return k
 
     def endangered(self, state, sigma: float) -> np.ndarray:
-        """Positions of loaded grains touching a grain of the same level (compiled walk)."""
-        from trisplit.engine.equal_level import (
-            equal_neighbours,  # numba kernels: only when a run needs them
-        )
-
-        return equal_neighbours(state, self.finest_loaded(sigma))
+        """Positions of loaded grains touching a grain of the same level (the state's compiled walk)."""
+        return state.equal_level_neighbours(self.finest_loaded(sigma))
 
     def select(self, state, sigma: float, rng) -> np.ndarray:
         """Endangered grains, each with probability ``p`` (at least one)."""
@@ -312,36 +311,66 @@ RULE_SOURCES = {
 }
 
 
-def _p(scene, name: str) -> float:
-    p = scene.breakage.p
-    return DEFAULT_P[name] if p is None else p
+@dataclass(frozen=True)
+class RuleParams:
+    """What a rule builder is given: the scene's numbers, in the dimension's terms.
+
+    ``m``, ``a`` (``[material]``), ``p`` (``[breakage] p``, or the rule's
+    default), ``w`` (2 for triangles, 3 for tetrahedra: ``(d/d0)**w = 2**-k``
+    in eq. 13, and the least ``C`` is ``w + 1``), ``start_survival``
+    (``[loading]``, eq. 21) and ``max_level`` (the comminution limit, from
+    ``max_level`` or ``min_size`` with the dimension's sizes; ``None``: none).
+    """
+
+    m: float = 5.0
+    a: float = 5.0
+    p: float | None = None
+    w: int = 2
+    start_survival: float = 0.98
+    max_level: int | None = None
 
 
 RULES: dict[str, Callable] = {
-    "paper": lambda s: PaperRule(s.material.m, s.material.a, s.loading.comminution_level),
-    "weibull": lambda s: WeibullRule(s.material.m, s.loading.comminution_level),
-    "epstein": lambda s: EpsteinRule(_p(s, "epstein"), s.material.m, s.loading.comminution_level),
-    "palmer-sanderson": lambda s: PalmerSandersonRule(
-        _p(s, "palmer-sanderson"), s.material.m, s.loading.comminution_level),
-    "sammis": lambda s: SammisRule(_p(s, "sammis"), s.material.m, s.loading.start_survival,
-                                   s.loading.comminution_level),
+    "paper": lambda q: PaperRule(q.m, q.a, q.max_level, q.w),
+    "weibull": lambda q: WeibullRule(q.m, q.max_level, q.w),
+    "epstein": lambda q: EpsteinRule(q.p, q.m, q.max_level),
+    "palmer-sanderson": lambda q: PalmerSandersonRule(q.p, q.m, q.max_level),
+    "sammis": lambda q: SammisRule(q.p, q.m, q.start_survival, q.max_level),
 }
+#: The dimensions each rule runs in (a rule registered without ``dims``: 2D only).
+RULE_DIMS: dict[str, tuple[int, ...]] = {name: (2, 3) for name in RULES}
 
 
-def register_rule(name: str, build: Callable, source: str) -> None:
-    """Add a rule ``build(scene) -> rule`` under ``[breakage] rule = name``."""
+def register_rule(name: str, build: Callable, source: str, dims: tuple[int, ...] = (2,)) -> None:
+    """Add a rule ``build(params) -> rule`` under ``[breakage] rule = name``.
+
+    ``params`` is a :class:`RuleParams` (``m, a, p, w, start_survival,
+    max_level``); ``dims`` are the dimensions the rule is written for
+    (``(2, 3)`` if it uses ``params.w``), and a scene of another one is
+    refused by name.
+    """
     RULES[name] = build
     RULE_SOURCES[name] = source
+    RULE_DIMS[name] = tuple(dims)
+
+
+def rule_params(scene) -> RuleParams:
+    """The :class:`RuleParams` of a scene (its dimension's ``w`` and comminution level)."""
+    w, rule = scene.specimen.dim, scene.breakage.rule
+    p = DEFAULT_P.get(rule) if scene.breakage.p is None else scene.breakage.p
+    return RuleParams(scene.material.m, scene.material.a, p, w, scene.loading.start_survival,
+                      scene.loading.comminution_level_in(w))
 
 
 def make_rule(scene):
-    """The breakage rule a scene asks for (``[breakage] rule``).
+    """The breakage rule a scene asks for (``[breakage] rule``), in the scene's dimension.
 
     Examples
     --------
     >>> from trisplit.model.scene import Scene
     >>> make_rule(Scene()).a, type(make_rule(Scene.from_dict({"breakage": {"rule": "sammis"}}))).__name__
     (5.0, 'SammisRule')
+    >>> make_rule(Scene.from_dict({"specimen": {"dim": 3}})).w
+    3
     """
-    return RULES[scene.breakage.rule](scene)
-
+    return RULES[scene.breakage.rule](rule_params(scene))

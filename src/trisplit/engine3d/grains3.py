@@ -181,6 +181,12 @@ class Grains3:
         """The live grains' columns: what ``grains.npz`` keeps of a 3D state."""
         return self.grain_columns()
 
+    def equal_level_neighbours(self, finest: int) -> np.ndarray:
+        """Positions of live grains at level ``<= finest`` with a face neighbour of their level."""
+        from trisplit.engine3d.rules3 import equal_neighbours3
+
+        return equal_neighbours3(self, finest)
+
     def specimen_record(self) -> np.ndarray:
         """``[nx, ny, nz, S]``: the specimen as ``grains.npz`` keeps it."""
         sp = self.specimen

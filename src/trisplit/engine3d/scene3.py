@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from trisplit.engine3d.rules3 import RULES3
+from trisplit.engine.rules import RULE_DIMS
 from trisplit.engine3d.specimen3 import check_periodic3
 from trisplit.errors import SceneError
 
@@ -32,9 +32,10 @@ def check_scene3(scene) -> None:
         raise SceneError(f"specimen.pattern: expected 'alike' when dim = 3 (every cube is cut "
                          f"around the same diagonal), got {sp.pattern!r}")
     rule = scene.breakage.rule
-    if rule not in RULES3:
-        raise SceneError(f"breakage.rule: expected one of {list(RULES3)} when dim = 3, got "
-                         f"{rule!r}")
+    runs = [name for name, dims in RULE_DIMS.items() if 3 in dims]
+    if rule not in runs:
+        raise SceneError(f"breakage.rule: expected one of {runs} when dim = 3 (a rule registered "
+                         f"with dims=(2, 3)), got {rule!r}")
     if getattr(lo, "sampler", "per-grain") != "per-grain":
         raise SceneError(f"loading.sampler: expected 'per-grain' when dim = 3 (the per-class "
                          f"sampler splits 2D grains), got {lo.sampler!r}")

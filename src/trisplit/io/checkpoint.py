@@ -5,8 +5,8 @@ every ``every`` increments, or once ``seconds`` have passed since the last
 checkpoint, it writes ``checkpoint.npz`` atomically (temporary file +
 rename, :func:`trisplit.io.files.atomic_write`), holding
 
-* the grain state: every node column (:meth:`Grains.columns`, ``extra``
-  columns such as quenched strengths included) and the per-level counts;
+* the grain state, in its dimension's encoding (:mod:`trisplit.io.checkpoint_state`:
+  a 2D state's node columns, a 3D state's split history);
 * the recorder's increment rows and snapshots so far;
 * the random generator's ``bit_generator.state``, the next increment, the
   wall time so far and the scene as run (JSON in ``meta``).
@@ -20,7 +20,9 @@ the state: a run writes the same results with or without them.
 Examples
 --------
 >>> import numpy as np, tempfile, pathlib
->>> >>> >>> from trisplit.engine.records import Recorder
+>>> from trisplit.engine.specimen import Specimen
+>>> from trisplit.engine.grains import Grains
+>>> from trisplit.engine.records import Recorder
 >>> rng = np.random.default_rng(4)
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint.npz"
 >>> _ = save(path, Grains(Specimen(2, 1)), rng, Recorder(), next_increment=1)
