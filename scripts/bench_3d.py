@@ -8,7 +8,7 @@ peak resident memory is that run's. Bytes per grain are
 steps. Then the final state is saved as a checkpoint (``save s``) and read
 back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint3`),
 and, up to ``--validate-max`` grains, checked by the independent exact
-validator (``validate s``, :mod:`trisplit.io.validate.three`). The load
+validator (``validate s``, :mod:`trisplit.io.validate.tetrahedra`). The load
 average is printed with the table: on a shared machine the times scale with it.
 
     python scripts/bench_3d.py                      # 1e4 1e5 1e6
@@ -30,7 +30,7 @@ CHILD = r"""
 import json, os, resource, sys, tempfile, time
 import numpy
 from trisplit.io import checkpoint
-from trisplit.io.validate.three import check_state3
+from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.scene import load_scene
 from trisplit.model.run import simulate
 def rss():

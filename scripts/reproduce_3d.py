@@ -26,9 +26,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from trisplit.analysis import measures3 as m3  # noqa: E402
 from trisplit.analysis.compression import compression_exponent, compression_index  # noqa: E402
 from trisplit.analysis.stats import seed_stats  # noqa: E402
+from trisplit.analysis.theory import compression_exponent as q_theory  # noqa: E402
+from trisplit.engine.geometry import TETRAHEDRA  # noqa: E402
 from trisplit.io.files import atomic_write  # noqa: E402
 
 SIZE = (3, 3, 3)
@@ -53,13 +54,13 @@ def one(args) -> dict:
     run = simulate(scene)
     s, sm = run.series, run.summary
     snaps = run.snapshots
-    fits = m3.fractal_fits3([sn.level_counts for sn in snaps], skip_empty=True)
+    fits = TETRAHEDRA.fractal_fits([sn.level_counts for sn in snaps], skip_empty=True)
     every = scene.output.snapshot_every
     return {
         "m": m, "a": a, "seed": seed, "wall_s": time.perf_counter() - t0,
         "grains": sm["grains"], "stop": sm["stop_reason"], "sigma_end": sm["sigma"],
         "D": sm["fractal_dimension"],
-        "D_pop": m3.fractal_dimension3(run.state.level_counts, skip_empty=True).D,
+        "D_pop": TETRAHEDRA.fractal_dimension(run.state.level_counts, skip_empty=True).D,
         "levels": sm["fractal_levels"], "r2": sm["fractal_r2"],
         "q": compression_exponent(s["sigma"], s["voids_ratio"], every=every),
         "Lambda": compression_index(s["sigma"], s["voids_ratio"]),
@@ -135,7 +136,7 @@ def figures(rows, figdir: Path) -> None:
         ax.errorbar(D, [s.mean for s in q], [s.sd for s in q], marker="o", ls="none", capsize=3,
                     label=f"m = {m:g} (simulated)")
         dd = np.linspace(min(D) - 0.05, max(D) + 0.05, 20)
-        ax.plot(dd, m3.compression_exponent3_theory(dd, m), lw=0.8,
+        ax.plot(dd, q_theory(dd, m, w=3), lw=0.8,
                 color=ax.lines[-1].get_color() if ax.lines else None)
     ax.axhline(0, color="k", lw=0.5)
     ax.set(xlabel="D (3D)", ylabel="q of eq. (43), 3D",
@@ -271,7 +272,7 @@ def report(rows, seeds_used: int) -> str:
         D = _stat(r, "D_pop")
         stops = ", ".join(sorted({x["stop"] for x in r}))
         L.append(f"| {m:g} | {a:g} | {_stat(r, 'grains').mean:.0f} | {stops} | {_fmt(D)} | "
-                 f"{_fmt(_stat(r, 'q'), 2)} | {m3.compression_exponent3_theory(D.mean, m):.2f} | "
+                 f"{_fmt(_stat(r, 'q'), 2)} | {q_theory(D.mean, m, w=3):.2f} | "
                  f"{_fmt(_stat(r, 'Lambda'), 4)} | {_fmt(_stat(r, 'U'), 2)} | "
                  f"{_fmt(_stat(r, 'spacing'), 2)} ({-m / 3:.2f}) |")
     L += [""] + answers(pts)

@@ -6,7 +6,7 @@ import pytest
 from trisplit.engine3d.contacts3 import contact_pairs, split_batch, touch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.specimen3 import Specimen3
-from trisplit.io.validate.three import check_state3, check_tetrahedra, overlap_area
+from trisplit.io.validate.tetrahedra import check_state3, check_tetrahedra, overlap_area
 from trisplit.model.scene import Scene
 from trisplit.model.simulation import Simulation
 
@@ -111,7 +111,7 @@ def test_sampled_increments_of_a_larger_run_are_exact():
 
 
 def test_the_validators_integer_overlaps_equal_the_rational_clipping():
-    from trisplit.io.validate.three import _overlaps, overlap_area
+    from trisplit.io.validate.tetrahedra import _overlaps, overlap_area
 
     rng = np.random.default_rng(5)
     # random small triangles (partial overlaps, containment, apart, shared edges, degenerate)

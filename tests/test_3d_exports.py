@@ -54,8 +54,8 @@ def test_2d_formats_and_wrong_extensions_are_refused_by_name(run3):
 
 
 def test_the_outer_surface_covers_the_box_exactly(run3, tmp_path):
-    from trisplit.io.export.mesh3d import write_mesh3
     from trisplit.io.export import load_frames
+    from trisplit.io.export.mesh3d import write_mesh3
 
     (frame,) = load_frames(run3, "last")
     (path,) = write_mesh3([frame], tmp_path / "s.stl", "stl", surface=True)

@@ -5,6 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
+from trisplit.engine.breakage import PaperRule
 from trisplit.engine.loading import Loading, make_scheme
 from trisplit.engine3d.contacts3 import split_batch
 from trisplit.engine3d.grains3 import Grains3
@@ -19,7 +20,6 @@ from trisplit.engine3d.lattice3 import (
     volume6,
 )
 from trisplit.engine3d.loading3 import run_increment3
-from trisplit.engine.breakage import PaperRule
 from trisplit.engine3d.specimen3 import Specimen3
 from trisplit.errors import DepthLimitError, SceneError
 

@@ -5,10 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from trisplit.analysis import measures3 as m3
 from trisplit.engine3d.lattice3 import new_face_area
 from trisplit.errors import SceneError
-from trisplit.io.validate.three import check_state3
+from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene, load_scene
 
@@ -73,17 +72,21 @@ def test_work_equation_3d_by_hand():
     assert (np.diff(s["voids_ratio"]) <= 0).all()
 
 
-def test_measures3_conventions():
+def test_3d_measures_conventions():
+    from trisplit.analysis.grading import uniformity
+    from trisplit.analysis.theory import compression_exponent, linear_D_3d
+    from trisplit.engine.geometry import TETRAHEDRA, TRIANGLES
+
     n = np.round(10 * 2 ** (2.5 / 3 * np.arange(12)))
     counts = np.append(np.diff(n, prepend=0), 1)
-    assert m3.fractal_dimension3(counts).D == pytest.approx(2.5, abs=0.01)
-    assert m3.linear_D3(5) == pytest.approx(2.6)
-    assert m3.compression_exponent3_theory(2.6, 5) == pytest.approx(0.0)
+    assert TETRAHEDRA.fractal_dimension(counts).D == pytest.approx(2.5, abs=0.01)
+    assert TETRAHEDRA.fractal_dimension(counts).D == 1.5 * TRIANGLES.fractal_dimension(counts).D
+    assert linear_D_3d(5) == pytest.approx(2.6)
+    assert compression_exponent(2.6, 5, w=3) == pytest.approx(0.0)
     # U in 3D sizes: d60/d10 read on log2 d = -k/3 instead of -k/2
-    from trisplit.analysis.grading import uniformity
-
     c = np.array([3, 5, 9, 20, 7])
-    assert m3.uniformity3(c) == pytest.approx(uniformity(c) ** (2 / 3))
+    assert TETRAHEDRA.uniformity(c) == pytest.approx(uniformity(c) ** (2 / 3))
+    assert TETRAHEDRA.sizes(4).tolist() == pytest.approx([1, 2 ** (-1 / 3), 2 ** (-2 / 3), 0.5])
 
 
 def test_quenched_scheme_and_weibull_rule_run_exact():

@@ -6,7 +6,7 @@ import pytest
 from trisplit.engine3d.contacts3 import contact_pairs, touch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.specimen3 import Specimen3
-from trisplit.io.validate.three import check_state3, check_tetrahedra
+from trisplit.io.validate.tetrahedra import check_state3, check_tetrahedra
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
 from trisplit.model.simulation import Simulation
@@ -77,7 +77,7 @@ def test_periodic_files_validate_and_export(tmp_path):
     assert main(["export", str(out), "--format", "vtu"]) == 0
     import meshio
 
-    from trisplit.io.validate.three import validate_vtu3
+    from trisplit.io.validate.tetrahedra import validate_vtu3
     vtus = sorted((out / "export").rglob("*.vtu"))
     assert vtus
     rep = validate_vtu3(meshio.read(vtus[-1]))

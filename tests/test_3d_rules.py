@@ -7,7 +7,7 @@ from trisplit.engine.breakage import PaperRule
 from trisplit.engine.rules import SammisRule, epstein_levels, make_rule
 from trisplit.engine3d.lattice3 import sizes3
 from trisplit.errors import SceneError
-from trisplit.io.validate.three import check_state3, recompute_contacts
+from trisplit.io.validate.tetrahedra import check_state3, recompute_contacts
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene, min_size_level
 from trisplit.model.simulation import Simulation

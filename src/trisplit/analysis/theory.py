@@ -176,17 +176,22 @@ def surface_larger(d, A: float, D: float, beta: float = BETA):
     return _out(beta * A * D * np.power(d, 1.0 - D) / (D - 1.0))  # eq. (38)
 
 
-def compression_exponent(D, m: float):
+def compression_exponent(D, m: float, w: int = 2):
     """Exponent ``q = m (D-1)/2 - 1`` of eq. (43): ``-de/d ln sigma`` grows as ``sigma**q``.
 
     ``q = 0`` (a straight e-log sigma line) exactly when ``D = 2/m + 1`` (eq. 45).
+    In ``w`` dimensions ``q = m (D - w + 1) / w - 1`` (3D: ``m (D - 2) / 3 - 1``,
+    zero at eq. 46's ``D = 3/m + 2``; the derivation is in
+    :class:`trisplit.engine.geometry.Geometry`'s 3D notes, docs/3d.md).
 
     Examples
     --------
     >>> compression_exponent(1.25, 8.0)
     0.0
+    >>> round(compression_exponent(2.6, 5.0, w=3), 12)
+    0.0
     """
-    return _out(m * (np.asarray(D, dtype=float) - 1.0) / 2.0 - 1.0)  # eq. (43)
+    return _out(m * (np.asarray(D, dtype=float) - (w - 1.0)) / float(w) - 1.0)  # eq. (43)
 
 
 def lambda_eq44(D: float, m: float, gamma: float, sigma0: float, d0: float, mu: float,

@@ -228,6 +228,43 @@ class _Triangles(Geometry):
 
 @dataclass(frozen=True)
 class _Tetrahedra(Geometry):
+    r"""Kuhn tetrahedra: sizes ``d0 2**(-k/3)``, volume ``d0**3 / (6 2**k)`` at level ``k``.
+
+    The fit of eq. (25), U and the eq. (33) slope follow from the 2D ones on
+    level indices exactly: ``D_3 = 1.5 D_2`` (``log d = -k ln2 / 3`` in place
+    of ``-k ln2 / 2``; the intercept is the same), ``U_3 = U_2**(2/3)`` and the
+    slope scales by ``2/3``; % finer by volume is the 2D % finer by mass
+    (both weigh level ``k`` by ``2**-k``).
+
+    The work equation in 3D
+    -----------------------
+    Eq. (20), ``de = -Gamma dS / ((1 - mu) sigma Vs)``, holds in 3D with ``dS``
+    the new surface *area* and ``Vs = nx ny nz d0**3`` the solid volume. Eq. (24)
+    becomes ``de ∝ -Gamma / ((1 - mu) sigma Vs) sum_k B_k 2 A_k``, where ``B_k``
+    splits happen at level ``k`` and each makes one triangular face of area
+    ``A_k`` (:func:`~trisplit.engine3d.lattice3.new_face_area`) exposed on both
+    halves, so ``2 A_k`` of new surface, as Fig. 4 counts both sides of the 2D cut
+    (``d sqrt 2 = 2 x`` the altitude ``d / sqrt 2``).
+
+    With ``N(L > d) = A d**-D`` (eq. 25), ``dN = A D d**(-D-1) dd`` and a surface
+    ``beta_3 d**2`` per grain, the surface of the grains coarser than the finest
+    size ``d_s`` is (eq. 39 in 3D)
+
+        S = beta_3 A D d_s**(2-D) / (D - 2),
+
+    and eq. (31) with ``w = 3`` gives ``d_s**3 sigma**m = f d0**3 sigma0**m``, so
+    ``d ln d_s / d ln sigma = -m/3`` (eq. 33 in 3D: ``d_s**3 sigma**m`` constant).
+    Then ``dS/dsigma = beta_3 A D (m/3) d_s**(2-D) / sigma`` and, with
+    ``Vs = kappa A D d0**(3-D) / (3 - D)`` (eq. 36 in 3D, ``kappa d**3`` the volume
+    of a grain), eq. (20) gives eq. (43) in 3D form:
+
+        de = -Lambda_3 sigma**q dsigma/sigma,    q = m (D - 2) / 3 - 1,
+
+        Lambda_3 = (beta_3/kappa) f**((2-D)/3) Gamma (3 - D) m / (3 (1 - mu) d0 sigma0**(m(D-2)/3)).
+
+    ``q = 0`` (a straight e-ln sigma line) when ``D = 3/m + 2``: eq. (46).
+    """
+
     summary_head: tuple = (("dim", 3),)
     file_keys: tuple = (("dim", np.int64(3)),)
     tree_state: bool = False
@@ -246,20 +283,25 @@ class _Tetrahedra(Geometry):
         return sp.nx * sp.ny * sp.nz
 
     def new_surface(self, level_splits):
-        from trisplit.analysis.measures3 import new_surface3
+        # B_k splits at level k each expose one triangular face of area A_k on both halves
+        from trisplit.engine3d.lattice3 import new_face_area
 
-        return new_surface3(level_splits)
+        ls = np.asarray(level_splits, dtype=np.float64)
+        return ls @ (2.0 * new_face_area(np.arange(ls.shape[-1])))
 
     def voids_ratio(self, surface, sigma, sp, material):
-        from trisplit.analysis.measures3 import voids_ratio3
-
-        return voids_ratio3(surface, sigma, self.n_cells(sp), material)
+        # eq. (20) with dS an area and Vs = nx ny nz d0**3 a volume, SI units
+        d0 = material.d0 * 1e-3
+        sigma_pa = np.asarray(sigma, dtype=np.float64) * material.sigma0 * 1e6
+        dS = np.asarray(surface, dtype=np.float64) * d0 * d0
+        de = -material.gamma * dS / ((1.0 - material.mu) * sigma_pa * self.n_cells(sp) * d0 ** 3)
+        return material.e0 + np.cumsum(de)
 
     def theory(self, D, m):
-        from trisplit.analysis.measures3 import compression_exponent3_theory, linear_D3
+        from trisplit.analysis.theory import compression_exponent, linear_D_3d
 
-        return {"theory_D_linear": float(linear_D3(m)),
-                "theory_q": float(compression_exponent3_theory(D, m))}
+        return {"theory_D_linear": float(linear_D_3d(m)),
+                "theory_q": float(compression_exponent(D, m, w=3))}
 
     def specimen(self, sp):
         from trisplit.engine3d.specimen3 import Specimen3

@@ -316,7 +316,7 @@ class Grains:
 
     #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
     GRAIN_COLUMN_BYTES = 4 + 8 + 8 + 1 + 1 + 4 + 4 + 4
-    #: Whether the split kernels keep the per-grain class cache (:func:`trisplit.engine.selection.track_classes`).
+    #: Whether the split kernels keep the class cache (:func:`~trisplit.engine.selection.track_classes`).
     KEEPS_CLASS_CACHE = True
 
     def equal_level_neighbours(self, finest: int) -> np.ndarray:

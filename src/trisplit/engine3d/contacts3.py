@@ -25,7 +25,7 @@ coordinates other than the normal's first non-zero one and overlap over a
 positive area iff no edge normal of either triangle separates them (the
 separating-axis theorem for open convex sets). Every product stays below
 ``2**61`` (:mod:`trisplit.engine3d.lattice3`). The independent recompute is
-:mod:`trisplit.io.validate.three`.
+:mod:`trisplit.io.validate.tetrahedra`.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ different axes (``x_p0 = 1`` and ``x_p2 = 0``), so it never faces itself
 across the box, and the two tetrahedra whose faces meet across ``x`` in a
 one-cube box, ``(x, y, z) / (y, z, x)`` and ``(x, z, y) / (z, y, x)`` by
 axis order, share only the diagonal, not a face. The exact recompute
-(:mod:`trisplit.io.validate.three`, which flags ``double_contact`` and
+(:mod:`trisplit.io.validate.tetrahedra`, which flags ``double_contact`` and
 ``self_contact``) agrees after every increment of ``1 x 1 x 1``,
 ``1 x 1 x 2``, ``1 x 3 x 1``, ``1 x 2 x 2``, ``2 x 2 x 2`` and ``3 x 3 x 3``
 periodic runs (tests/test_3d_periodic.py).

@@ -138,7 +138,10 @@ def section_figure(frame):
 
 
 def write_section_figures(frames, out_stem, formats=("png",)) -> list[Path]:
-    """:func:`section_figure` of each frame (:func:`trisplit.io.export.load_frames`), as ``<out_stem>_<label>``."""
+    """:func:`section_figure` of each of ``frames`` (:func:`~trisplit.io.export.load_frames`).
+
+    One figure per frame, as ``<out_stem>_<label>.<format>``; the paths written.
+    """
     stem = Path(out_stem)
     written = []
     for f in frames:

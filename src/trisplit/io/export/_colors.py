@@ -13,7 +13,6 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib import colors as mcolors
 
-from trisplit.engine.lattice import leg_length
 from trisplit.io.export._load import Frame
 
 __all__ = ["SIZE_LABEL", "size_scale", "color_scale", "color_table", "face_rgba"]
@@ -104,7 +103,7 @@ def color_table(frame: Frame, color: str):
     cmap = colormaps[_CMAPS[color]]
     if color == "size":
         have, index = _present(frame.cells["level"])
-        v = leg_length(have, frame.d0)
+        v = frame.geometry.size_of(have, frame.d0)
         norm, cmap, label = size_scale(v if v.size else np.array([frame.d0]))
     elif color == "coordination":
         have, index = _present(frame.cells["coordination"])

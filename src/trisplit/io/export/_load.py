@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -198,7 +197,7 @@ def _triangle_contacts(f: Frame) -> np.ndarray:
 
 
 def _tetra_contacts(f: Frame) -> np.ndarray:
-    from trisplit.io.validate.three import recompute_contacts
+    from trisplit.io.validate.tetrahedra import recompute_contacts
 
     box = np.array([f.nx, f.ny, f.nz], np.int64) << f.S
     return np.array(sorted(recompute_contacts(f.lattice, box, f.periodic)[0]),

@@ -105,8 +105,8 @@ def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path
 
 def write_png3(frames, out) -> list[Path]:
     """The outside view and three plane cuts per frame (:mod:`trisplit.plots.sections`)."""
-    from trisplit.plots.sections import section_figure  # matplotlib only when asked for
     from trisplit.plots.common import save
+    from trisplit.plots.sections import section_figure  # matplotlib only when asked for
 
     written = []
     for f, path in zip(frames, _targets(frames, Path(out), ".png")):

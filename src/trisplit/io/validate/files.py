@@ -149,7 +149,7 @@ def check_frame(lattice, cells, nx, ny, S, periodic, d0, sigma, m, a, max_level,
 
 def _check_tetrahedra(f, full: bool, sample: int) -> Report:
     """Exact checks of a frame of tetrahedra; contacts through ``C`` (the recorded against the recomputed)."""
-    from trisplit.io.validate.three import check_tetrahedra
+    from trisplit.io.validate.tetrahedra import check_tetrahedra
 
     box = np.array([f.nx, f.ny, f.nz], np.int64) << f.S
     return check_tetrahedra(f.lattice, f.cells["level"], f.S, box, f.cells["coordination"],
@@ -251,8 +251,8 @@ def validate_vtu(path, full: bool = False, sample: int = DEFAULT_SAMPLE) -> Repo
         report.add("readable VTU", f"{type(exc).__name__}: {exc}".strip()[:200])
         return report
     report.add("readable VTU", None)
-    if any(b.type == "tetra" for b in mesh.cells):  # a 3D run's (trisplit.io.validate.three)
-        from trisplit.io.validate.three import validate_vtu3
+    if any(b.type == "tetra" for b in mesh.cells):  # a 3D run's (trisplit.io.validate.tetrahedra)
+        from trisplit.io.validate.tetrahedra import validate_vtu3
 
         report.checks.update(validate_vtu3(mesh).checks)
         return report
