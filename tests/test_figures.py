@@ -143,9 +143,9 @@ def test_panel_b_reads_in_percent_and_labels_stand_apart(small_run):
 
 
 def test_bad_run_dir_is_a_run_dir_error(tmp_path, capsys):
-    with pytest.raises(RunDirError, match="expected a run directory"):
+    with pytest.raises(RunDirError, match="expected a finished trisplit run directory, got no such"):
         fg.read_run(tmp_path / "nope")
-    with pytest.raises(RunDirError, match="with scene.toml, got none"):
+    with pytest.raises(RunDirError, match="with summary.json, got none"):
         fg.read_run(tmp_path)
     assert main(["figures", str(tmp_path / "nope")]) == 2
     err = capsys.readouterr().err

@@ -60,7 +60,7 @@ def _figures(run: Run, d: RunDir) -> None:
     if run.scene.output.figures:
         from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
 
-        write_run_figures(d.path)
+        write_run_figures(run, d.figures)
 
 
 def _write_stopped(result: Run, d: RunDir, exc: Exception) -> None:

@@ -116,7 +116,7 @@ class Run:
         if self.scene.output.figures:
             from trisplit.plots.figures import write_run_figures  # matplotlib only when asked for
 
-            write_run_figures(self.path)
+            write_run_figures(self)
         return self.path
 
     @cached_property

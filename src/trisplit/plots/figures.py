@@ -17,9 +17,9 @@ Panels of Figs. 5 and 6:
 (e) voids ratio ``e`` against stress (eqs. 20, 24);
 (f) uniformity coefficient ``U = d60/d10`` against stress.
 
-:func:`write_run_figures` reads a run directory (``scene.toml``,
-``series.csv``, ``levels.csv`` and ``grains.npz`` or the last snapshot)
-and writes ``fig1``, ``panels`` and ``array`` into ``<run>/figures/``.
+:func:`write_run_figures` draws a run (in memory, or a run directory read
+with :func:`trisplit.open_run`) and writes ``fig1``, ``panels`` and ``array``
+into ``<run>/figures/``.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.engine.lattice import to_float
 from trisplit.io.rundir import RunDir
+from trisplit.model.run import SERIES_COLUMNS
 
 __all__ = [
     "SnapshotCounts",
@@ -85,39 +85,36 @@ from trisplit.plots.paper import (  # noqa: E402
 )
 
 
-def read_run(run_dir: str | Path, geometry: bool = True) -> RunRecords:
-    """Read what the figures need from a run directory (:class:`~trisplit.io.rundir.RunDir`).
+def read_run(run, geometry: bool = True) -> RunRecords:
+    """What the figures need from a run: a :class:`~trisplit.model.run.Run` or a run directory.
+
+    A directory is read with :func:`trisplit.open_run` (the one reader of
+    run directories); the geometry is the run's last frame
+    (:meth:`~trisplit.model.run.Run.frame`: the final state, else the last
+    snapshot with geometry), ``None`` if it kept none.
 
     Raises
     ------
     RunDirError
-        If the directory or one of ``scene.toml``, ``series.csv``, ``levels.csv`` is missing.
+        If ``run`` is a path that is not a finished run directory.
     """
-    d = RunDir(run_dir)
-    what = "a run directory (written by trisplit run)"
-    for name in (d.SCENE, d.SERIES, d.LEVELS):
-        d.require(name, what)
-    scene = d.read_scene_dict()
-    series = {k: v.astype(np.float64) for k, v in d.read_series().items()}
-    snaps = [SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in d.read_levels()]
-    rec = RunRecords(scene, series, snaps)
+    from trisplit.errors import RunDirError
+    from trisplit.model.run import Run
+
+    if not isinstance(run, Run):
+        from trisplit.io.run_reader import open_run
+
+        run = open_run(run)
+    series = {k: np.asarray(run.series[k], dtype=np.float64) for k in SERIES_COLUMNS}
+    snaps = [SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in run.snapshots]
+    rec = RunRecords(run.scene.to_dict(), series, snaps)
     if geometry:
-        rec.verts, rec.levels = _read_geometry(d, scene)
+        try:
+            frame = run.frame("last")
+        except RunDirError:  # the run kept no grain geometry (skipped_figures says so)
+            return rec
+        rec.verts, rec.levels = frame.verts_mm(), frame.cells["level"]
     return rec
-
-
-def _read_geometry(d: RunDir, scene: dict):
-    """Vertices (mm) and levels of the final grains: ``grains.npz``, else the last snapshot."""
-    d0 = float(scene.get("material", {}).get("d0", 0.5))
-    if d.grains.is_file():
-        cols = d.final_grains()
-    else:
-        labels = d.snapshot_labels()
-        if not labels:
-            return None, None
-        cols = d.read_snapshot(labels[-1])[2]
-    S = d.specimen(scene)[2]
-    return to_float(d.lattice(cols, S), S, d0), cols["level"]
 
 
 def _case_title(scene: dict) -> str:
@@ -125,7 +122,7 @@ def _case_title(scene: dict) -> str:
     return f"m = {mat.get('m', 5):g}, a = {mat.get('a', 5):g}"
 
 
-def skipped_figures(run_dir: str | Path) -> dict[str, str]:
+def skipped_figures(run) -> dict[str, str]:
     """The figures :func:`write_run_figures` leaves out for a run, with the reason.
 
     Only ``array`` can be left out: it needs the grains' geometry, kept in
@@ -136,30 +133,45 @@ def skipped_figures(run_dir: str | Path) -> dict[str, str]:
     >>> skipped_figures("trisplit-out")  # doctest: +SKIP
     {'array': 'the run kept no grain geometry (output.geometry = false and ...'}
     """
-    d = RunDir(run_dir)
-    if d.grains.is_file() or d.snapshot_labels():
+    from trisplit.model.run import Run
+
+    if isinstance(run, Run):
+        kept = run.state is not None or any(sn.geometry is not None for sn in run.snapshots)
+    else:
+        d = RunDir(run)
+        kept = d.grains.is_file() or bool(d.snapshot_labels())
+    if kept:
         return {}
     return {"array": "the run kept no grain geometry (output.geometry = false and "
                      "output.state = false); run again with --set output.geometry=true"}
 
 
-def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
+def write_run_figures(run, out: str | Path | None = None,
                       formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
-    """Write ``fig1``, ``panels`` (Fig. 5/6 style) and ``array`` (Fig. 7 style) for a run.
+    """Write a run's figures; return the files written.
 
-    ``out`` defaults to ``<run_dir>/figures``. ``array`` is skipped when the
-    run kept no geometry (:func:`skipped_figures` says so). Returns the files
-    written.
+    ``run`` is a :class:`~trisplit.model.run.Run` (in memory or read back) or
+    a run directory; ``out`` defaults to ``<run directory>/figures``. A 2D run
+    gets ``fig1``, ``panels`` (Fig. 5/6 style) and ``array`` (Fig. 7 style;
+    skipped when the run kept no geometry, :func:`skipped_figures`); a 3D run
+    the outside view and sections of every frame (:mod:`trisplit.plots.sections`).
     """
-    out = Path(out) if out is not None else Path(run_dir) / "figures"
-    from trisplit.io.rundir import RunDir
+    from trisplit.model.run import Run
 
-    if RunDir(run_dir).geometry.dim == 3:  # tetrahedra: outside view and plane cuts
-        from trisplit.io.export._load import load_frames
-        from trisplit.plots.sections import write_section_figures
+    if not isinstance(run, Run):
+        from trisplit.io.run_reader import open_run
 
-        return write_section_figures(load_frames(run_dir, "all"), out / "sections", formats)
-    rec = read_run(run_dir)
+        run = open_run(run)
+    if out is None and run.path is None:
+        from trisplit.errors import TrisplitError
+
+        raise TrisplitError("out: expected a folder for the figures of a run in memory, got none")
+    out = Path(out) if out is not None else Path(run.path) / "figures"
+    return _RUN_FIGURES[run.geometry.name](run, out, formats)
+
+
+def _paper_figures(run, out: Path, formats) -> list[Path]:
+    rec = read_run(run)
     sp, mat = rec.scene.get("specimen", {}), rec.scene.get("material", {})
     d0 = float(mat.get("d0", 0.5))
     written = []
@@ -175,3 +187,13 @@ def write_run_figures(run_dir: str | Path, out: str | Path | None = None,
                               f"σ/σ0 = {rec.series['sigma'][-1]:.3g}, {len(rec.verts)} grains")
         written += save(fig, out / "array", formats)
     return written
+
+
+def _section_figures(run, out: Path, formats) -> list[Path]:
+    from trisplit.plots.sections import write_section_figures
+
+    return write_section_figures(run.frames("all"), out / "sections", formats)
+
+
+# the figures of a run, by its grains' geometry (trisplit.engine.geometry)
+_RUN_FIGURES = {"triangles": _paper_figures, "tetrahedra": _section_figures}
