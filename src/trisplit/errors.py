@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 
 __all__ = ["TrisplitError", "SceneError", "DepthLimitError", "CapacityError", "RunDirError",
-           "ExportError", "did_you_mean"]
+           "ExportError", "SweepError", "did_you_mean"]
 
 
 def did_you_mean(name: str, options) -> str:
@@ -49,3 +49,7 @@ class RunDirError(TrisplitError):
 
 class ExportError(TrisplitError):
     """An export was asked for in a form trisplit cannot write."""
+
+
+class SweepError(TrisplitError, ValueError):
+    """A sweep file, sweep directory or cluster is unusable."""

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["atomic_write", "write_json", "write_csv", "write_npz", "read_npz", "read_text",
-           "check_regular"]
+           "check_regular", "read_table"]
 
 _FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 
@@ -151,3 +151,34 @@ def read_npz(path, max_bytes: int | None = None, keys=None) -> dict[str, np.ndar
     except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError,
             struct.error, UnicodeDecodeError, SyntaxError, TypeError, KeyError) as exc:
         raise ValueError(f"{type(exc).__name__}: {exc}") from None
+
+
+def read_table(path: str | Path) -> list[dict[str, str]]:
+    """Rows of a ``results.csv`` as dicts of strings (empty list if absent).
+
+    Only whole rows are returned: a row with fewer or more fields than the
+    header, or a last line cut short (no final newline), is left out, so a
+    resumed sweep runs it again.
+
+    Raises
+    ------
+    SweepError
+        The file is not a readable CSV table (binary, too large, no header).
+    """
+    path = Path(path)
+    if not path.exists():
+        return []
+    try:
+        text = read_text(path, 1 << 30)
+        if text and not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]  # the cut-short last row
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except (OSError, ValueError, csv.Error) as exc:
+        from trisplit.errors import SweepError
+
+        raise SweepError(f"{str(path)!r}: expected a results table (CSV), got "
+                         f"{type(exc).__name__}: {str(exc)[:200]}") from None
+    if not rows:
+        return []
+    head = rows[0]
+    return [dict(zip(head, r)) for r in rows[1:] if len(r) == len(head)]

@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.analysis.stats import seed_stats
+from trisplit.errors import SweepError
+from trisplit.io.files import read_table
 from trisplit.plots.common import save_as
-from trisplit.studies.sweep import read_table
-from trisplit.studies.sweep_file import SweepError
 
 __all__ = ["group_stats", "plot_sweep", "PAPER_POINTS"]
 

@@ -47,7 +47,7 @@ import numpy as np
 
 from trisplit.analysis import measures as analysis
 from trisplit.errors import TrisplitError
-from trisplit.io.files import atomic_write, read_text, write_json
+from trisplit.io.files import atomic_write, read_table, read_text, write_json
 from trisplit.model.scene import Scene
 from trisplit.studies.sweep_file import COLUMNS, Run, Sweep, SweepError, load_sweep
 
@@ -112,35 +112,6 @@ def _cell(value) -> str:
     if isinstance(value, (float, np.floating)):
         return repr(float(value))
     return str(value)
-
-
-def read_table(path: str | Path) -> list[dict[str, str]]:
-    """Rows of a ``results.csv`` as dicts of strings (empty list if absent).
-
-    Only whole rows are returned: a row with fewer or more fields than the
-    header, or a last line cut short (no final newline), is left out, so a
-    resumed sweep runs it again (issue 16.7).
-
-    Raises
-    ------
-    SweepError
-        The file is not a readable CSV table (binary, too large, no header).
-    """
-    path = Path(path)
-    if not path.exists():
-        return []
-    try:
-        text = read_text(path, 1 << 30)
-        if text and not text.endswith("\n"):
-            text = text[: text.rfind("\n") + 1]  # the cut-short last row
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-    except (OSError, ValueError, csv.Error) as exc:
-        raise SweepError(f"{str(path)!r}: expected a results table (CSV), got "
-                         f"{type(exc).__name__}: {str(exc)[:200]}") from None
-    if not rows:
-        return []
-    head = rows[0]
-    return [dict(zip(head, r)) for r in rows[1:] if len(r) == len(head)]
 
 
 class _Table:
