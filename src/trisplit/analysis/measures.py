@@ -1,4 +1,4 @@
-"""From records to the paper's observables (section 4; DESIGN items 6-7), in one namespace.
+"""From records to the paper's observables (section 4), in one namespace.
 
 Each quantity is defined once, in the module named for its concept, and
 re-exported here so that ``from trisplit.analysis import measures as

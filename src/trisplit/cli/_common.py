@@ -93,7 +93,7 @@ def as_flags(**flags: str) -> Iterator[None]:
         raise new from None
 
 
-# grains from which the end of a run says it is writing (22 s at 10^7, 70 s at 3 x 10^7)
+# grains from which the end of a run says it is writing (writing them takes long: docs/speed.md)
 _BIG = 1_000_000
 
 

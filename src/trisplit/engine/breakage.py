@@ -4,7 +4,7 @@ The paper's rule (eq. 13, with ``a = alpha * m``, eq. 14) is
 
     Pf = 1 - exp(-x),    x = (d/d0)**2 (sigma/sigma0)**m / (C - 2)**a
 
-evaluated in log space (DESIGN item 4) so that no ``m``, ``a``, stress or
+evaluated in log space so that no ``m``, ``a``, stress or
 depth overflows, underflows to a wrong 0 or gives NaN:
 
     ln x = 2 ln(d/d0) + m ln(sigma/sigma0) - a ln(C - 2),    Pf = -expm1(-exp(ln x)).

@@ -1,7 +1,7 @@
 """Shared-edge contacts, kept exact and local through the split tree.
 
 Two grains touch iff their boundaries share a segment of positive length; a
-grain side on a wall touches that wall (DESIGN item 3). For every live grain
+grain side on a wall touches that wall. For every live grain
 the state keeps ``cnt[g, s]``: the number of bodies across side ``s``
 (``0 = RP``, ``1 = RQ``, ``2 = PQ``). Two convex grains share at most one
 segment, so with walls (or periodic specimens of at least 3 x 3 squares) the

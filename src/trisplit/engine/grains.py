@@ -44,15 +44,15 @@ _NODE_COLUMNS = {
 }
 # The columns a point location reads, node by node down or up the tree, live
 # side by side in one packed (unaligned) record, so a visited node costs one
-# cache line instead of one per column: at 10^7 nodes this makes random node
-# visits about 3x cheaper. ``state.rx`` etc. are strided views of it, so to
+# cache line instead of one per column (random node visits several times
+# cheaper: docs/speed.md). ``state.rx`` etc. are strided views of it, so to
 # numpy and numba they are still plain columns.
 # ``slot`` is a sampler's working field, never saved: a live grain's place in
 # the list the sampler draws from (its class block, or ``leaves``). It has a
 # column of its own: the per-class sampler's class moves write it on another
 # thread while the splits read the records (in the record, those writes took
-# the lines from under the splits: 10^7 grains took 11.7-13.0 s, 11.2 apart),
-# and most of the slots a move writes are of the newest nodes, side by side.
+# the cache lines from under the splits), and most of the slots a move writes
+# are of the newest nodes, side by side.
 _HOT = np.dtype([("rx", "<i8"), ("ry", "<i8"), ("child", "<i4"), ("parent", "<i4"),
                  ("dirs", "i1"), ("level", "i1")])
 _COLD = [name for name in _NODE_COLUMNS if name not in _HOT.names]
@@ -302,7 +302,7 @@ class Grains:
         return self.level[self.leaf_ids()]
 
     def coordination(self) -> np.ndarray:
-        """Coordination number ``C`` of each live grain (DESIGN item 3)."""
+        """Coordination number ``C`` of each live grain."""
         return self.cnt[self.leaf_ids()].sum(axis=1)
 
     def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:

@@ -110,7 +110,7 @@ def vertices(rx, ry, dirs, levels, S: int) -> np.ndarray:
 
 
 def leg_length(levels, d0: float = 1.0) -> np.ndarray:
-    """Grain size ``d = d0 * 2**(-k/2)`` (the leg, DESIGN item 1)."""
+    """Grain size ``d = d0 * 2**(-k/2)`` (the leg)."""
     return d0 * np.exp2(-0.5 * np.asarray(levels, dtype=np.float64))
 
 

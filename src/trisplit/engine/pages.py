@@ -4,8 +4,9 @@ A run's columns are reserved up front (``np.empty``) and written node by
 node as the grains split. The first write to each page of them is a page
 fault, in which the kernel finds a page (on a machine whose free memory is
 fragmented, by compacting it: numpy asks for 2 MB pages), zeroes it and maps
-it. Measured per thread, a 10^7-grain run spent 2-3 s of its 11-13 s in the
-kernel this way, nearly all of it on the two threads making the splits.
+it. Measured per thread, a large run spent a fifth of its time in the
+kernel this way, nearly all of it on the two threads making the splits
+(docs/speed.md).
 
 :func:`ahead` asks for the pages of an array up to an index to be faulted in
 now, by one thread of the lowest priority (``SCHED_IDLE``: it runs only when

@@ -12,13 +12,12 @@ run the kernels never overlap, so the lock costs nothing there.
 
 numba's OpenMP threads (its threading layer where an OpenMP runtime is
 installed) spin for milliseconds after each kernel by default, on the core
-the class moves need (measured: 4 s of a 10^7-grain run's 17 s of CPU).
+the class moves need (a quarter of a large run's CPU time: docs/speed.md).
 Unless the user set it, ``OMP_WAIT_POLICY`` is made ``PASSIVE`` when this
 module is imported (before numba starts the runtime), so they sleep; a
 kernel with fewer than :data:`SMALL` items runs on the calling thread alone
-(``items`` in :func:`on_all_cores`), which then costs no wake-up. 10^7
-grains took 9.4-10.7 s against 10.0-11.7 with spinning threads (6 pairs
-back to back), and 10^5 the same time.
+(``items`` in :func:`on_all_cores`), which then costs no wake-up (the
+measurements are in docs/speed.md).
 
 :func:`worker` is the one thread beside the caller's that a run may use
 (the per-class sampler's class moves, :mod:`trisplit.engine.sampler`). It
@@ -52,7 +51,7 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork)
 
 # below this many items a kernel runs on the calling thread: waking the
-# others costs more than they would save (about 0.1 ms a kernel)
+# others costs more than they would save
 SMALL = 1024
 
 

@@ -242,9 +242,8 @@ class PerClassFresh:
         # thread; its class moves are made on the worker, in order, while the
         # next chunks are split and the next round draws (the moves touch only
         # the class lists and ``slot``; the splits never read them)
-        # (chunks of 2^15 measured fastest for this: 15.5 s at 10^7 grains, against
-        # 17.8 s for 2^13 and 20.8 s for 2^11, whose moves write the records the
-        # splitting core has just written)
+        # (chunks of 2^15 measured fastest for this, docs/speed.md: smaller chunks'
+        # moves write the records the splitting core has just written)
         parts, walks_out = split.chunks(sel.size)
         try:
             for lo, hi in parts:

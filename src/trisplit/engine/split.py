@@ -261,7 +261,7 @@ def _space_keys(sel, rx, ry, sh, row, out):
     """``(ry >> sh) * row + (rx >> sh)`` of each selected grain into ``out`` (16 or 64 bits), on all cores.
 
     The grains' records are scattered: numpy's gather waits for each in
-    turn (about 90 ns a grain at 10^7), this asks for them ahead (about 12).
+    turn, this asks for them ahead (docs/speed.md).
     """
     n = sel.shape[0]
     for j in nb.prange(n):

@@ -1,4 +1,4 @@
-"""Checking a checkpoint before any of it reaches a kernel (issue 16.1).
+"""Checking a checkpoint before any of it reaches a kernel.
 
 A checkpoint is read from a run directory someone may have sent, so every
 array is untrusted: a short count array, an out-of-range node id or a

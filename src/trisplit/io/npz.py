@@ -1,8 +1,8 @@
 """Reading ``.npz`` members fast: only the arrays asked for, inflated in parallel.
 
 ``numpy.load`` and :mod:`zipfile` inflate a member through Python-level
-chunked reads with zlib; at 10^7 grains ``grains.npz`` holds 1 GB of arrays
-and reading it that way took 6 s (quiet machine) of every export. Here each
+chunked reads with zlib, which for a large ``grains.npz`` (1 GB of arrays at
+10^7 grains) was most of an export's time (docs/speed.md). Here each
 wanted member's compressed bytes are read at once and inflated in one call,
 by libdeflate (the ``deflate`` package, 2-3x faster than zlib) when it is
 installed, else by :func:`zlib.decompress`; both drop the GIL, so members

@@ -2,7 +2,7 @@
 
 A run directory reused for a second run used to keep the first run's
 ``snapshots/``, ``grains.npz``, ``export/`` and ``figures/``, so readers
-mixed two runs (issue 16.4). The rules now are:
+mixed two runs. The rules now are:
 
 * a new run refuses a directory that holds files of a run
   (:func:`run_files`) unless asked to overwrite it; overwriting removes

@@ -80,7 +80,7 @@ def check_scene(scene: Scene) -> None:
 
 
 def _check_arithmetic(scene: Scene, geo) -> None:
-    """Refuse keys whose float64 arithmetic cannot hold (eqs. 23, 24; issue 16.6)."""
+    """Refuse keys whose float64 arithmetic cannot hold (eqs. 23, 24)."""
     from trisplit.engine.breakage import start_stress
 
     lo, ma, sp = scene.loading, scene.material, scene.specimen

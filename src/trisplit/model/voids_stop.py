@@ -2,7 +2,7 @@
 
 Eq. (24) has no floor: with a low Weibull modulus (m = 0.5) or a long
 stress-free run the voids ratio goes negative, and everything from there on
-describes no real packing (issue 16.6). Every run records the first such
+describes no real packing. Every run records the first such
 increment (``summary.json`` ``voids_ratio_negative_from``); a scene with
 ``stop_at_negative_e = true`` also stops there, with stop reason
 ``"voids_ratio"``.

@@ -85,7 +85,7 @@ def _run_task(scene: dict, meta: dict) -> dict:
             warnings.simplefilter("ignore")  # e < 0 is in the table (e); not a worker's log
             result = simulate(Scene.from_dict(_shared_scene(scene, share), meta.get("name", "scene")))
             s = result.summary
-    except Exception as exc:  # noqa: BLE001 - one bad row must not end the sweep (issue 16.7)
+    except Exception as exc:  # noqa: BLE001 - one bad row must not end the sweep
         row.update({c: "" for c in COLUMNS if c not in ("set",)})
         kind = type(exc).__name__ if isinstance(exc, TrisplitError) else \
             f"unexpected {type(exc).__name__}"

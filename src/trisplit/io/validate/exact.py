@@ -17,7 +17,7 @@ cover it without gap or overlap. Conversely any gap or overlap leaves an
 unmatched piece of side on some line. One sort of the ``6 n`` interval
 endpoints by (line, position) and a cumulative sum decide it.
 
-The same sweep yields the contacts (DESIGN item 3): on each elementary piece
+The same sweep yields the contacts: on each elementary piece
 of a line, the side running forward and the side running backward belong to
 the two bodies that share it; distinct such pairs are the contacts, walls
 included, and ``C`` is the number of distinct partners.

@@ -1,8 +1,8 @@
 """A lean reader of the ``.vtu`` files trisplit writes (meshio for every other file).
 
 meshio's VTU reader parses the whole XML tree, keeps every base64 text and
-decodes through several copies: at 10^7 grains ``trisplit validate FILE.vtu``
-went past 7 GB. The files of :mod:`trisplit.io.export.vtk_xml` have one
+decodes through several copies, so ``trisplit validate FILE.vtu`` of a large
+file held several times its size (docs/export.md). The files of :mod:`trisplit.io.export.vtk_xml` have one
 layout (``format="binary"``, ``vtkZLibDataCompressor``, ``header_type=
 "UInt64"``, little-endian, no appended data), read here array by array from
 the file's bytes: each array's base64 text is decoded and its zlib blocks
