@@ -32,9 +32,11 @@ def _tree(d: Path) -> dict[str, bytes]:
             if p.is_file() and p.name != "timing.json"}
 
 
-def _cli(*args, **env):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), **env}
-    return [sys.executable, "-m", "trisplit.cli.main", "run", *args], env
+def _cli(*args, kill_after: int = 0):
+    """``trisplit run ARGS``, killed after its ``kill_after``-th checkpoint (tests/kill_after.py)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    return [sys.executable, str(Path(__file__).with_name("kill_after.py")), str(kill_after), "run",
+            *args], env
 
 
 def _args(rule, scheme, boundary="walls"):
@@ -80,7 +82,7 @@ def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3
     kill_after = random.Random(f"3d/{rule}/{scheme}").randint(1, n - 1)
-    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert not (cut / "summary.json").exists()
     cp = checkpoint.load(cut / CHECKPOINT, Specimen3(2, 2, 2))
@@ -95,7 +97,7 @@ def test_periodic_3d_resume_is_byte_identical(tmp_path, scheme):
     args = _args("paper", scheme, "periodic")
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", "--out", str(ref), *args]) == 0
-    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: "9"})
+    cmd, env = _cli("--out", str(cut), *args, kill_after=9)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert main(["run", "--resume", str(cut), "--quiet"]) == 0
     assert _tree(cut) == _tree(ref)

@@ -10,6 +10,8 @@ from trisplit.errors import RunDirError
 from trisplit.model.run import simulate
 from trisplit.model.scene import load_scene
 from trisplit.plots import figures as fg
+from trisplit.plots import paper
+from trisplit.plots.common import save
 
 SMALL = ["--set", "loading.sigma_max=1.5"]
 
@@ -35,7 +37,7 @@ def run_dir(tmp_path_factory):
 
 
 def test_figure1_is_the_50_triangles_of_the_initial_array():
-    fig = fg.figure1()
+    fig = paper.figure1()
     assert len(fig.axes) == 1
     paths = fig.axes[0].collections[0].get_paths()
     assert len(paths) == 50
@@ -51,7 +53,7 @@ def test_figure1_is_the_50_triangles_of_the_initial_array():
 def test_panels_have_six_axes_one_curve_per_snapshot_on_log2_axes(small_run):
     snaps = [fg.SnapshotCounts(s.label, s.sigma, s.level_counts) for s in small_run.recorder.snapshots]
     assert [s.label for s in snaps] == ["A", "B", "C"]
-    fig = fg.panels(snaps, small_run.series, 0.5, "m = 5, a = 4")
+    fig = paper.panels(snaps, small_run.series, 0.5, "m = 5, a = 4")
     axs = fig.axes
     assert len(axs) == 6
     for ax in axs[:4]:
@@ -76,7 +78,7 @@ def test_panels_have_six_axes_one_curve_per_snapshot_on_log2_axes(small_run):
 
 def test_fractured_array_draws_every_grain_once_coloured_by_size(small_run):
     st = small_run.state
-    fig = fg.fractured_array(st.vertices_float(0.5), st.levels(), 0.5)
+    fig = paper.fractured_array(st.vertices_float(0.5), st.levels(), 0.5)
     pc = fig.axes[0].collections[0]
     assert len(pc.get_paths()) == st.n_leaves
     np.testing.assert_allclose(pc.get_array(), 0.5 * np.exp2(-0.5 * st.levels()))  # size d, mm
@@ -130,7 +132,7 @@ def test_figures_command_says_what_it_skipped_and_why(run_dir, tmp_path, capsys)
 
 def test_panel_b_reads_in_percent_and_labels_stand_apart(small_run):
     snaps = [fg.SnapshotCounts(s.label, s.sigma, s.level_counts) for s in small_run.recorder.snapshots]
-    fig = fg.panels(snaps, small_run.series, 0.5)
+    fig = paper.panels(snaps, small_run.series, 0.5)
     fig.canvas.draw()
     ax_b, ax_d = fig.axes[1], fig.axes[3]
     assert ax_b.get_yscale() == "log" and ax_b.yaxis.get_transform().base == 10
@@ -157,21 +159,12 @@ def test_figures_key_must_be_a_bool(tmp_path, capsys):
     assert "output.figures: expected true or false, got 1" in capsys.readouterr().err
 
 
-def test_figures_re_exports_the_drawing_functions():
-    from trisplit.plots import common, paper
-
-    assert fg.panels is paper.panels and fg.figure1 is paper.figure1 and fg.save is common.save
-    assert fg.fractured_array is paper.fractured_array
-    assert fg.compression_lines is paper.compression_lines
-    assert fg.dimension_against_a is paper.dimension_against_a
-
-
 def test_save_is_atomic_when_rendering_fails(tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 
     old = tmp_path / "fig1.png"
     old.write_bytes(b"the old figure")
-    fig = fg.figure1()
+    fig = paper.figure1()
 
     def broken(self, fname, **kw):
         fname.write(b"half a PNG")  # the renderer gets as far as writing some bytes
@@ -179,14 +172,14 @@ def test_save_is_atomic_when_rendering_fails(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Figure, "savefig", broken)
     with pytest.raises(RuntimeError, match="renderer failed"):
-        fg.save(fig, tmp_path / "fig1", formats=("png",))
+        save(fig, tmp_path / "fig1", formats=("png",))
     assert old.read_bytes() == b"the old figure"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1.png"]  # no temporary left
 
 
 def test_save_replaces_the_file_and_leaves_no_temporary(tmp_path):
     (tmp_path / "fig1.svg").write_bytes(b"old")
-    paths = fg.save(fg.figure1(), tmp_path / "fig1")
+    paths = save(paper.figure1(), tmp_path / "fig1")
     assert [p.name for p in paths] == ["fig1.png", "fig1.svg"]
     assert _is_png(paths[0]) and _is_svg(paths[1])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig1.png", "fig1.svg"]

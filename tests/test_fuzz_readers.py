@@ -34,7 +34,7 @@ from hypothesis import strategies as st
 from trisplit.cli.main import main
 from trisplit.errors import TrisplitError
 from trisplit.io import checkpoint
-from trisplit.io.rundir import open_run
+from trisplit.io.run_reader import open_run
 from trisplit.model.scene import Scene, load_scene, scene_keys
 from trisplit.studies.sweep import load_sweep, read_table
 from untrusted import checkpoint_parts, crashed_run, finished_run, write_checkpoint

@@ -21,7 +21,7 @@ from trisplit.engine.specimen import Specimen
 from trisplit.errors import CapacityError, SceneError
 from trisplit.io import checkpoint
 from trisplit.io.files import atomic_write
-from trisplit.io.rundir import resume_run, run_scene
+from trisplit.io.runner import resume_run, run_scene
 from trisplit.model.scene import Scene
 
 COMPARED = ("summary.json", "series.csv", "levels.csv", "grains.npz")
@@ -186,9 +186,11 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["f.bin"]
 
 
-def _cli(*args, **env):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path), **env}
-    return [sys.executable, "-m", "trisplit.cli.main", "run", *args], env
+def _cli(*args, kill_after: int = 0):
+    """``trisplit run ARGS``, killed after its ``kill_after``-th checkpoint (tests/kill_after.py)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    return [sys.executable, str(Path(__file__).with_name("kill_after.py")), str(kill_after), "run",
+            *args], env
 
 
 def _tree(d: Path) -> dict[str, bytes]:
@@ -226,7 +228,7 @@ def test_sigkill_at_a_random_increment_then_resume_is_byte_identical(tmp_path, r
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3, "the scene must run a few increments to be killed in between"
     kill_after = random.Random(f"{rule}/{scheme}").randint(1, n - 1)
-    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     proc = subprocess.run(cmd, env=env, timeout=300)
     assert proc.returncode == -signal.SIGKILL
     assert not (cut / "summary.json").exists()
@@ -339,7 +341,7 @@ def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, k
             "--set", "output.checkpoint_seconds=0", "--quiet"]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", "--out", str(ref), *args]) == 0
-    cmd, env = _cli("--out", str(cut), *args, **{checkpoint.ENV_KILL_AFTER: str(kill_after)})
+    cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert main(["run", "--resume", str(cut), "--quiet"]) == 0
     assert _tree(cut) == _tree(ref)

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from trisplit.errors import RunDirError
-from trisplit.io.rundir import SERIES_COLUMNS, RunDir, open_run, resume_run, snapshot_order
+from trisplit.io.run_reader import open_run
+from trisplit.io.rundir import SERIES_COLUMNS, RunDir, snapshot_order
+from trisplit.io.runner import resume_run
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
 from trisplit.model.simulation import Simulation

@@ -14,7 +14,7 @@ from trisplit.engine.grains import Grains
 from trisplit.engine.loading import Loading, crush
 from trisplit.engine.specimen import Specimen
 from trisplit.errors import DepthLimitError, SceneError
-from trisplit.io.rundir import resume_run, run_scene
+from trisplit.io.runner import resume_run, run_scene
 from trisplit.io.validate.geometry import check_state
 from trisplit.model.run import simulate
 from trisplit.model.scene import Scene
@@ -185,9 +185,12 @@ def test_unknown_sampler_is_one_clear_error():
 # computed with trisplit 0.2.0 (main before the per-class sampler)
 _GOLDEN = {
     "paper": ({"seed": 5, "loading": {"sigma_max": 1.6}}, "69f7b6ab03859fbb", 2326),
+    # the quenched strengths are logs of uniforms, whose last bits depend on the SIMD
+    # code numpy picks for the CPU (AVX-512 or not): this case hashes the integer
+    # columns and records only (0.2.0, commit 3e82d67, gives the same on any CPU)
     "quenched-alternating": ({"seed": 2, "specimen": {"pattern": "alternating"},
                               "loading": {"sigma_max": 2.0, "scheme": "quenched"}},
-                             "4dda00c2a556a38c", 700),
+                             "7a4312ab1c9fd256", 700),
     "periodic-a2-cap": ({"seed": 7, "specimen": {"nx": 4, "ny": 3, "boundary": "periodic"},
                          "material": {"a": 2.0}, "loading": {"max_grains": 3000}},
                         "dda9f0a0e1f01e36", 3028),
@@ -203,13 +206,16 @@ def test_per_grain_reproduces_the_runs_of_0_2_0(name):
     data["loading"]["sampler"] = "per-grain"
     data["output"] = {"geometry": False, "state": False}
     r = simulate(Scene.from_dict(data))
+    exact = name.startswith("quenched")  # integers only (see _GOLDEN)
     h = hashlib.sha256()
     for key, col in sorted(r.state.columns().items()):
-        h.update(key.encode())
-        h.update(np.ascontiguousarray(col).tobytes())
+        if not exact or col.dtype.kind in "iub":
+            h.update(key.encode())
+            h.update(np.ascontiguousarray(col).tobytes())
     for key, col in sorted(r.recorder.arrays().items()):
-        h.update(key.encode())
-        h.update(np.ascontiguousarray(col).tobytes())
+        if not exact or key != "sigma":
+            h.update(key.encode())
+            h.update(np.ascontiguousarray(col).tobytes())
     assert (h.hexdigest()[:16], int(r.state.n_leaves)) == (digest, grains)
 
 

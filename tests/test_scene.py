@@ -153,14 +153,6 @@ def test_set_errors_name_the_argument_not_a_flag():
     assert parse_set({"material": {"m": 8}, "seed": 2}) == {"material": {"m": 8}, "seed": 2}
 
 
-def test_old_overrides_keyword_still_works_with_a_warning():
-    with pytest.warns(DeprecationWarning, match="set="):
-        s = load_scene(overrides=["material.a=3"])
-    assert s.material.a == 3.0
-    with pytest.raises(SceneError, match="both"), pytest.warns(DeprecationWarning):
-        load_scene(set=["material.a=3"], overrides=["material.a=4"])
-
-
 def test_builtin_scene_names_resolve(tmp_path, monkeypatch):
     assert BUILTIN_SCENES == ("paper_fig5", "paper_fig6")
     assert find_scene(None) == default_scene_path() == find_scene("paper_fig5")

@@ -139,11 +139,6 @@ def test_uniformity_limit_from_eq36():
     assert d60 / d10 == pytest.approx(th.uniformity_limit(D))
 
 
-def test_eq29_is_defined_once_and_the_engine_alias_warns():
-    from trisplit.engine import rules
-
-    # the values rules.palmer_sanderson_dimension's own examples printed
+def test_eq29_values():
     assert round(th.fractal_dimension_from_p(0.75), 4) == 1.1699
     assert round(th.fractal_dimension_from_p(0.75, n=8, w=3), 4) == 2.585
-    with pytest.warns(DeprecationWarning, match="fractal_dimension_from_p"):
-        assert rules.palmer_sanderson_dimension(0.3) == th.fractal_dimension_from_p(0.3)

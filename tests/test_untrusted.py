@@ -19,7 +19,9 @@ from trisplit.engine.records import Recorder
 from trisplit.errors import CapacityError, RunDirError
 from trisplit.io import checkpoint
 from trisplit.io.ownership import lock
-from trisplit.io.rundir import RunDir, open_run, resume_run, run_scene
+from trisplit.io.run_reader import open_run
+from trisplit.io.rundir import RunDir
+from trisplit.io.runner import resume_run, run_scene
 from trisplit.model.scene import Scene
 from untrusted import (
     checkpoint_parts,

@@ -11,7 +11,7 @@ import numpy as np
 from trisplit.cli.main import main
 from trisplit.io import checkpoint, checkpoint_check
 from trisplit.io.files import read_npz, write_npz
-from trisplit.io.rundir import run_scene
+from trisplit.io.runner import run_scene
 from trisplit.model.scene import Scene
 
 CRASH_AT = 12

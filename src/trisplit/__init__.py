@@ -30,7 +30,7 @@ _WHERE = {
     "load_scene": "trisplit.model.scene", "Scene": "trisplit.model.scene",
     "simulate": "trisplit.model.run", "Run": "trisplit.model.run",
     "Simulation": "trisplit.model.simulation",
-    "open_run": "trisplit.io.rundir", "RunDir": "trisplit.io.rundir",
+    "open_run": "trisplit.io.run_reader", "RunDir": "trisplit.io.rundir",
     "export": "trisplit.api", "validate": "trisplit.api",
     "register_rule": "trisplit.engine.rules", "RULES": "trisplit.engine.rules",
     "TrisplitError": "trisplit.errors", "SceneError": "trisplit.errors",

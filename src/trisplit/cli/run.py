@@ -44,7 +44,7 @@ def _cmd_run(args) -> int:
     # the summary line says it once (VoidsRatioWarning); not twice
     warnings.filterwarnings("ignore", message="voids ratio below 0")
     from trisplit.engine.memory import Budget
-    from trisplit.io.rundir import read_run_scene, resume_run, run_scene
+    from trisplit.io.runner import read_run_scene, resume_run, run_scene
     from trisplit.model.scene import load_scene
 
     if args.resume is not None:

@@ -86,25 +86,10 @@ __all__ = [
     "SammisRule",
     "make_rule",
     "register_rule",
-    "palmer_sanderson_dimension",
     "epstein_levels",
 ]
 
 _LN2 = float(np.log(2.0))
-
-
-def palmer_sanderson_dimension(p, n: float = 2.0, w: float = 2.0):
-    """Deprecated alias of :func:`trisplit.analysis.theory.fractal_dimension_from_p` (eq. 29).
-
-    The import is lazy because analysis lies downstream of the engine.
-    """
-    import warnings
-
-    from trisplit.analysis.theory import fractal_dimension_from_p
-
-    warnings.warn("trisplit.engine.rules.palmer_sanderson_dimension is deprecated; use "
-                  "trisplit.analysis.theory.fractal_dimension_from_p", DeprecationWarning, stacklevel=2)
-    return fractal_dimension_from_p(p, n, w)
 
 
 def epstein_levels(g: int, p: float, weight: str = "mass") -> np.ndarray:

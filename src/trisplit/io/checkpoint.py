@@ -34,8 +34,6 @@ Examples
 from __future__ import annotations
 
 import json
-import os
-import signal
 import time
 import zipfile
 from dataclasses import dataclass
@@ -50,14 +48,10 @@ from trisplit.io import checkpoint_check
 from trisplit.io.checkpoint_state import ENCODINGS as _ENCODINGS
 from trisplit.io.files import read_npz, write_npz
 
-__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load", "ENV_KILL_AFTER",
+__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load",
            "recorder_arrays", "restore_recorder", "rng_of"]
 
 CHECKPOINT = "checkpoint.npz"
-# Test hook: a Checkpointer kills its own process (SIGKILL, no clean-up, like
-# a crash or the OOM killer) right after writing this many checkpoints.
-# The resume tests set it; unset or empty, nothing happens.
-ENV_KILL_AFTER = "TRISPLIT_TEST_KILL_AFTER_CHECKPOINT"
 _FORMAT = 2
 # format 1 (trisplit 0.2) had no digest; it is read with every other check
 _FORMATS = (1, 2)
@@ -232,7 +226,6 @@ class Checkpointer:
         self.t0 = self.last = clock()
         self.cost = 0.0  # seconds the last save took
         self.written = 0
-        self.kill_after = int(os.environ.get(ENV_KILL_AFTER) or 0)
 
     def on_increment(self, state, row) -> None:
         """Save a checkpoint if ``every`` increments or ``seconds`` have passed."""
@@ -248,8 +241,6 @@ class Checkpointer:
             self.last = self.clock()
             self.cost = self.last - now
             self.written += 1
-            if self.written == self.kill_after:
-                os.kill(os.getpid(), signal.SIGKILL)  # ENV_KILL_AFTER: a crash, for tests
 
     def on_end(self, state, reason: str) -> None:
         """Nothing: a finished run removes its checkpoint."""

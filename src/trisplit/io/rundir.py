@@ -27,18 +27,17 @@ unless asked to overwrite it, and the files carry the run id
 (:func:`trisplit.model.run.run_id`) that readers check.
 
 :func:`write_run` writes a :class:`~trisplit.model.run.Run`;
-:func:`open_run` reads one back with the same ``summary``, ``series``,
-``levels`` and ``snapshots``. Running with checkpoints and resuming
-(:func:`run_scene`, :func:`resume_run`, :func:`read_run_scene`) live in
-:mod:`trisplit.io.runner` and are importable from here too (lazily, so
-readers of run directories do not load the loop).
+:func:`trisplit.io.run_reader.open_run` (``ts.open_run``) reads one back with
+the same ``summary``, ``series``, ``levels``, tables and frames. Running with
+checkpoints and resuming (``run_scene``, ``resume_run``, ``read_run_scene``)
+is :mod:`trisplit.io.runner`'s.
 
 Examples
 --------
 >>> import tempfile
 >>> from trisplit.model.run import simulate
 >>> from trisplit.model.scene import Scene
->>> from trisplit.io.rundir import open_run
+>>> from trisplit.io.run_reader import open_run
 >>> run = simulate(Scene.from_dict({"loading": {"sigma_max": 1.5}}))
 >>> again = open_run(run.write(tempfile.mkdtemp()))
 >>> again.summary == run.summary, [s.label for s in again.snapshots]
@@ -67,8 +66,7 @@ from trisplit.io.run_tables import SERIES_COLUMNS, write_tables
 from trisplit.model.run import Run, run_id
 from trisplit.model.scene import Scene, load_scene
 
-__all__ = ["RunDir", "open_run", "write_run", "run_scene", "resume_run",  # noqa: F822 - lazy
-           "read_run_scene", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
+__all__ = ["RunDir", "write_run", "snapshot_order", "SERIES_COLUMNS", "STOPPED"]
 
 STOPPED = "stopped.json"
 
@@ -402,17 +400,3 @@ def write_run(result: Run, out: str | Path, overwrite: bool = False) -> Path:
     d.write_results(result)
     d.write_summary(result.summary)
     return d.path
-
-
-# the orchestrator (checkpoints, resume) lives in trisplit.io.runner and the reader in
-# trisplit.io.run_reader; imported on first use so that readers do not load the loop
-_LAZY = {"run_scene": "runner", "resume_run": "runner", "read_run_scene": "runner",
-         "open_run": "run_reader"}
-
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(f"trisplit.io.{_LAZY[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -3,7 +3,7 @@
 :func:`simulate` runs a scene (:class:`trisplit.model.simulation.Simulation`)
 and returns a :class:`Run`; nothing is written. Files are
 :mod:`trisplit.io.rundir`'s business: :meth:`Run.write` writes the run
-directory of ``trisplit run`` and :func:`trisplit.io.rundir.open_run` reads
+directory of ``trisplit run`` and :func:`trisplit.io.run_reader.open_run` reads
 one back into a :class:`Run`.
 
 Examples
@@ -73,7 +73,7 @@ class Run:
     counts per level at each snapshot) and ``snapshots`` are computed once,
     on first use.
 
-    A run read from its directory (:func:`trisplit.io.rundir.open_run`) has
+    A run read from its directory (:func:`trisplit.io.run_reader.open_run`) has
     ``recorder=None``, its ``summary``, ``series`` and ``snapshots`` from the
     files, and ``state=None`` unless the directory holds ``grains.npz``.
     """

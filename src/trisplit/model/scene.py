@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -312,11 +311,8 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-_NO_ARG = object()
-
-
 def load_scene(source: str | Path | None = None, set: dict | list[str] | None = None,  # noqa: A002
-               seed: int | None = None, *, overrides=_NO_ARG) -> Scene:
+               seed: int | None = None) -> Scene:
     """Read a scene, apply overrides and an explicit seed, and validate.
 
     Parameters
@@ -329,20 +325,12 @@ def load_scene(source: str | Path | None = None, set: dict | list[str] | None = 
         (:func:`parse_set`); ``None`` clears an optional key.
     seed : int, optional
         The seed, over the file's and ``set``'s.
-    overrides : list of str, optional
-        Deprecated spelling of ``set``.
 
     Examples
     --------
     >>> load_scene(set=["material.a=4"], seed=11).seed
     11
     """
-    if overrides is not _NO_ARG:
-        warnings.warn("load_scene(overrides=...) is deprecated; use set=...",
-                      DeprecationWarning, stacklevel=2)
-        if set is not None:
-            raise SceneError("set, overrides: expected one of them, got both")
-        set = overrides  # noqa: A001
     path = find_scene(source)
     data = read_toml(path, "scene file", SceneError)
     data = _merge(data, parse_set(set if set is not None else []))

@@ -1,11 +1,11 @@
 """The paper's figures from a run: Fig. 1, the six panels of Figs. 5/6, Fig. 7.
 
-Every function builds a :class:`matplotlib.figure.Figure` directly (no
-``pyplot`` state, so it works headless and in threads) and returns it;
-:func:`save` writes PNG and SVG. Logarithmic axes are base 2 as in the
-paper (section 4: "to match the concepts of binary splitting"), but for
-the percent axis of panel (b), base 10 and read in percent. Sizes are
-in mm (``d0`` of the scene), stresses normalised by ``sigma0``. Snapshot
+The drawing functions (:mod:`trisplit.plots.paper`) build a
+:class:`matplotlib.figure.Figure` directly (no ``pyplot`` state, so they work
+headless and in threads); :func:`trisplit.plots.common.save` writes PNG and SVG.
+Logarithmic axes are base 2 as in the paper (section 4: "to match the
+concepts of binary splitting"), but for the percent axis of panel (b), base
+10 and read in percent. Sizes are in mm (``d0`` of the scene), stresses normalised by ``sigma0``. Snapshot
 curves are labelled ``A, B, C, ...`` in stress order.
 
 Panels of Figs. 5 and 6:
@@ -31,16 +31,12 @@ import numpy as np
 
 from trisplit.io.rundir import RunDir
 from trisplit.model.run import SERIES_COLUMNS
+from trisplit.plots.common import save
+from trisplit.plots.paper import figure1, fractured_array, panels
 
 __all__ = [
     "SnapshotCounts",
     "RunRecords",
-    "figure1",
-    "panels",
-    "fractured_array",
-    "dimension_against_a",
-    "compression_lines",
-    "save",
     "read_run",
     "write_run_figures",
     "skipped_figures",
@@ -72,17 +68,6 @@ class RunRecords:
     levels: np.ndarray | None = None  # (n,)
 
 
-# The drawing functions live in trisplit.plots.paper (the figures) and
-# trisplit.plots.common (axes helpers, the atomic save); re-exported here so
-# that ``figures.panels(...)`` and ``figures.save(...)`` keep working.
-from trisplit.plots.common import save  # noqa: E402
-from trisplit.plots.paper import (  # noqa: E402
-    compression_lines,
-    dimension_against_a,
-    figure1,
-    fractured_array,
-    panels,
-)
 
 
 def read_run(run, geometry: bool = True) -> RunRecords:

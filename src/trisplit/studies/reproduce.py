@@ -40,36 +40,38 @@ def _stats(runs: list[dict], key: str) -> analysis.SeedStats:
 
 
 def _figures(out: Path, base: Scene, results: dict, formats=("png",)) -> list[str]:
-    from trisplit.plots import figures as fg
+    from trisplit.plots import paper
+    from trisplit.plots.common import save
+    from trisplit.plots.figures import SnapshotCounts
 
     written = []
     fd = out / "figures"
     mat = base.material
-    fg.save(fg.figure1(base.specimen.nx, base.specimen.ny, base.specimen.pattern,
+    save(paper.figure1(base.specimen.nx, base.specimen.ny, base.specimen.pattern,
                        base.specimen.boundary, mat.d0), fd / "fig1", formats)
     written.append("fig1.png")
     for fig_no, a in ((5, 5.0), (6, 4.0)):
         sc = base.replace(seed=1, material={"m": 5.0, "a": a},
                           output={"geometry": False, "state": False, "figures": False})
         r = simulate(sc)
-        snaps = [fg.SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in r.recorder.snapshots]
-        f = fg.panels(snaps, r.series, mat.d0,
+        snaps = [SnapshotCounts(sn.label, sn.sigma, sn.level_counts) for sn in r.recorder.snapshots]
+        f = paper.panels(snaps, r.series, mat.d0,
                       f"Fig. {fig_no}: particle size distributions and compression data, "
                       f"m = 5, a = {a:g} (seed 1)")
-        fg.save(f, fd / f"fig{fig_no}", formats, dpi=100)
+        save(f, fd / f"fig{fig_no}", formats, dpi=100)
         written.append(f"fig{fig_no}.png")
         if a == 4.0:
-            f = fg.fractured_array(r.state.vertices_float(mat.d0), r.state.levels(), mat.d0,
+            f = paper.fractured_array(r.state.vertices_float(mat.d0), r.state.levels(), mat.d0,
                                    f"Fig. 7: fractured array, m = 5, a = 4, σ/σ0 = "
                                    f"{r.series['sigma'][-1]:.3g}, {r.state.n_leaves} grains")
-            fg.save(f, fd / "fig7", formats, dpi=110)
+            save(f, fd / "fig7", formats, dpi=110)
             written.append("fig7.png")
     a_names = [(a, f"m5_a{a:g}") for a in A_VALUES if f"m5_a{a:g}" in results]
     if a_names:
         st = [_stats(results[n], "D") for _, n in a_names]
-        f = fg.dimension_against_a([a for a, _ in a_names], [s.mean for s in st],
+        f = paper.dimension_against_a([a for a, _ in a_names], [s.mean for s in st],
                                    [s.sd for s in st], watershed=theory.watershed_a())
-        fg.save(f, fd / "d_vs_a", formats, dpi=110)
+        save(f, fd / "d_vs_a", formats, dpi=110)
         written.append("d_vs_a.png")
     lin = [n for n in ("m5_a3", "m5_a4.5", "m5_a8", "m10_a5") if n in results]
     if lin:
@@ -82,9 +84,9 @@ def _figures(out: Path, base: Scene, results: dict, formats=("png",)) -> list[st
             curves[f"m = {c.m:g}, a = {c.a:g}: D = {D:.2f}, 2/m+1 = {theory.linear_D_2d(c.m):.2f}, "
                    f"eq. 43 q = {theory.compression_exponent(D, c.m):+.2f}"] = (arr[0, :, 0],
                                                                          arr[:, :, 1].mean(axis=0))
-        f = fg.compression_lines(curves, "e-log σ, mean over seeds (eq. 43: slope ~ σ^q, "
+        f = paper.compression_lines(curves, "e-log σ, mean over seeds (eq. 43: slope ~ σ^q, "
                                  "straight when D = 2/m + 1)")
-        fg.save(f, fd / "compression", formats, dpi=110)
+        save(f, fd / "compression", formats, dpi=110)
         written.append("compression.png")
     return written
 

@@ -1,4 +1,4 @@
-"""trimesh exports: the grains as one mesh (GLB, PLY, STL); outlines through trimesh.path.
+"""trimesh exports: the grains as one mesh (GLB, PLY, STL).
 
 A mesh is a triangle soup built in numpy, one body per grain, so grains stay
 separate (``process=False``; trimesh's processing would merge vertices and
@@ -6,10 +6,8 @@ fuse neighbours). By default each grain is a prism standing on ``z = 0``
 with height half its size ``d`` (a relief where the big survivors stand
 out); ``flat=True`` gives one triangle per grain at ``z = 0``. Faces carry
 the grain's colour (the ``color`` option); glTF stores it per vertex, which on a soup
-is the same thing; STL has no colour. Outlines are one closed polyline per
-grain through :mod:`trimesh.path` (:func:`grain_outlines`; the ``svg`` and
-``dxf`` formats use the streamed :mod:`trisplit.io.export.outlines` instead).
-Lengths are in mm.
+is the same thing; STL has no colour. Lengths are in mm. (Outlines, ``svg``
+and ``dxf``, are streamed by :mod:`trisplit.io.export.outlines`.)
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ from trisplit.io.export._load import Frame
 from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.files import atomic_write
 
-__all__ = ["PRISM_HEIGHT", "grain_mesh", "grain_outlines", "write_mesh", "write_outline"]
+__all__ = ["PRISM_HEIGHT", "grain_mesh", "write_mesh"]
 
 PRISM_HEIGHT = 0.5  # prism height as a fraction of the grain size d
 # (a, b) vertex pairs of the three side walls of a prism, as bottom indices 0..2
@@ -76,31 +74,11 @@ def grain_mesh(frame: Frame, color: str = "size", flat: bool = False) -> trimesh
                            process=False)
 
 
-def grain_outlines(frame: Frame) -> trimesh.path.Path2D:
-    """A :class:`trimesh.path.Path2D` with one closed polyline per grain."""
-    from trimesh.path.entities import Line
-
-    pts, tri = frame.shared_points()
-    loops = np.concatenate([tri, tri[:, :1]], axis=1)
-    entities = [Line(points=row) for row in loops]
-    return trimesh.path.Path2D(entities=entities, vertices=pts, process=False)
-
-
 def write_mesh(file_type: str):
     """A writer of :func:`grain_mesh` in trimesh's ``file_type`` (``"glb"``, ``"ply"``, ``"stl"``)."""
     def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
         mesh = grain_mesh(frame, options.color, options.flat)
         return [atomic_write(out, mesh.export(file_type=file_type))]
-
-    writer.__name__ = f"write_{file_type}"
-    return writer
-
-
-def write_outline(file_type: str):
-    """A writer of :func:`grain_outlines` in trimesh's ``file_type`` (``"svg"``, ``"dxf"``)."""
-    def writer(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
-        data = grain_outlines(frame).export(file_type=file_type)
-        return [atomic_write(out, data.encode() if isinstance(data, str) else data)]
 
     writer.__name__ = f"write_{file_type}"
     return writer

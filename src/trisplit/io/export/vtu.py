@@ -27,7 +27,6 @@ from trisplit.io.export._registry import ExportOptions, register_format
 from trisplit.io.export.vtk_xml import (
     VTK_TETRA,
     VTK_TRIANGLE,
-    field_xml,
     write_unstructured,
 )
 from trisplit.io.files import atomic_write
@@ -131,9 +130,6 @@ class _StreamedCells(Mapping):
 
     def __len__(self) -> int:
         return len(self._names)
-
-
-_field_xml = field_xml  # the name before vtk_xml existed
 
 
 def write_pvd(entries: list[tuple[float, str]], out: str | Path) -> Path:
