@@ -155,6 +155,17 @@ def test_tiny_fit_finds_the_exact_candidate_and_resumes(tmp_path):
         run_fit(data, out, fit=("a",), fix={"m": 6.0, "sigma0": 20.0}, workers=0, **TINY)
 
 
+def test_ts_fit_is_run_fit_of_the_file(tmp_path):
+    import trisplit as ts
+
+    path = _exact_data(tmp_path)
+    fix = {"m": 5.0, "sigma0": 20.0}
+    got = ts.fit(path, tmp_path / "api", fit=("a",), fix=fix, workers=0, **TINY)
+    assert got.report["best_candidate"]["a"] == 4.0 and got.ran == 6
+    again = ts.fit(read_data(path), tmp_path / "api", fit=("a",), fix=fix, workers=0, **TINY)
+    assert again.ran == 0 and again.skipped == 6
+
+
 def test_cli_fit_writes_the_files(tmp_path, capsys):
     path = _exact_data(tmp_path, a=3.0)
     out = tmp_path / "cli"

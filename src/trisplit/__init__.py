@@ -31,7 +31,7 @@ _WHERE = {
     "simulate": "trisplit.model.run", "Run": "trisplit.model.run",
     "Simulation": "trisplit.model.simulation",
     "open_run": "trisplit.io.run_reader", "RunDir": "trisplit.io.rundir",
-    "export": "trisplit.api", "validate": "trisplit.api",
+    "export": "trisplit.api", "validate": "trisplit.api", "fit": "trisplit.api",
     "register_rule": "trisplit.engine.rules", "RULES": "trisplit.engine.rules",
     "TrisplitError": "trisplit.errors", "SceneError": "trisplit.errors",
     "RunDirError": "trisplit.errors", "DepthLimitError": "trisplit.errors",

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from trisplit.model.run import Run
 
-__all__ = ["export", "validate"]
+__all__ = ["export", "validate", "fit"]
 
 
 def export(run: Run | str | Path, out: str | Path | None = None, format: str | None = None, *,
@@ -59,3 +59,32 @@ def validate(run: Run | str | Path, at: str = "all") -> dict:
     from trisplit.io.validate.files import validate_path, validate_run
 
     return validate_run(run, at) if isinstance(run, Run) else validate_path(run, at)
+
+
+def fit(data, out: str | Path = "trisplit-fit", compression=None, **options):
+    """``m``, ``a`` and ``sigma0`` of a measured sand, with a 95 % region (``trisplit fit``).
+
+    Parameters
+    ----------
+    data : path or trisplit.studies.fit_data.FitData
+        A grading CSV (``sigma_MPa, d_mm, percent_finer``; docs/fit.md), or
+        data already read with :func:`trisplit.studies.fit_data.read_data`.
+    out : path
+        The fit directory (``setup.json``, ``candidates.csv``, ``fit.json``,
+        ``best_curves.csv``); a rerun skips the candidates already there.
+    compression : path, optional
+        A compression CSV (``sigma_MPa, e``).
+    **options
+        As :func:`trisplit.studies.fit.run_fit`: ``fit``, ``fix``, ``seeds``,
+        ``size``, ``max_grains``, ``refinements``, ``n_boot``, ``workers``, ...
+
+    Returns
+    -------
+    trisplit.studies.fit.FitResult
+    """
+    from trisplit.studies.fit import run_fit
+    from trisplit.studies.fit_data import FitData, read_data
+
+    if not isinstance(data, FitData):
+        data = read_data(data, compression)
+    return run_fit(data, out, **options)
