@@ -7,16 +7,22 @@ Run before and after a change that must keep the bytes; the two outputs must be 
     diff before.txt after.txt
 
 Each line is ``scene  file  sha256[:16]``; ``timing.json`` (wall time) is the one file left out.
-``--quick`` runs the small scenes only.
+``--quick`` runs the small scenes only, ``--only 3d`` the scenes whose name starts so.
+``--without-stamps`` digests ``.npz`` files array by array without ``run_id`` and
+``summary.json`` without ``run_id`` and ``voids_ratio_negative_from``: the content a run
+had before its 3D files were stamped.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import io
+import json
 import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 SMALL = {
@@ -58,7 +64,27 @@ def _sh(*args: str) -> None:
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def digest(name: str, keys: list[str], root: Path, exports: bool) -> list[str]:
+_STAMPS = ("run_id", "voids_ratio_negative_from")
+
+
+def _content(p: Path, without_stamps: bool) -> bytes:
+    if not without_stamps:
+        return p.read_bytes()
+    if p.suffix == ".npz":
+        import numpy as np
+
+        with zipfile.ZipFile(p) as z:
+            arrays = {n: np.load(io.BytesIO(z.read(n))) for n in sorted(z.namelist())}
+        return b"".join(n.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()
+                        for n, a in arrays.items() if n != "run_id.npy")
+    if p.name == "summary.json":
+        summary = {k: v for k, v in json.loads(p.read_text()).items() if k not in _STAMPS}
+        return json.dumps(summary, sort_keys=True).encode()
+    return p.read_bytes()
+
+
+def digest(name: str, keys: list[str], root: Path, exports: bool,
+           without_stamps: bool = False) -> list[str]:
     out = root / name
     three = "specimen.dim=3" in keys
     sets = [a for k in keys for a in ("--set", k)]
@@ -70,7 +96,7 @@ def digest(name: str, keys: list[str], root: Path, exports: bool) -> list[str]:
     lines = []
     for p in sorted(out.rglob("*")):
         if p.is_file() and p.name != "timing.json" and ".trisplit" not in p.name:
-            h = hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+            h = hashlib.sha256(_content(p, without_stamps)).hexdigest()[:16]
             lines.append(f"{name}  {p.relative_to(out)}  {h}")
     return lines
 
@@ -79,12 +105,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the small scenes only")
     ap.add_argument("--no-exports", action="store_true", help="the run directories only")
+    ap.add_argument("--only", default="", help="scenes whose name starts with this")
+    ap.add_argument("--without-stamps", action="store_true",
+                    help="npz arrays and summary.json without the run id stamps")
     args = ap.parse_args()
     scenes = SMALL if args.quick else {**SMALL, **LARGE}
+    scenes = {k: v for k, v in scenes.items() if k.startswith(args.only)}
     with tempfile.TemporaryDirectory() as tmp:
         for name, keys in scenes.items():
             small = name in SMALL
-            for line in digest(name, keys, Path(tmp), small and not args.no_exports):
+            for line in digest(name, keys, Path(tmp), small and not args.no_exports,
+                               args.without_stamps):
                 print(line, flush=True)
 
 
