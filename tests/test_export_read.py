@@ -14,7 +14,8 @@ from trisplit.io import npz
 from trisplit.io.export import export, load_frames
 from trisplit.io.export._colors import color_scale, color_table
 from trisplit.io.export._lattice import lattice_vertices
-from trisplit.io.export._load import LazyCells, unique_points
+from trisplit.io.export._load import LazyCells
+from trisplit.io.export._unique import unique_points
 from trisplit.io.files import read_npz, write_npz
 from trisplit.io.rundir import RunDir
 from trisplit.io.validate import _kernels, exact
@@ -75,7 +76,6 @@ def test_final_grains_equal_the_tree_rows(run):
     assert got["coordination"].dtype == z["cnt"][ids].sum(axis=1).dtype
     for k in ("rx", "ry", "dirs", "level", "parent", "birth"):
         assert np.array_equal(got[k], z[k][ids])
-    assert RunDir(run).specimen()[:2] == (int(z["specimen"][0]), int(z["specimen"][1]))
 
 
 def test_lattice_vertices_equal_the_engines():

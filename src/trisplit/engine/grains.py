@@ -18,7 +18,8 @@ Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 tree with ``N`` leaves has ``2N - N0`` nodes, plus 4 for ``leaves``.
 Every growth is projected from these figures and checked against a memory
 :class:`~trisplit.engine.memory.Budget` first; :meth:`Grains.from_columns`
-rebuilds a state from :meth:`Grains.columns` (checkpoints).
+rebuilds a state from :meth:`Grains.columns` (checkpoints). The views every
+state shares (live ids, levels, C) are :class:`~trisplit.engine.state.GrainState`'s.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from trisplit.engine import pages
 from trisplit.engine.lattice import to_float, vertices
 from trisplit.engine.memory import Budget
 from trisplit.engine.specimen import Specimen
+from trisplit.engine.state import GrainState
 from trisplit.errors import CapacityError, RunDirError
 
 __all__ = ["Grains", "BYTES_PER_NODE", "BYTES_PER_LEAF"]
@@ -63,7 +65,7 @@ BYTES_PER_LEAF = 4
 _MAX_NODES = np.iinfo(np.int32).max - 2
 
 
-class Grains:
+class Grains(GrainState):
     """Columns of the split tree plus the live-grain list.
 
     Parameters
@@ -293,18 +295,6 @@ class Grains:
         return base + sum(a.nbytes for a in self.leaf_aux.values()) + self.side_bytes
 
     # -- views of the live grains ---------------------------------------
-    def leaf_ids(self) -> np.ndarray:
-        """Node ids of the live grains, in draw order."""
-        return self.leaves[: self.n_leaves]
-
-    def levels(self) -> np.ndarray:
-        """Level ``k`` of each live grain, in draw order."""
-        return self.level[self.leaf_ids()]
-
-    def coordination(self) -> np.ndarray:
-        """Coordination number ``C`` of each live grain."""
-        return self.cnt[self.leaf_ids()].sum(axis=1)
-
     def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:
         """Exact lattice vertices ``R, P, Q`` of grains ``ids`` (default: live)."""
         ids = self.leaf_ids() if ids is None else np.asarray(ids)
@@ -314,9 +304,7 @@ class Grains:
         """Vertices in length units (``d0`` per square side), ``(n, 3, 2)`` float64."""
         return to_float(self.vertices(ids), self.S, d0)
 
-    #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
     GRAIN_COLUMN_BYTES = 4 + 8 + 8 + 1 + 1 + 4 + 4 + 4
-    #: Whether the split kernels keep the class cache (:func:`~trisplit.engine.selection.track_classes`).
     KEEPS_CLASS_CACHE = True
 
     def equal_level_neighbours(self, finest: int) -> np.ndarray:
@@ -333,13 +321,9 @@ class Grains:
     def grain_columns(self) -> dict[str, np.ndarray]:
         """Lattice columns of the live grains, enough to rebuild every triangle (a snapshot's)."""
         ids = self.leaf_ids()
-        return {
-            "node": ids.copy(),
-            "rx": self.rx[ids], "ry": self.ry[ids],
-            "dirs": self.dirs[ids], "level": self.level[ids],
-            "coordination": self.cnt[ids].sum(axis=1).astype(np.int32),
-            "parent": self.parent[ids], "birth": self.birth[ids],
-        }
+        return {"node": ids.copy(), "rx": self.rx[ids], "ry": self.ry[ids], "dirs": self.dirs[ids],
+                "level": self.level[ids], "coordination": self.cnt[ids].sum(axis=1).astype(np.int32),
+                "parent": self.parent[ids], "birth": self.birth[ids]}
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every node's columns, trimmed to the nodes in use (for saving)."""
@@ -383,10 +367,8 @@ class Grains:
                               f"least {specimen.n_grains} nodes, got mismatched columns")
         state = cls(specimen, budget=budget)
         state._check_fits(n, n_leaves)
-        # the columns given are held while the state is allocated beside them
-        # (under a cap; MemAvailable already leaves them out)
-        held = sum(int(c.nbytes) for c in columns.values())
-        held = held if state.budget.max_bytes is not None else 0
+        # the columns given are held while the state is allocated beside them (under a cap)
+        held = sum(int(c.nbytes) for c in columns.values()) if state.budget.max_bytes is not None else 0
         extra = [c.dtype.itemsize for k, c in columns.items() if k not in names]
         per_node = BYTES_PER_NODE + sum(extra)
         need = n * per_node + n_leaves * BYTES_PER_LEAF

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from trisplit.engine.memory import Budget
+from trisplit.engine.state import GrainState
 from trisplit.engine3d.contacts3 import build_contacts
 from trisplit.engine3d.specimen3 import Specimen3
 from trisplit.errors import CapacityError
@@ -33,7 +34,7 @@ _BYTES_PER_ENTRY = 32
 _MAX_NODES = np.iinfo(np.int32).max - 2
 
 
-class Grains3:
+class Grains3(GrainState):
     """Columns of the 3D split tree, the live-grain list and the contact lists.
 
     Examples
@@ -151,18 +152,6 @@ class Grains3:
         return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
 
     # -- views of the live grains ---------------------------------------
-    def leaf_ids(self) -> np.ndarray:
-        """Node ids of the live grains, in draw order."""
-        return self.leaves[: self.n_leaves]
-
-    def levels(self) -> np.ndarray:
-        """Level ``k`` of each live grain."""
-        return self.level[self.leaf_ids()]
-
-    def coordination(self) -> np.ndarray:
-        """``C`` of each live grain: grain neighbours plus walls."""
-        return self.cnt[self.leaf_ids()].sum(axis=1)
-
     def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:
         """Exact lattice vertices of grains ``ids`` (default: live), ``(n, 4, 3)`` int64."""
         ids = self.leaf_ids() if ids is None else np.asarray(ids)
@@ -172,10 +161,8 @@ class Grains3:
         """Vertices in length units (``d0`` per cube side)."""
         return self.vertices(ids).astype(np.float64) * (d0 / float(1 << self.S))
 
-    #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
     GRAIN_COLUMN_BYTES = 4 + 96 + 1 + 4 + 4 + 4
-    #: The 3D split kernel keeps no 2D working caches, so the loop reads each grain's level and C.
-    KEEPS_CLASS_CACHE = False
+    KEEPS_CLASS_CACHE = False  # the 3D split kernel keeps no class cache
 
     def columns(self) -> dict[str, np.ndarray]:
         """The live grains' columns: what ``grains.npz`` keeps of a 3D state."""

@@ -56,7 +56,6 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from trisplit.engine.lattice import scale_exponent, vertices
 from trisplit.engine.records import Snapshot
 from trisplit.errors import RunDirError
 from trisplit.io.checkpoint import CHECKPOINT
@@ -291,21 +290,6 @@ class RunDir:
         except (KeyError, IndexError) as exc:
             raise RunDirError(f"{str(self.grains)!r}: expected the final grain columns, got "
                               f"{type(exc).__name__}: {exc}") from None
-
-    def specimen(self, scene: dict | None = None) -> tuple[int, int, int, bool]:
-        """``(nx, ny, S, periodic)`` of the run: from ``grains.npz`` if there, else the scene."""
-        if self.grains.is_file():
-            nx, ny, S, periodic = (int(v) for v in self.read_grains(("specimen",))["specimen"])
-            return nx, ny, S, bool(periodic)
-        sp = (scene if scene is not None else self.read_scene_dict()).get("specimen", {})
-        nx, ny = int(sp.get("nx", 5)), int(sp.get("ny", 5))
-        return nx, ny, scale_exponent(nx, ny), sp.get("boundary", "walls") == "periodic"
-
-    @staticmethod
-    def lattice(cols: dict[str, np.ndarray], S: int) -> np.ndarray:
-        """``(n, 3, 2)`` int64 vertices ``R, P, Q`` of grain columns on the lattice of ``S``."""
-        return vertices(cols["rx"], cols["ry"], cols["dirs"],
-                        np.asarray(cols["level"], dtype=np.int64), S)
 
     # -- writing -----------------------------------------------------------
     def start(self, overwrite: bool = False) -> None:

@@ -103,7 +103,7 @@ def _check_arithmetic(scene: Scene, geo) -> None:
                          f"{MAX_INCREMENTS:.0e} increments to reach sigma_max (or "
                          f"loading.max_increments), got {n:.3g}")
     d0 = ma.d0 * 1e-3
-    vs = geo.n_cells(sp) * d0 ** geo.w
+    vs = math.prod([geo.n_cells(sp), *[d0] * geo.w])  # inf, not OverflowError, when too large
     lowest = s0 * ma.sigma0 * 1e6
     coeff = ma.gamma / ((1.0 - ma.mu) * lowest * vs) * d0 if lowest * vs > 0 else math.inf
     if not all(0 < v < math.inf for v in (d0, vs, lowest)) or not math.isfinite(coeff):

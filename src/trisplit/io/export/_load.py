@@ -24,10 +24,11 @@ from trisplit.engine.geometry import TRIANGLES, Geometry
 from trisplit.engine.lattice import to_float
 from trisplit.errors import RunDirError, TrisplitError
 from trisplit.io.export._lattice import lattice_vertices
+from trisplit.io.export._unique import unique_points
 from trisplit.io.rundir import RunDir
 
 __all__ = ["Frame", "LazyCells", "load_frames", "parse_roi", "select_roi",
-           "LENGTH_UNIT", "CELL_FIELDS", "unique_points"]
+           "LENGTH_UNIT", "CELL_FIELDS"]
 
 LENGTH_UNIT = "mm"
 # Cell data every exporter can write, in this order (name -> meaning).
@@ -206,53 +207,6 @@ def _tetra_contacts(f: Frame) -> np.ndarray:
 
 # exact contacts of a frame's grains, by cell type (Frame.contacts)
 _CONTACTS = {"triangle": _triangle_contacts, "tetra": _tetra_contacts}
-
-
-def unique_points(flat: np.ndarray, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct rows of an ``(m, 2)`` int64 array (sorted by x, then y) and each row's index.
-
-    The trailing zero bits all coordinates share are dropped first, so ``(x, y)``
-    usually packs into one int64 key and one ``argsort`` does the work (a
-    ``lexsort`` otherwise); both are several times faster than
-    ``np.unique(axis=0)``; where key and index pack into 63 bits the argsort is
-    one vectorised ``np.sort`` (:mod:`trisplit.io.export._unique`), same result.
-    ``index_dtype`` is the inverse's (int32 halves it where it fits).
-
-    Examples
-    --------
-    >>> p, i = unique_points(np.array([[4, 0], [0, 8], [4, 0]]))
-    >>> p.tolist(), i.tolist()
-    ([[0, 8], [4, 0]], [1, 0, 1])
-    """
-    flat = np.asarray(flat, dtype=np.int64)
-    if flat.shape[0] == 0:
-        return flat.reshape(0, 2), np.empty(0, dtype=np.int64)
-    common = int(np.bitwise_or.reduce(flat.ravel()))
-    tz = max((common & -common).bit_length() - 1, 0) if common else 0
-    xmin, ymin = int(flat[:, 0].min()) >> tz, int(flat[:, 1].min()) >> tz  # >> is monotone
-    bx = ((int(flat[:, 0].max()) >> tz) - xmin).bit_length()
-    by = ((int(flat[:, 1].max()) >> tz) - ymin).bit_length()
-    if bx + by <= 62:
-        from trisplit.io.export._unique import unique_packed
-
-        done = unique_packed(flat, tz, xmin, ymin, by, bx + by, index_dtype)
-        if done is not None:
-            return done
-        x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
-        key = ((x - xmin) << by) | (y - ymin)
-        order = np.argsort(key)
-        ks = key[order]
-        first = np.empty(ks.size, dtype=bool)
-        first[0] = True
-        np.not_equal(ks[1:], ks[:-1], out=first[1:])
-    else:
-        order = np.lexsort((flat[:, 1], flat[:, 0]))
-        ordered = flat[order]
-        first = np.ones(len(ordered), dtype=bool)
-        first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
-    inverse = np.empty(order.size, dtype=index_dtype)
-    inverse[order] = np.cumsum(first) - 1
-    return flat[order[first]], inverse
 
 
 class _Source:

@@ -1,6 +1,6 @@
 """Distinct lattice points of many grains: one vectorised sort instead of an argsort.
 
-:func:`trisplit.io.export._load.unique_points` packs each ``(x, y)`` into one
+:func:`unique_points` packs each ``(x, y)`` into one
 int64 key. numpy's ``np.sort`` of int64 is vectorised (about 10x its
 ``argsort``) but gives no permutation; the permutation is recovered by
 bucketing the keys by their high bits (a stable counting sort) and packing
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["unique_packed"]
+__all__ = ["unique_points", "unique_packed"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -69,7 +69,7 @@ def _unpack(packed, members, starts, shift, L, flat, index_dtype_probe):
 
 def unique_packed(flat: np.ndarray, tz: int, xmin: int, ymin: int, by: int, bits: int,
                   index_dtype=np.int64):
-    """``(points, inverse)`` of :func:`~trisplit.io.export._load.unique_points`, or ``None``.
+    """``(points, inverse)`` of :func:`unique_points`, or ``None``.
 
     ``None`` when key and rank do not pack into 63 bits (the caller then
     argsorts). ``index_dtype`` int32 halves the inverse (VTU connectivity).
@@ -141,3 +141,48 @@ def unique_inverse(key: np.ndarray):
     members = _pack(key, np.int64(shift), np.int64(L), starts)
     key.sort()
     return _ranks(key, members, starts, np.int64(shift), np.int64(L))
+
+
+def unique_points(flat: np.ndarray, index_dtype=np.int64) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of an ``(m, 2)`` int64 array (sorted by x, then y) and each row's index.
+
+    The trailing zero bits all coordinates share are dropped first, so ``(x, y)``
+    usually packs into one int64 key and one ``argsort`` does the work (a
+    ``lexsort`` otherwise); both are several times faster than
+    ``np.unique(axis=0)``; where key and index pack into 63 bits the argsort is
+    one vectorised ``np.sort`` (:mod:`trisplit.io.export._unique`), same result.
+    ``index_dtype`` is the inverse's (int32 halves it where it fits).
+
+    Examples
+    --------
+    >>> p, i = unique_points(np.array([[4, 0], [0, 8], [4, 0]]))
+    >>> p.tolist(), i.tolist()
+    ([[0, 8], [4, 0]], [1, 0, 1])
+    """
+    flat = np.asarray(flat, dtype=np.int64)
+    if flat.shape[0] == 0:
+        return flat.reshape(0, 2), np.empty(0, dtype=np.int64)
+    common = int(np.bitwise_or.reduce(flat.ravel()))
+    tz = max((common & -common).bit_length() - 1, 0) if common else 0
+    xmin, ymin = int(flat[:, 0].min()) >> tz, int(flat[:, 1].min()) >> tz  # >> is monotone
+    bx = ((int(flat[:, 0].max()) >> tz) - xmin).bit_length()
+    by = ((int(flat[:, 1].max()) >> tz) - ymin).bit_length()
+    if bx + by <= 62:
+        done = unique_packed(flat, tz, xmin, ymin, by, bx + by, index_dtype)
+        if done is not None:
+            return done
+        x, y = flat[:, 0] >> tz, flat[:, 1] >> tz
+        key = ((x - xmin) << by) | (y - ymin)
+        order = np.argsort(key)
+        ks = key[order]
+        first = np.empty(ks.size, dtype=bool)
+        first[0] = True
+        np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    else:
+        order = np.lexsort((flat[:, 1], flat[:, 0]))
+        ordered = flat[order]
+        first = np.ones(len(ordered), dtype=bool)
+        first[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    inverse = np.empty(order.size, dtype=index_dtype)
+    inverse[order] = np.cumsum(first) - 1
+    return flat[order[first]], inverse

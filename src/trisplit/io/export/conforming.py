@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.errors import CapacityError, ExportError
-from trisplit.io.export._load import LENGTH_UNIT, Frame, unique_points
+from trisplit.io.export._load import LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._unique import unique_points
 from trisplit.io.export.vtk_xml import VTK_POLYGON, write_unstructured
 from trisplit.io.files import atomic_write
 

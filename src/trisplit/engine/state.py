@@ -1,0 +1,45 @@
+"""What the loop, the records and the writers ask of a grain state, in either dimension.
+
+:class:`~trisplit.engine.grains.Grains` (triangles) and
+:class:`~trisplit.engine3d.grains3.Grains3` (tetrahedra) keep every grain ever
+made as numpy columns (``level``, ``child``, ``parent``, ``birth``, ``cnt``
+with ``C = cnt.sum(axis=1)``, the live list ``leaves[:n_leaves]``, the
+per-level ``level_counts`` and ``level_splits``, the scheme's ``extra``
+columns) and share the views below. Each adds its geometry (``vertices``),
+:meth:`GrainState.grain_columns` (a snapshot's columns), ``columns`` (what
+``grains.npz`` keeps), ``specimen_record`` and
+``equal_level_neighbours`` (the ``sammis`` rule's walk).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["GrainState"]
+
+
+class GrainState:
+    """The views every grain state has (module docstring)."""
+
+    #: Bytes per grain of :meth:`grain_columns` (what a snapshot with geometry holds).
+    GRAIN_COLUMN_BYTES: int = 0
+    #: Whether the split kernels keep the per-grain class cache
+    #: (:func:`~trisplit.engine.selection.track_classes`); without it the loop reads each
+    #: grain's level and C.
+    KEEPS_CLASS_CACHE: bool = False
+
+    def leaf_ids(self) -> np.ndarray:
+        """Node ids of the live grains, in draw order."""
+        return self.leaves[: self.n_leaves]
+
+    def levels(self) -> np.ndarray:
+        """Level ``k`` of each live grain, in draw order."""
+        return self.level[self.leaf_ids()]
+
+    def coordination(self) -> np.ndarray:
+        """Coordination number ``C`` of each live grain: grains and walls touched."""
+        return self.cnt[self.leaf_ids()].sum(axis=1)
+
+    def grain_columns(self) -> dict[str, np.ndarray]:
+        """The live grains' columns, enough to rebuild each grain (a snapshot's)."""
+        raise NotImplementedError
