@@ -34,17 +34,17 @@ from typing import Protocol
 import numpy as np
 
 from trisplit.engine.classes import TABLE_COORD
+from trisplit.engine.constants import SAMPLERS, SCHEMES
 from trisplit.engine.contacts import apply_splits
 from trisplit.engine.grains import Grains
 from trisplit.engine.numerics import beyond
-from trisplit.engine.sampler import SAMPLERS, PerClassFresh, PerClassQuenched
+from trisplit.engine.sampler import PerClassFresh, PerClassQuenched
 from trisplit.engine.selection import select_fresh, select_quenched, track_classes
 from trisplit.errors import DepthLimitError, SceneError
 
 __all__ = ["Loading", "Increment", "Observer", "crush", "run_increment", "make_scheme",
            "stopped_before", "stress_at", "TABLE_COORD", "SCHEMES", "SAMPLERS"]
 
-SCHEMES = ("paper", "quenched")
 
 
 @dataclass(frozen=True)

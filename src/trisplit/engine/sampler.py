@@ -36,6 +36,7 @@ from trisplit.engine.classes import (
     _heapify,
     apply_ops,
 )
+from trisplit.engine.constants import SAMPLERS
 from trisplit.engine.contacts import _ask
 from trisplit.engine.draws import _class_counts, _draws, _reached, _swaps
 from trisplit.engine.parallel import worker
@@ -43,7 +44,6 @@ from trisplit.engine.split import _count
 
 __all__ = ["PerClassFresh", "PerClassQuenched", "SAMPLERS"]
 
-SAMPLERS = ("per-class", "per-grain")
 
 _jit = nb.njit(cache=True, nogil=True)
 _NO_LEAVES = np.zeros(0, np.int32)  # selections are node ids (contacts._ask_ahead)

@@ -22,13 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trisplit.engine.constants import BOUNDARIES, PATTERNS
 from trisplit.engine.lattice import max_level, scale_exponent
 from trisplit.errors import SceneError
 
 __all__ = ["Specimen", "PATTERNS", "BOUNDARIES", "WALLS", "check_periodic"]
 
-PATTERNS = ("alike", "alternating")
-BOUNDARIES = ("walls", "periodic")
 # Wall bodies are negative ids in contact lists.
 WALLS = {-1: "left", -2: "right", -3: "bottom", -4: "top"}
 

@@ -40,9 +40,8 @@ from pathlib import Path
 from typing import Any
 
 from trisplit.engine import rules as _rules
-from trisplit.engine.loading import SAMPLERS, SCHEMES
+from trisplit.engine.constants import BOUNDARIES, PATTERNS, SAMPLERS, SCHEMES
 from trisplit.engine.numerics import floor_count
-from trisplit.engine.specimen import BOUNDARIES, PATTERNS
 from trisplit.errors import SceneError, did_you_mean
 from trisplit.model.scene_checks import CROSS_CHECKS, check_scene
 from trisplit.model.scene_files import (
