@@ -275,7 +275,20 @@ def test_openmp_threads_sleep_between_kernels_unless_the_user_says(preset):
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     if preset:
         env["OMP_WAIT_POLICY"] = preset
-    code = "import os, trisplit.engine.split; print(os.environ['OMP_WAIT_POLICY'])"
+    # importing the engine changes nothing; its first parallel kernel sets the policy, once,
+    # before numba loads the OpenMP runtime (which reads it then)
+    code = """if True:
+        import os, trisplit as ts, trisplit.engine.split
+        from trisplit.engine import parallel
+        before, loaded, set_policy = os.environ.get("OMP_WAIT_POLICY", "unset"), [], parallel.sleeping_threads
+        def policy():
+            maps = "/proc/self/maps"
+            loaded.append(os.path.exists(maps) and "libgomp" in open(maps).read())
+            set_policy()
+        parallel.sleeping_threads = policy
+        ts.simulate(ts.load_scene(None, {"loading.sigma_max": 1.2, "output.figures": False}))
+        print(before, os.environ["OMP_WAIT_POLICY"], loaded)
+    """
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.strip()
-    assert out == (preset or "PASSIVE")
+    assert out == f"{preset or 'unset'} {preset or 'PASSIVE'} [False]"

@@ -12,13 +12,13 @@ run the kernels never overlap, so the lock costs nothing there.
 
 numba's OpenMP threads (its threading layer where an OpenMP runtime is
 installed) spin for milliseconds after each kernel by default, on the core
-the class moves need (measured: 4 s of a 10^7-grain run's 17 s of CPU).
-Unless the user set it, ``OMP_WAIT_POLICY`` is made ``PASSIVE`` when this
-module is imported (before numba starts the runtime), so they sleep; a
-kernel with fewer than :data:`SMALL` items runs on the calling thread alone
-(``items`` in :func:`on_all_cores`), which then costs no wake-up. 10^7
-grains took 9.4-10.7 s against 10.0-11.7 with spinning threads (6 pairs
-back to back), and 10^5 the same time.
+the class moves need (docs/speed.md). The engine's first parallel kernel
+(the first :func:`on_all_cores`, before numba loads the OpenMP runtime, which
+reads the variable once) makes ``OMP_WAIT_POLICY`` ``PASSIVE`` unless the
+user set it, so they sleep: a switch, ``OMP_WAIT_POLICY=ACTIVE`` keeps them
+spinning. Importing this module changes nothing. A kernel with fewer than
+:data:`SMALL` items runs on the calling thread alone (``items`` in
+:func:`on_all_cores`), which then costs no wake-up.
 
 :func:`worker` is the one thread beside the caller's that a run may use
 (the per-class sampler's class moves, :mod:`trisplit.engine.sampler`). It
@@ -33,13 +33,12 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import numba
 
-import numba  # noqa: E402 (after the wait policy)
-
-__all__ = ["idle_priority", "on_all_cores", "worker"]
+__all__ = ["idle_priority", "on_all_cores", "sleeping_threads", "worker"]
 
 _LOCK = threading.Lock()
+_STARTED = [False]  # whether the wait policy was set (the first kernel)
 
 
 def _after_fork() -> None:
@@ -64,6 +63,8 @@ def on_all_cores(kernel, *args, items: int | None = None):
     number of threads).
     """
     with _LOCK:
+        if not _STARTED[0]:
+            sleeping_threads()
         if items is None or items >= SMALL:
             return kernel(*args)
         threads = numba.get_num_threads()
@@ -72,6 +73,17 @@ def on_all_cores(kernel, *args, items: int | None = None):
             return kernel(*args)
         finally:
             numba.set_num_threads(threads)
+
+
+def sleeping_threads() -> None:
+    """``OMP_WAIT_POLICY=PASSIVE`` unless the user set it: numba's OpenMP threads sleep between kernels.
+
+    Called by the first :func:`on_all_cores`, before numba starts its
+    threading layer (the OpenMP runtime reads the variable when it loads;
+    later it has no effect).
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    _STARTED[0] = True
 
 
 _WORKER: list = [None, None]  # the executor, and the process it belongs to
