@@ -240,19 +240,24 @@ def test_sweep_plot_error_names_the_argument_and_the_cli_the_flag(tmp_path, caps
     assert capsys.readouterr().err.startswith(f"trisplit: error: --plot {str(tmp_path)!r}: expected")
 
 
-def test_as_flags_keeps_the_error_type_and_passes_other_errors():
+def test_as_flags_reads_the_argument_keeps_the_error_type_and_passes_other_errors():
     from trisplit.cli._common import as_flags
     from trisplit.errors import RunDirError, SceneError
 
-    with pytest.raises(RunDirError, match="^--at 'Z': no such"):
+    with pytest.raises(RunDirError, match="^--at 'Z': no such") as info:
         with as_flags(at="--at"):
-            raise RunDirError("at='Z': no such snapshot")
+            raise RunDirError("no such snapshot", argument="at", value="Z")
+    assert (info.value.argument, info.value.value, info.value.detail) == ("at", "Z", "no such snapshot")
     with pytest.raises(SceneError, match="^material.m: expected"):
         with as_flags(at="--at", m="--m"):
-            raise SceneError("material.m: expected a number > 0, got 0")
+            raise SceneError("expected a number > 0, got 0", argument="material.m")
     with pytest.raises(SceneError, match="^--width: expected"):
         with as_flags(width="--width"):
-            raise SceneError("width: expected an integer")
+            raise SceneError("expected an integer", argument="width")
+    # the field decides, not the text: a message that only looks like one passes unchanged
+    with pytest.raises(RunDirError, match="^at='Z': no such"):
+        with as_flags(at="--at"):
+            raise RunDirError("at='Z': no such snapshot")
 
 
 def test_the_progress_bar_counts_grains_when_max_grains_stops_the_run(capsys):

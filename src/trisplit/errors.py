@@ -7,10 +7,8 @@ these into exit codes.
 
 from __future__ import annotations
 
-import difflib
-
 __all__ = ["TrisplitError", "SceneError", "DepthLimitError", "CapacityError", "RunDirError",
-           "ExportError", "did_you_mean"]
+           "ExportError", "SweepError", "FitDataError", "did_you_mean"]
 
 
 def did_you_mean(name: str, options) -> str:
@@ -23,12 +21,58 @@ def did_you_mean(name: str, options) -> str:
     >>> did_you_mean("zzz", ["seed"])
     ''
     """
+    import difflib  # only when a name is wrong
+
     close = difflib.get_close_matches(name, [str(o) for o in options], n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
+_NONE = object()  # no value given
+
+
 class TrisplitError(Exception):
-    """Base class of every error trisplit raises on purpose."""
+    """Base class of every error trisplit raises on purpose.
+
+    Parameters
+    ----------
+    message : str
+        The whole message; with ``argument``, what follows ``argument=value:``.
+    argument : str, optional
+        The function argument (or scene key) the error is about; the message
+        then begins with it, ``argument=value: message`` (``value`` given) or
+        ``argument: message``.
+    value : object, optional
+        The value given for ``argument``, shown by its ``repr``.
+
+    Attributes
+    ----------
+    argument, value, detail
+        The argument (None: the error names none), its value (None if not
+        shown) and the message after them; :meth:`named` writes another
+        name (a command-line flag) in place of the argument's.
+
+    Examples
+    --------
+    >>> exc = TrisplitError("expected a snapshot label, got none", argument="at", value="Z")
+    >>> str(exc)
+    "at='Z': expected a snapshot label, got none"
+    >>> exc.argument, exc.named("--at")
+    ('at', "--at 'Z': expected a snapshot label, got none")
+    """
+
+    def __init__(self, message: str = "", *args, argument: str | None = None, value=_NONE):
+        self.argument = argument
+        self.value = None if value is _NONE else value
+        self.detail = message
+        self._shown = value is not _NONE
+        super().__init__(self._text(argument, "=") if argument else message, *args)
+
+    def _text(self, name: str, sep: str) -> str:
+        return f"{name}{sep}{self.value!r}: {self.detail}" if self._shown else f"{name}: {self.detail}"
+
+    def named(self, name: str) -> str:
+        """The message with ``name`` for the argument: ``--at 'Z': ...`` for ``at='Z': ...``."""
+        return self._text(name, " ") if self.argument else str(self)
 
 
 class SceneError(TrisplitError, ValueError):
@@ -49,3 +93,11 @@ class RunDirError(TrisplitError):
 
 class ExportError(TrisplitError):
     """An export was asked for in a form trisplit cannot write."""
+
+
+class SweepError(TrisplitError, ValueError):
+    """A sweep file, sweep directory or cluster is unusable."""
+
+
+class FitDataError(TrisplitError, ValueError):
+    """A data file for ``trisplit fit`` is unreadable or inconsistent."""

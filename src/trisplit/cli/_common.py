@@ -1,13 +1,14 @@
 """What every subcommand shares.
 
 The parser that raises instead of exiting, the help formatter that shows
-defaults, the translation of library argument names into flags, and the
+defaults, the flag in place of a library error's argument, and the
 progress bar over stress increments.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -51,31 +52,25 @@ class Parser(argparse.ArgumentParser):
         raise ArgumentError(message)
 
 
-def _with_flag(text: str, flags: dict[str, str]) -> str | None:
-    """``text`` with a leading ``arg=`` or ``arg:`` written as its flag, or None."""
-    for arg, flag in flags.items():
-        if text.startswith(f"{arg}="):
-            return f"{flag} {text[len(arg) + 1:]}"
-        if text.startswith(f"{arg}:"):
-            return f"{flag}{text[len(arg):]}"
-    return None
-
-
 @contextmanager
 def as_flags(**flags: str) -> Iterator[None]:
-    """Re-raise library errors that name a function argument with the CLI flag instead.
+    """Re-raise library errors about a function argument naming the CLI flag instead.
 
-    Library messages begin with the argument they are about, as ``arg=value:``
-    or ``arg:``; inside this block such an error is raised again, of the same
-    type, beginning with ``--flag value:`` or ``--flag:``. Other errors pass
-    through unchanged.
+    A library error carries the argument it is about (``exc.argument``,
+    :class:`~trisplit.errors.TrisplitError`) and its message begins with it,
+    as ``arg=value:`` or ``arg:``; inside this block such an error for an
+    argument in ``flags`` is raised again, a copy of the same type and
+    fields, beginning with ``--flag value:`` or ``--flag:``
+    (:meth:`~trisplit.errors.TrisplitError.named`). Other errors pass through
+    unchanged.
 
     Examples
     --------
     >>> from trisplit.errors import ExportError
     >>> try:
     ...     with as_flags(at="--at"):
-    ...         raise ExportError("at='Z': expected a snapshot label, got none by that name")
+    ...         raise ExportError("expected a snapshot label, got none by that name",
+    ...                           argument="at", value="Z")
     ... except ExportError as exc:
     ...     print(exc)
     --at 'Z': expected a snapshot label, got none by that name
@@ -83,13 +78,10 @@ def as_flags(**flags: str) -> Iterator[None]:
     try:
         yield
     except TrisplitError as exc:
-        text = _with_flag(str(exc), flags)
-        if text is None:
+        if exc.argument not in flags:
             raise
-        try:
-            new = type(exc)(text)
-        except TypeError:  # an error type with its own constructor
-            new = TrisplitError(text)
+        new = copy.copy(exc)
+        new.args = (exc.named(flags[exc.argument]),)
         raise new from None
 
 

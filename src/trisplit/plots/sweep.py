@@ -153,8 +153,8 @@ def plot_sweep(directory: str | Path, out: str | Path | None = None) -> dict[str
     table = directory / "results.csv" if directory.is_dir() else directory
     rows = read_table(table)
     if not rows:
-        raise SweepError(f"directory={str(directory)!r}: expected a sweep directory with a "
-                         f"results.csv holding rows, got none")
+        raise SweepError("expected a sweep directory with a "
+                         "results.csv holding rows, got none", argument="directory", value=str(directory))
     out = Path(out) if out is not None else table.parent
     out.mkdir(parents=True, exist_ok=True)
     import matplotlib

@@ -233,15 +233,15 @@ def compare_rules(scene: Scene | None = None, grains: int = 20000, seeds=(1, 2, 
 
 def _check_arguments(grains, seeds, rules, params: dict) -> None:
     if isinstance(grains, bool) or not isinstance(grains, (int, np.integer)) or grains < 100:
-        raise TrisplitError(f"grains: expected an integer >= 100, got {grains!r}")
+        raise TrisplitError(f"expected an integer >= 100, got {grains!r}", argument="grains")
     if len(seeds) < 1 or not all(isinstance(s, (int, np.integer)) for s in seeds):
-        raise TrisplitError(f"seeds: expected one or more integer seeds, got {seeds!r}")
+        raise TrisplitError(f"expected one or more integer seeds, got {seeds!r}", argument="seeds")
     unknown = [r for r in rules or [] if r not in RULES]
     if unknown or (rules is not None and not rules):
-        raise TrisplitError(f"rules: expected names from {list(RULES)}, got {unknown or rules!r}")
+        raise TrisplitError(f"expected names from {list(RULES)}, got {unknown or rules!r}", argument="rules")
     unknown = [r for r in params if r not in RULES]
     if unknown:
-        raise TrisplitError(f"params: expected rule names from {list(RULES)}, got {unknown}")
+        raise TrisplitError(f"expected rule names from {list(RULES)}, got {unknown}", argument="params")
 
 
 NO_FIT = "no fit"  # what the table says where no run gives 0 < D <= 2

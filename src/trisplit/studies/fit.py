@@ -72,20 +72,20 @@ def check_request(data: FitData, fit: tuple[str, ...], fix: dict) -> tuple[tuple
     fit = tuple(fit)
     for n in fit:
         if n not in PARAMS:
-            raise FitDataError(f"fit={n!r}: expected some of {', '.join(PARAMS)}, got {n!r}")
+            raise FitDataError(f"expected some of {', '.join(PARAMS)}, got {n!r}", argument="fit", value=n)
     if not fit or len(set(fit)) != len(fit):
-        raise FitDataError(f"fit: expected one or more of {', '.join(PARAMS)} once each, "
-                           f"got {','.join(fit) or 'none'}")
+        raise FitDataError(f"expected one or more of {', '.join(PARAMS)} once each, "
+                           f"got {','.join(fit) or 'none'}", argument="fit")
     for k, v in fix.items():
         if k not in FIXABLE:
-            raise FitDataError(f"fix={k!r}: expected one of {', '.join(FIXABLE)}, got {k!r}")
+            raise FitDataError(f"expected one of {', '.join(FIXABLE)}, got {k!r}", argument="fix", value=k)
         if k in fit:
-            raise FitDataError(f"fix={k!r}: expected a parameter that is not fitted, got one in "
-                               f"fit={','.join(fit)}")
+            raise FitDataError(f"expected a parameter that is not fitted, got one in "
+                               f"fit={','.join(fit)}", argument="fix", value=k)
         zero_ok = k in ("e0", "a", "gamma", "M", "K0")
         if not (isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if zero_ok else v > 0)):
-            raise FitDataError(f"fix={k!r}: expected a {'non-negative' if zero_ok else 'positive'} "
-                               f"number, got {v!r}")
+            raise FitDataError(f"expected a {'non-negative' if zero_ok else 'positive'} "
+                               f"number, got {v!r}", argument="fix", value=k)
     if "m" in fit and data.stresses.size < 2:
         raise FitDataError(f"{data.source}: fit m: expected gradings at two or more stresses (m is "
                            f"the spacing between them, eq. 33), got one (sigma_MPa="

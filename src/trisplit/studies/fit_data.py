@@ -30,17 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
-from trisplit.errors import TrisplitError, did_you_mean
+from trisplit.errors import FitDataError, did_you_mean
 
 __all__ = ["FitDataError", "FitData", "Compression", "GRADING_COLUMNS", "COMPRESSION_COLUMNS",
            "parse_grading", "parse_compression", "read_data"]
 
 GRADING_COLUMNS = ("sigma_MPa", "d_mm", "percent_finer")
 COMPRESSION_COLUMNS = ("sigma_MPa", "e")
-
-
-class FitDataError(TrisplitError, ValueError):
-    """A data file for ``trisplit fit`` is unreadable or inconsistent."""
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from trisplit.engine.numerics import floor_count
-from trisplit.errors import SceneError, TrisplitError, did_you_mean
+from trisplit.errors import SceneError, SweepError, did_you_mean
 from trisplit.model.scene import BUILTIN_SCENES, Scene, find_scene, load_scene, read_toml
 
 __all__ = ["SweepError", "Sweep", "Run", "load_sweep", "COLUMNS"]
@@ -49,10 +49,6 @@ COLUMNS = ["grains", "increments", "sigma", "stop_reason", "D", "A", "D_levels",
            "set", "error"]
 _TOP_KEYS = ("scene", "seeds", "axes", "set", "description")
 _RANGE_KEYS = {"start", "stop", "step", "num"}
-
-
-class SweepError(TrisplitError, ValueError):
-    """A sweep file, sweep directory or cluster is unusable."""
 
 
 @dataclass(frozen=True)

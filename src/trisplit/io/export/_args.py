@@ -28,11 +28,11 @@ def check_at(at) -> None:
     if at is None or at == "":
         return
     if not isinstance(at, str):
-        raise ExportError(f"at={at!r}: expected a string such as 'last', 'all' or 'A,C', "
-                          f"got {type(at).__name__}")
+        raise ExportError(f"expected a string such as 'last', 'all' or 'A,C', "
+                          f"got {type(at).__name__}", argument="at", value=at)
     if not any(w.strip() for w in at.split(",")):
-        raise ExportError(f"at={at!r}: expected 'last', 'all', a snapshot label or a "
-                          f"comma-separated list of them, got no frame name")
+        raise ExportError("expected 'last', 'all', a snapshot label or a "
+                          "comma-separated list of them, got no frame name", argument="at", value=at)
 
 
 def check_roi(roi) -> tuple[float, float, float, float] | None:
@@ -57,6 +57,6 @@ def check_roi(roi) -> tuple[float, float, float, float] | None:
     except (TypeError, ValueError):
         vals = ()
     if len(vals) != 4 or not all(map(math.isfinite, vals)) or vals[0] >= vals[2] or vals[1] >= vals[3]:
-        raise ExportError(f"roi={roi!r}: expected x0,y0,x1,y1 in mm with x0 < x1 "
-                          f"and y0 < y1, got {roi!r}")
+        raise ExportError(f"expected x0,y0,x1,y1 in mm with x0 < x1 "
+                          f"and y0 < y1, got {roi!r}", argument="roi", value=roi)
     return vals  # type: ignore[return-value]

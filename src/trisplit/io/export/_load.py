@@ -307,14 +307,15 @@ def load_frames(run_dir: str | Path, at: str = "last") -> list[Frame]:
             frames.append(_load_snapshot(info, w))
         else:
             known = ", ".join(labels + ["last", "all"])
-            raise RunDirError(f"at={w!r}: expected a snapshot with geometry in "
+            raise RunDirError(f"expected a snapshot with geometry in "
                               f"{str(info.path)!r} (one of {known}), got none by that name; "
-                              f"the scene key [output] geometry decides which snapshots keep it")
+                              f"the scene key [output] geometry decides which snapshots keep it",
+                              argument="at", value=w)
     if not frames:
-        raise RunDirError(f"at={at!r}: expected at least one frame with geometry, got none: "
+        raise RunDirError(f"expected at least one frame with geometry, got none: "
                           f"{str(info.path)!r} kept no snapshot geometry and no grains.npz (the "
                           f"scene keys output.geometry and output.state were false); run again "
-                          f"with --set output.geometry=true or output.state=true")
+                          f"with --set output.geometry=true or output.state=true", argument="at", value=at)
     return frames
 
 
@@ -333,8 +334,8 @@ def parse_roi(text: str | None) -> tuple[float, float, float, float] | None:
     except ValueError:
         vals = ()
     if len(vals) != 4 or not all(np.isfinite(vals)) or vals[0] >= vals[2] or vals[1] >= vals[3]:
-        raise TrisplitError(f"roi={text!r}: expected x0,y0,x1,y1 in mm with x0 < x1 "
-                            f"and y0 < y1, got {text!r}")
+        raise TrisplitError(f"expected x0,y0,x1,y1 in mm with x0 < x1 "
+                            f"and y0 < y1, got {text!r}", argument="roi", value=text)
     return vals  # type: ignore[return-value]
 
 
