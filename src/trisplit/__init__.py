@@ -21,7 +21,6 @@ True
 from __future__ import annotations
 
 from importlib import import_module as _import_module
-from importlib import metadata as _metadata
 
 # name -> the module that defines it. Loaded on first use (PEP 562), so that
 # ``import trisplit.io.export`` does not load the engine's numba kernels and
@@ -33,26 +32,33 @@ _WHERE = {
     "open_run": "trisplit.io.rundir", "RunDir": "trisplit.io.rundir",
     "export": "trisplit.api", "validate": "trisplit.api",
     "register_rule": "trisplit.engine.rules", "RULES": "trisplit.engine.rules",
-    "TrisplitError": "trisplit.errors", "SceneError": "trisplit.errors",
-    "RunDirError": "trisplit.errors", "DepthLimitError": "trisplit.errors",
-    "CapacityError": "trisplit.errors",
+    **dict.fromkeys(("TrisplitError", "SceneError", "RunDirError", "DepthLimitError",
+                     "CapacityError", "ExportError", "SweepError", "FitDataError"),
+                    "trisplit.errors"),
 }
-
-try:
-    __version__ = _metadata.version("trisplit")
-except _metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
-    __version__ = "0.2.0"
 
 __all__ = ["__version__", *_WHERE]
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("trisplit")
+    except metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
+        return "0.2.0"
+
+
 def __getattr__(name: str):
-    if name in _WHERE:
+    if name == "__version__":  # importlib.metadata only when asked
+        value = _version()
+    elif name in _WHERE:
         value = getattr(_import_module(_WHERE[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'trisplit' has no attribute {name!r}")
+    else:
+        raise AttributeError(f"module 'trisplit' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *_WHERE})
+    return sorted({*globals(), *_WHERE, "__version__"})
