@@ -145,7 +145,7 @@ def _reproduce_script(d):  # --quick --seeds 2 --out; as written it writes into 
     assert 'ROOT / "assets"' in (ROOT / "scripts" / "reproduce_paper.py").read_text()
 
 
-def _export_formats(d):  # every format of the row, on the small run t (gif: --width 400)
+def _export_formats(d):  # every format of the row, on the small run t (pictures: --width 400)
     from trisplit.io.export import formats
     from trisplit.io.export.animation import ffmpeg_available
 
@@ -158,7 +158,8 @@ def _export_formats(d):  # every format of the row, on the small run t (gif: --w
         if fmt == "mp4" and not ffmpeg_available():
             trisplit("export", "t", "--format", fmt, code=2)
             continue
-        trisplit("export", "t", "--format", fmt, "--width", "400", "--quiet")
+        width = ["--width", "400"] if "width" in formats()[fmt].options else []  # else refused
+        trisplit("export", "t", "--format", fmt, *width, "--quiet")
     names = {p.name for p in (d / "t" / "export").iterdir()}
     assert {"crushing.pvd", "crushing.glb", "crushing.png", "crushing-image.svg",
             "crushing.gif"} <= names

@@ -41,7 +41,7 @@ def _directory(run: Run | str | Path, what: str) -> Path:
 
 def export(run: Run | str | Path, out: str | Path | None = None, format: str | None = None, *,
            at: str | None = None, roi=None, color: str = "size", flat: bool = False,
-           width: int = 1600) -> list[Path]:
+           width: int = 1600, conforming: bool = False) -> list[Path]:
     """Write a run's grains as VTU/PVD, GLB, PLY, STL, SVG, DXF or PNG; return the files.
 
     Parameters
@@ -53,12 +53,15 @@ def export(run: Run | str | Path, out: str | Path | None = None, format: str | N
         (default ``RUN_DIR/export/crushing.<ext>``).
     format : str, optional
         A name from :func:`trisplit.io.export.formats`.
-    at, roi, color, flat, width
-        As in :func:`trisplit.io.export.export`.
+    at, roi, color, flat, width, conforming
+        As in :func:`trisplit.io.export.export`: an option the format, or the
+        run's dimension, does not take is refused by name
+        (:class:`~trisplit.errors.ExportError`, ``exc.argument``).
     """
     from trisplit.io.export import export as _export
 
-    return _export(_directory(run, "export"), format, at, roi, color, out, flat=flat, width=width)
+    return _export(_directory(run, "export"), format, at, roi, color, out, flat=flat, width=width,
+                   conforming=conforming)
 
 
 def validate(run: Run | str | Path, at: str = "all") -> dict:

@@ -21,7 +21,8 @@ FLAGS = {"fmt": "--format", "at": "--at", "roi": "--roi", "color": "--color", "o
 
 
 def _cmd_export(args) -> int:
-    from trisplit.io.export import export, formats
+    from trisplit.io.export import export
+    from trisplit.io.export._registry import formats
 
     if args.format is None and args.out is None:
         raise ArgumentError("--format: expected a format or an --out path with a known "
@@ -39,8 +40,8 @@ def _cmd_export(args) -> int:
 
 
 def add_parser(sub) -> None:
-    """Add ``export`` to an argparse subparsers object."""
-    from trisplit.io.export import COLORS, formats
+    """Add ``export`` to an argparse subparsers object (from the format table: no writer is imported)."""
+    from trisplit.io.export._registry import COLORS, formats
 
     p = sub.add_parser("export", help="write meshes or images of a run (VTU/PVD, GLB, PNG, ...)")
     p.add_argument("run_dir", help="run directory written by `trisplit run`")

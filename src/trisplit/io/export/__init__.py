@@ -3,8 +3,10 @@
 ``export(run_dir, fmt, at, roi, color, out)`` reads a run directory (the
 final state or snapshots that kept geometry), optionally keeps only the
 grains meeting a region of interest, and hands the frames to the format's
-writer. Formats register themselves (:func:`register_format`); adding one
-is one small module imported at the bottom of this file.
+writer. The formats are a static table (:mod:`trisplit.io.export._registry`:
+dimensions, options, ``"module:function"`` writers imported when written);
+:func:`register_format` adds one. An option a format or the run's dimension
+does not take is refused by name, never ignored.
 
 Formats (default ``at`` in brackets):
 
@@ -30,18 +32,11 @@ from pathlib import Path
 
 from trisplit.errors import ExportError
 from trisplit.io.export._args import check_at, check_roi
-from trisplit.io.export._load import (
-    CELL_FIELDS,
-    LENGTH_UNIT,
-    Frame,
-    load_frames,
-    parse_roi,
-    select_roi,
-)
 from trisplit.io.export._registry import (
     COLORS,
     ExportOptions,
     Format,
+    check_options,
     formats,
     get_format,
     register_format,
@@ -50,6 +45,17 @@ from trisplit.io.export._registry import (
 __all__ = ["export", "register_format", "formats", "get_format", "ExportOptions", "Format",
            "Frame", "load_frames", "parse_roi", "select_roi", "CELL_FIELDS", "LENGTH_UNIT",
            "COLORS", "default_out"]
+
+# loaded on first use (PEP 562): the frames need numpy and the lattice's kernels
+_LOAD = ("CELL_FIELDS", "LENGTH_UNIT", "Frame", "load_frames", "parse_roi", "select_roi")
+
+
+def __getattr__(name: str):
+    if name in _LOAD:
+        from trisplit.io.export import _load
+
+        return getattr(_load, name)
+    raise AttributeError(f"module 'trisplit.io.export' has no attribute {name!r}")
 
 
 def default_out(run_dir: str | Path, fmt: Format) -> Path:
@@ -62,17 +68,19 @@ def _per_frame(out: Path, label: str) -> Path:
     return out.with_name(f"{out.stem}_{label}{out.suffix}")
 
 
-def _cut(frame: Frame, box: tuple[float, float, float, float], roi) -> Frame:
+def _cut(frame, box: tuple[float, float, float, float], roi):
     """``frame`` cut to ``box``; refuse a box off the specimen or meeting no grain."""
+    from trisplit.io.export._load import select_roi
+
     W, H = frame.nx * frame.d0, frame.ny * frame.d0
     x0, y0, x1, y1 = box
     if x1 <= 0 or y1 <= 0 or x0 >= W or y0 >= H:
-        raise ExportError(f"roi={roi!r}: expected a rectangle meeting the specimen "
-                          f"[0, {W:g}] x [0, {H:g}] mm, got one outside it")
+        raise ExportError(f"expected a rectangle meeting the specimen [0, {W:g}] x [0, {H:g}] mm, "
+                          f"got one outside it", argument="roi", value=roi)
     cut = select_roi(frame, box)
     if cut.n == 0:
-        raise ExportError(f"roi={roi!r}: expected a rectangle meeting at least one grain of "
-                          f"frame {frame.label!r}, got none")
+        raise ExportError(f"expected a rectangle meeting at least one grain of frame "
+                          f"{frame.label!r}, got none", argument="roi", value=roi)
     return cut
 
 
@@ -110,37 +118,37 @@ def export(run_dir: str | Path, fmt: str | None = None, at: str | None = None,
     Raises
     ------
     ExportError
-        If an argument is unusable; the message begins with its name
-        (``at=',': ...``, ``roi=...``, ``color=...``).
+        If an argument is unusable, or has a value other than its default
+        for a format or a dimension that does not take it (a 3D run takes
+        ``at`` only); ``exc.argument`` names it and the message begins with
+        it (``at=',': ...``, ``roi=...``, ``color=...``).
     RunDirError
         If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
-    from trisplit.io.export.vtu3d import export3d, is_3d
+    from trisplit.io.export.vtu3d import format3, is_3d
 
-    if is_3d(run_dir):  # tetrahedra: VTK_TETRA cells (trisplit.io.export.vtu3d)
-        return export3d(run_dir, fmt, at, out)
-    spec = get_format(fmt, out)
+    dim = 3 if is_3d(run_dir) else 2
+    spec = formats()[format3(fmt, out)] if dim == 3 else get_format(fmt, out)
     check_at(at)
     box = check_roi(roi)
-    if conforming and spec.name not in ("vtu", "msh"):
-        raise ExportError(f"conforming: expected format vtu or msh, got {spec.name!r}")
     options = ExportOptions(color=color, flat=flat, width=width, roi=box, conforming=bool(conforming))
+    check_options(spec, dim, {"at": at, "roi": roi, "color": color, "flat": flat, "width": width,
+                              "conforming": conforming})
+    if dim == 3:  # tetrahedra: VTK_TETRA cells, meshes and sections (trisplit.io.export.vtu3d)
+        return spec.writer3(run_dir, spec.name, at, out)
+    from trisplit.io.export._load import load_frames
+
     frames = load_frames(run_dir, at or spec.at)
     if box is not None:
         frames = [_cut(f, box, roi) for f in frames]
     target = Path(out) if out is not None else default_out(run_dir, spec)
     target.parent.mkdir(parents=True, exist_ok=True)
+    writer = spec.writer
     if spec.multi:
-        return list(spec.writer(frames, target, options))
+        return list(writer(frames, target, options))
     if len(frames) == 1:
-        return list(spec.writer(frames[0], target, options))
+        return list(writer(frames[0], target, options))
     written: list[Path] = []
     for frame in frames:
-        written.extend(spec.writer(frame, _per_frame(target, frame.label), options))
+        written.extend(writer(frame, _per_frame(target, frame.label), options))
     return written
-
-
-# Importing a format module registers it.
-from trisplit.io.export import vtu, meshes, outlines, image  # noqa: E402,F401,I001  (order: .svg means outlines)
-from trisplit.io.export import conforming as _conforming  # noqa: E402,F401  (msh)
-from trisplit.io.export import animation  # noqa: E402,F401  gif, mp4

@@ -10,8 +10,6 @@ yellow = coarse), used by ``export --format png/image-svg/glb/ply``
 from __future__ import annotations
 
 import numpy as np
-from matplotlib import colormaps
-from matplotlib import colors as mcolors
 
 from trisplit.engine.lattice import leg_length
 from trisplit.io.export._load import Frame
@@ -30,6 +28,9 @@ def size_scale(sizes_mm):
     >>> float(norm(0.5)), float(norm(0.25)), cmap.name
     (1.0, 0.0, 'viridis')
     """
+    from matplotlib import colormaps
+    from matplotlib import colors as mcolors
+
     v = np.asarray(sizes_mm, dtype=np.float64)
     lo, hi = (float(v.min()), float(v.max())) if v.size else (1.0, 1.0)
     if lo == hi:
@@ -46,6 +47,8 @@ def _c_scale(cmap, lo: int, hi: int):
     is interpolated to one colour per value; BoundaryNorm refuses more bins
     than colours.
     """
+    from matplotlib import colors as mcolors
+
     if hi - lo + 1 > cmap.N:  # interpolated between the map's colours: one distinct colour per C
         cmap = mcolors.LinearSegmentedColormap.from_list(cmap.name, cmap(np.linspace(0, 1, cmap.N)),
                                                          N=hi - lo + 1)
@@ -59,6 +62,9 @@ def color_scale(frame: Frame, color: str):
     discrete, one colour per integer ``C``; birth stress is linear from 0
     (the initial grains) to the frame's stress.
     """
+    from matplotlib import colormaps
+    from matplotlib import colors as mcolors
+
     cmap = colormaps[_CMAPS[color]]
     if color == "size":
         v = np.asarray(frame.cells["size_mm"], dtype=np.float64)
@@ -101,6 +107,9 @@ def color_table(frame: Frame, color: str):
     grain: ``rgba[index]`` equals ``cmap(norm(values))`` of :func:`color_scale`
     row for row, in a fraction of the memory (an int32 per grain).
     """
+    from matplotlib import colormaps
+    from matplotlib import colors as mcolors
+
     cmap = colormaps[_CMAPS[color]]
     if color == "size":
         have, index = _present(frame.cells["level"])

@@ -33,7 +33,7 @@ import numpy as np
 from trisplit.errors import ExportError
 from trisplit.io.export._colors import color_scale
 from trisplit.io.export._load import LENGTH_UNIT, Frame
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.files import atomic_write
 
 __all__ = ["FPS", "write_gif", "write_mp4", "film_scale", "ffmpeg_available"]
@@ -132,13 +132,7 @@ def write_mp4(frames: list[Frame], out: str | Path, options: ExportOptions) -> l
         If matplotlib finds no ``ffmpeg`` program.
     """
     if not ffmpeg_available():
-        raise ExportError("fmt='mp4': expected the ffmpeg program on PATH, found none; install "
-                          "it (apt-get install ffmpeg, or conda install -c conda-forge ffmpeg) "
-                          "or use the gif format")
+        raise ExportError("expected the ffmpeg program on PATH, found none; install it "
+                          "(apt-get install ffmpeg, or conda install -c conda-forge ffmpeg) "
+                          "or use the gif format", argument="fmt", value="mp4")
     return _film(list(frames), Path(out), options, "ffmpeg")
-
-
-register_format("gif", [".gif"], write_gif, at="all", multi=True,
-                description="the crushing through the snapshots, GIF (Pillow)")
-register_format("mp4", [".mp4"], write_mp4, at="all", multi=True,
-                description="the crushing through the snapshots, MP4 (needs ffmpeg)")

@@ -28,7 +28,7 @@ import numpy as np
 
 from trisplit.errors import CapacityError, ExportError
 from trisplit.io.export._load import LENGTH_UNIT, Frame, unique_points
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.export.vtk_xml import VTK_POLYGON, write_unstructured
 from trisplit.io.files import atomic_write
 
@@ -93,8 +93,8 @@ def conforming_polygons(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarra
     omin, omax, pmin, pmax = _k.side_bounds(tri)
     ob, pbits = (int(omax) - int(omin)).bit_length(), (int(pmax) - int(pmin)).bit_length()
     if 2 + ob + pbits > 63:
-        raise ExportError(f"conforming: frames this deep (level {int(np.max(frame.cells['level']))}) "
-                          f"are beyond the 63-bit line keys of the conforming mesh")
+        raise ExportError(f"frames this deep (level {int(np.max(frame.cells['level']))}) "
+                          f"are beyond the 63-bit line keys of the conforming mesh", argument="conforming")
     # every side endpoint on its line (family, offset, position) as one key: starts, then ends
     key = _k.side_keys(tri, np.int64(omin), np.int64(pmin), np.int64(ob), np.int64(pbits))
     del tri
@@ -179,7 +179,3 @@ def write_conforming_frames(frames: list[Frame], out: str | Path) -> list[Path]:
     written = [write_conforming_vtu(f, pvd.with_name(f"{pvd.stem}_{f.label}.vtu")) for f in frames]
     written.append(write_pvd([(f.sigma, p.name) for f, p in zip(frames, written)], pvd))
     return written
-
-
-register_format("msh", [".msh"], write_msh, description="conforming mesh for Gmsh (meshio, triangles)",
-                stem="crushing-conforming")

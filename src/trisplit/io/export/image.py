@@ -18,15 +18,10 @@ import io
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.cm import ScalarMappable
-from matplotlib.collections import PolyCollection
-from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from trisplit.io.export._colors import color_table
 from trisplit.io.export._load import LENGTH_UNIT, Frame
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.export.raster import rasterize
 from trisplit.io.files import atomic_write
 
@@ -39,6 +34,12 @@ _DPI = 100
 
 def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
     """The picture of ``frame`` as PNG or SVG bytes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
     if options.roi is not None:
         x0, y0, x1, y1 = options.roi
     else:
@@ -107,8 +108,3 @@ def write_png(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
 def write_svg(frame: Frame, out: str | Path, options: ExportOptions) -> list[Path]:
     """Write the picture of ``frame`` as an SVG at ``out``, atomically."""
     return [atomic_write(out, render(frame, options, "svg"))]
-
-
-register_format("png", [".png"], write_png, description="image coloured by the color option, colour bar")
-register_format("image-svg", [".svg"], write_svg, description="the same image as SVG",
-                stem="crushing-image")

@@ -22,11 +22,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from trisplit.io.files import atomic_write
+
+if TYPE_CHECKING:
+    import trimesh
 
 __all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_png3", "MESH_FORMATS3"]
 
@@ -42,6 +45,8 @@ def tetra_mesh(verts_mm: np.ndarray, sizes_mm: np.ndarray) -> trimesh.Trimesh:
     volume is the specimen's; faces between grains appear twice (once per
     grain, opposite normals).
     """
+    import trimesh
+
     from trisplit.io.export._colors import size_scale
 
     v = np.asarray(verts_mm, np.float64).copy()
@@ -90,6 +95,8 @@ def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path
     for CAD and meshing tools, instead of every grain (library only; the
     ``trisplit export`` command writes the grains).
     """
+    import trimesh
+
     written = []
     for f, path in zip(frames, _targets(frames, Path(out), f".{file_type}")):
         scale = f.fields["d0_mm"] / float(1 << f.S)

@@ -15,14 +15,17 @@ Lengths are in mm.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from trisplit.io.export._colors import face_rgba
 from trisplit.io.export._load import Frame
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.files import atomic_write
+
+if TYPE_CHECKING:
+    import trimesh
 
 __all__ = ["PRISM_HEIGHT", "grain_mesh", "grain_outlines", "write_mesh", "write_outline"]
 
@@ -55,6 +58,8 @@ def grain_mesh(frame: Frame, color: str = "size", flat: bool = False) -> trimesh
     >>> len(m.faces), m.is_volume, float(m.volume)
     (8, True, 0.03125)
     """
+    import trimesh
+
     v2 = _ccw(frame.verts_mm())
     n = v2.shape[0]
     rgba = face_rgba(frame, color)
@@ -78,6 +83,7 @@ def grain_mesh(frame: Frame, color: str = "size", flat: bool = False) -> trimesh
 
 def grain_outlines(frame: Frame) -> trimesh.path.Path2D:
     """A :class:`trimesh.path.Path2D` with one closed polyline per grain."""
+    import trimesh.path
     from trimesh.path.entities import Line
 
     pts, tri = frame.shared_points()
@@ -106,7 +112,7 @@ def write_outline(file_type: str):
     return writer
 
 
-register_format("glb", [".glb"], write_mesh("glb"), description="glTF binary mesh (trimesh)")
-register_format("ply", [".ply"], write_mesh("ply"), description="PLY mesh with face colours")
-register_format("stl", [".stl"], write_mesh("stl"), description="STL mesh (no colour)")
+write_glb = write_mesh("glb")
+write_ply = write_mesh("ply")
+write_stl = write_mesh("stl")
 # svg and dxf outlines: trisplit.io.export.outlines (streamed; trimesh.path took minutes at 10^6)

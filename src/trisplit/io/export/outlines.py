@@ -29,7 +29,7 @@ import numpy as np
 from trisplit.io.export._colors import face_rgba
 from trisplit.io.export._fmt import fill_template, to_fixed
 from trisplit.io.export._load import Frame
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.export._stream import atomic_stream
 
 __all__ = ["write_svg_outlines", "write_dxf_outlines", "svg_scale"]
@@ -118,9 +118,3 @@ def write_dxf_outlines(frame: Frame, out: str | Path, options: ExportOptions) ->
                 fh.write(block)
         fh.write(b"0\nENDSEC\n0\nEOF\n")
     return [Path(out)]
-
-
-register_format("svg", [".svg"], write_svg_outlines,
-                description="grain outlines, SVG (filled by the color option, y down, mm)")
-register_format("dxf", [".dxf"], write_dxf_outlines,
-                description="grain outlines, DXF R12 (mm, layer per level)")

@@ -18,12 +18,12 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import meshio
 import numpy as np
 
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, LazyCells
-from trisplit.io.export._registry import ExportOptions, register_format
+from trisplit.io.export._registry import ExportOptions
 from trisplit.io.export.vtk_xml import (
     VTK_TETRA,
     VTK_TRIANGLE,
@@ -31,6 +31,9 @@ from trisplit.io.export.vtk_xml import (
     write_unstructured,
 )
 from trisplit.io.files import atomic_write
+
+if TYPE_CHECKING:
+    import meshio
 
 __all__ = ["frame_mesh", "cell_arrays", "field_values", "write_mesh_vtu", "write_vtu", "write_pvd",
            "write_frames"]
@@ -42,6 +45,8 @@ _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
 
 def frame_mesh(frame: Frame) -> meshio.Mesh:
     """A meshio triangle mesh of one frame: points ``(p, 3)`` in mm, z = 0."""
+    import meshio
+
     pts2, tri = frame.shared_points()
     pts = np.zeros((pts2.shape[0], 3), dtype=np.float64)
     pts[:, :2] = pts2
@@ -167,7 +172,3 @@ def write_frames(frames: list[Frame], out: str | Path, options: ExportOptions | 
         written.append(write_vtu(frame, pvd.with_name(f"{pvd.stem}_{frame.label}.vtu")))
     written.append(write_pvd([(f.sigma, p.name) for f, p in zip(frames, written)], pvd))
     return written
-
-
-register_format("vtu", [".vtu", ".pvd"], write_frames, at="all", multi=True,
-                description="ParaView: one .vtu per frame and a .pvd collection")

@@ -26,12 +26,14 @@ from trisplit.engine3d.lattice3 import sizes3
 from trisplit.engine3d.rules3 import make_rule3
 from trisplit.errors import ExportError, RunDirError
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT
+from trisplit.io.export._registry import formats
 from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
 from trisplit.io.files import read_npz
 from trisplit.io.rundir import RunDir
 from trisplit.model.scene import Scene
 
-__all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d"]
+__all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d",
+           "format3"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
@@ -120,10 +122,11 @@ def load_frames3(run_dir, at: str = "all") -> list[Frame3]:
         elif w in labels:
             frames.append(snap(w))
         else:
-            raise RunDirError(f"at={w!r}: expected a snapshot with geometry in {str(d.path)!r} "
-                              f"(one of {', '.join(labels + ['last', 'all'])}), got none by that name")
+            raise RunDirError(f"expected a snapshot with geometry in {str(d.path)!r} "
+                              f"(one of {', '.join(labels + ['last', 'all'])}), got none by that name",
+                              argument="at", value=w)
     if not frames:
-        raise RunDirError(f"at={at!r}: expected at least one frame, got none")
+        raise RunDirError("expected at least one frame, got none", argument="at", value=at)
     return frames
 
 
@@ -155,20 +158,18 @@ def write_frames3(frames: list[Frame3], out) -> list[Path]:
     return written
 
 
-_FORMATS3 = {"vtu": (".vtu", ".pvd"), "png": (".png",), "stl": (".stl",), "ply": (".ply",),
-             "glb": (".glb",)}
-
-
-def _format3(fmt: str | None, out) -> str:
+def format3(fmt: str | None, out) -> str:
+    """The 3D format ``fmt`` names or ``out``'s extension picks (default vtu); others refused by name."""
+    exts3 = {f.name: f.extensions for f in formats().values() if 3 in f.dims}
     if fmt is None and out is not None:
         ext = Path(out).suffix.lower()
-        fmt = next((k for k, exts in _FORMATS3.items() if ext in exts), ext or None)
+        fmt = next((k for k, exts in exts3.items() if ext in exts), ext or None)
     fmt = fmt or "vtu"
-    if fmt not in _FORMATS3 or (out is not None and Path(out).suffix.lower() not in
-                                _FORMATS3[fmt] + ("",)):
-        got = fmt if fmt not in _FORMATS3 else Path(out).suffix
-        raise ExportError(f"fmt={got!r}: expected one of {sorted(_FORMATS3)} for a 3D run "
-                          f"(with a matching --out extension); the other formats draw 2D grains")
+    if fmt not in exts3 or (out is not None and Path(out).suffix.lower() not in
+                                exts3[fmt] + ("",)):
+        got = fmt if fmt not in exts3 else Path(out).suffix
+        raise ExportError(f"expected one of {sorted(exts3)} for a 3D run (with a matching --out "
+                          f"extension); the other formats draw 2D grains", argument="fmt", value=got)
     return fmt
 
 
@@ -179,7 +180,7 @@ def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None,
     PNG, STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`;
     the 2D-only formats are refused by name.
     """
-    fmt = _format3(fmt, out)
+    fmt = format3(fmt, out)
     frames = load_frames3(run_dir, at or ("all" if fmt == "vtu" else "last"))
     ext = ".pvd" if fmt == "vtu" else f".{fmt}"
     target = Path(out) if out is not None else Path(run_dir) / "export" / f"crushing{ext}"
