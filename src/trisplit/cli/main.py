@@ -47,12 +47,27 @@ def one_line(text: str) -> str:
                    for c in text)
 
 
+class _Version(argparse.Action):
+    """``--version``: argparse's version action, the version read only when asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show program's version number and exit"):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0,
+                         help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        formatter = parser._get_formatter()
+        formatter.add_text(f"trisplit {version()}")
+        parser._print_message(formatter.format_help(), sys.stdout)
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``trisplit`` parser with every subcommand."""
     parser = Parser(prog="trisplit", description="Fractal crushing of granular materials "
                     "(the GRANALOGY model, 1996).",
                     epilog="Run 'trisplit COMMAND --help' for the options of one command.")
-    parser.add_argument("--version", action="version", version=f"trisplit {version()}")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser,
                                 title="commands", metavar="COMMAND")
     for module in SUBCOMMANDS:
