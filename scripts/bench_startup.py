@@ -1,14 +1,16 @@
 """Benchmark: how long the commands a user types first take, from a fresh process.
 
 Not a test: a table a user runs. Each command runs ``--repeat`` times in a
-fresh subprocess (warm file cache: one untimed run first) and is timed by
-wall clock, imports included; the table gives the best and the median, and
-the load average (``os.getloadavg()``, 1 min) before each command, since
-another process on the machine slows every number. The issue-24 targets are
-printed beside.
+fresh subprocess (warm cache: one untimed run first, which also writes the
+bytecode an installed package has, and numba's cache) and is timed by wall
+clock, imports included; the table gives the best and the median, and the
+load average (``os.getloadavg()``, 1 min) before each command, since another
+process on the machine slows every number. The issue-24 targets are printed
+beside.
 
     python scripts/bench_startup.py                 # 7 runs of each
     python scripts/bench_startup.py --repeat 15 --src path/to/other/src
+    python scripts/bench_startup.py --no-bytecode   # keep PYTHONDONTWRITEBYTECODE: compile every time
 
 The trisplit measured is this script's tree (``../src`` first on
 ``PYTHONPATH``) unless ``--src`` names another source tree.
@@ -49,10 +51,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timed runs of each command")
     ap.add_argument("--src", type=Path, default=SRC, help="the trisplit source tree to time")
+    ap.add_argument("--no-bytecode", action="store_true",
+                    help="keep the environment's PYTHONDONTWRITEBYTECODE (default: unset it, so "
+                         "the untimed run writes __pycache__ as an install would)")
     args = ap.parse_args()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(args.src.resolve()), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    print(f"trisplit from {args.src.resolve()}, {args.repeat} runs each, {os.cpu_count()} cores")
+    if not args.no_bytecode:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+    bytecode = "no bytecode written" if env.get("PYTHONDONTWRITEBYTECODE") else "bytecode cached"
+    print(f"trisplit from {args.src.resolve()}, {args.repeat} runs each, {os.cpu_count()} cores, "
+          f"{bytecode}")
     print(f"{'command':36s} {'best s':>7s} {'median s':>9s} {'target s':>9s} {'load':>5s}")
     with tempfile.TemporaryDirectory() as tmp:
         for label, (argv, target) in COMMANDS.items():
