@@ -173,12 +173,12 @@ def format3(fmt: str | None, out) -> str:
     return fmt
 
 
-def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None,
-             **ignored) -> list[Path]:
+def export3d(run_dir, fmt: str | None = None, at: str | None = None, out=None) -> list[Path]:
     """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
 
     PNG, STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`;
-    the 2D-only formats are refused by name.
+    the 2D-only formats are refused by name. :func:`trisplit.io.export.export`
+    comes here for a 3D run once it has refused the options 3D does not take.
     """
     fmt = format3(fmt, out)
     frames = load_frames3(run_dir, at or ("all" if fmt == "vtu" else "last"))
