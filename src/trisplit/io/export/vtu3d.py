@@ -17,8 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import meshio
 import numpy as np
 
 from trisplit.engine.loading import stress_at
@@ -31,6 +31,9 @@ from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
 from trisplit.io.files import read_npz
 from trisplit.io.rundir import RunDir
 from trisplit.model.scene import Scene
+
+if TYPE_CHECKING:
+    import meshio
 
 __all__ = ["Frame3", "is_3d", "load_frames3", "frame_mesh3", "write_frames3", "export3d",
            "format3"]
@@ -132,6 +135,8 @@ def load_frames3(run_dir, at: str = "all") -> list[Frame3]:
 
 def frame_mesh3(frame: Frame3) -> meshio.Mesh:
     """A meshio tetra mesh (VTK_TETRA) of one frame, points in mm, shared on the lattice."""
+    import meshio
+
     pts, inv = np.unique(frame.vertices.reshape(-1, 3), axis=0, return_inverse=True)
     tets = inv.reshape(-1, 4).astype(np.int64)
     # VTK_TETRA wants 3 on the side of (0, 1, 2) its normal points to: positive volume
