@@ -87,3 +87,28 @@ def test_the_cli_names_the_first_of_several(runs, capsys):
     assert main(argv) == 2
     assert capsys.readouterr().err == ("trisplit: error: --roi '0,0,1,1': expected no roi with "
                                        "format 'png' in 3D (it takes at), got '0,0,1,1'\n")
+
+
+def write_count(frame, out, options):
+    out.write_text(f"{frame.label} {frame.n}\n")
+    return [out]
+
+
+def test_a_format_of_ones_own_by_a_module_function_string_with_its_options(runs, tmp_path):
+    from trisplit.io.export import register_format
+    from trisplit.io.export._registry import _FORMATS
+
+    register_format("count", [".count"], f"{__name__}:write_count", options=("at", "roi"))
+    try:
+        assert formats()["count"].dims == (2,) and formats()["count"].target == f"{__name__}:write_count"
+        with pytest.raises(ts.ExportError, match="^color='birth': expected the default 'size' color "
+                                                  "with format 'count' in 2D"):
+            ts.export(runs[2], tmp_path / "n.count", color="birth")
+        with pytest.raises(ts.ExportError, match="^fmt='count': expected one of"):
+            ts.export(runs[3], format="count")
+        (path,) = ts.export(runs[2], tmp_path / "n.count", roi="0,0,1,1")
+        assert path.read_text().startswith("last ")
+        with pytest.raises(ts.ExportError, match=r"^options: expected some of \['at'"):
+            register_format("bad", [".bad"], write_count, options=("colour",))
+    finally:
+        _FORMATS.pop("count")
