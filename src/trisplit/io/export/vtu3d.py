@@ -17,15 +17,19 @@ frames are :func:`trisplit.io.export.load_frames`' (either dimension).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import meshio
 import numpy as np
 
 from trisplit.errors import ExportError
 from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, load_frames
+from trisplit.io.export._registry import formats
 from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
 
-__all__ = ["frame_mesh3", "write_frames3", "export3d"]
+if TYPE_CHECKING:
+    import meshio
+
+__all__ = ["frame_mesh3", "write_frames3", "export3d", "format3"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
@@ -34,6 +38,8 @@ _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
 
 def frame_mesh3(frame: Frame) -> meshio.Mesh:
     """A meshio tetra mesh (VTK_TETRA) of one frame, points in mm, shared on the lattice."""
+    import meshio
+
     pts, inv = np.unique(frame.vertices.reshape(-1, 3), axis=0, return_inverse=True)
     tets = inv.reshape(-1, 4).astype(np.int64)
     # VTK_TETRA wants 3 on the side of (0, 1, 2) its normal points to: positive volume
@@ -60,33 +66,32 @@ def write_frames3(frames: list[Frame], out) -> list[Path]:
     return written
 
 
-_FORMATS3 = {"vtu": (".vtu", ".pvd"), "png": (".png",), "stl": (".stl",), "ply": (".ply",),
-             "glb": (".glb",)}
-
-
-def _format3(fmt: str | None, out) -> str:
+def format3(fmt: str | None, out) -> str:
+    """The 3D format ``fmt`` names or ``out``'s extension picks (default vtu); others refused by name."""
+    exts3 = {f.name: f.extensions for f in formats().values() if 3 in f.dims}
     if fmt is None and out is not None:
         ext = Path(out).suffix.lower()
-        fmt = next((k for k, exts in _FORMATS3.items() if ext in exts), ext or None)
+        fmt = next((k for k, exts in exts3.items() if ext in exts), ext or None)
     fmt = fmt or "vtu"
-    if fmt not in _FORMATS3 or (out is not None and Path(out).suffix.lower() not in
-                                _FORMATS3[fmt] + ("",)):
-        got = fmt if fmt not in _FORMATS3 else Path(out).suffix
-        raise ExportError(f"fmt={got!r}: expected one of {sorted(_FORMATS3)} for a 3D run "
-                          f"(with a matching --out extension); the other formats draw 2D grains")
+    if fmt not in exts3 or (out is not None and Path(out).suffix.lower() not in
+                                exts3[fmt] + ("",)):
+        got = fmt if fmt not in exts3 else Path(out).suffix
+        raise ExportError(f"expected one of {sorted(exts3)} for a 3D run (with a matching --out "
+                          f"extension); the other formats draw 2D grains", argument="fmt", value=got)
     return fmt
 
 
-def export3d(run, fmt: str | None = None, at: str | None = None, out=None,
-             **ignored) -> list[Path]:
+def export3d(run, fmt: str | None = None, at: str | None = None, out=None) -> list[Path]:
     """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
 
     ``run`` is a :class:`~trisplit.model.run.Run` or a run directory; ``out``
     defaults to ``RUN_DIR/export/crushing.<ext>`` (a run in memory needs
     ``out``). PNG, STL, PLY and GLB are written by
     :mod:`trisplit.io.export.mesh3d`; the 2D-only formats are refused by name.
+    :func:`trisplit.io.export.export` comes here for a 3D run once it has
+    refused the options 3D does not take.
     """
-    fmt = _format3(fmt, out)
+    fmt = format3(fmt, out)
     frames = load_frames(run, at or ("all" if fmt == "vtu" else "last"))
     ext = ".pvd" if fmt == "vtu" else f".{fmt}"
     target = Path(out) if out is not None else _run_path(run) / "export" / f"crushing{ext}"
@@ -103,6 +108,6 @@ def export3d(run, fmt: str | None = None, at: str | None = None, out=None,
 def _run_path(run) -> Path:
     path = getattr(run, "path", run)
     if path is None:
-        raise ExportError("out: expected an output path for a run in memory (it has no run "
-                          "directory to write export/ into), got none")
+        raise ExportError("expected an output path for a run in memory (it has no run "
+                          "directory to write export/ into), got none", argument="out")
     return Path(path)
