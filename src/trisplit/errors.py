@@ -43,6 +43,11 @@ class TrisplitError(Exception):
         ``argument: message``.
     value : object, optional
         The value given for ``argument``, shown by its ``repr``.
+    spaced : bool
+        ``argument 'value': message`` (a name, not a keyword: ``resume '/x': ...``).
+    remedy : (str, str), optional
+        How to get past the error, said in the library's terms and the command
+        line's (``named`` uses the second), appended after ``; ``.
 
     Attributes
     ----------
@@ -60,19 +65,30 @@ class TrisplitError(Exception):
     ('at', "--at 'Z': expected a snapshot label, got none")
     """
 
-    def __init__(self, message: str = "", *args, argument: str | None = None, value=_NONE):
+    def __init__(self, message: str = "", *args, argument: str | None = None, value=_NONE,
+                 spaced: bool = False, remedy: tuple[str, str] | None = None):
         self.argument = argument
         self.value = None if value is _NONE else value
         self.detail = message
+        self.remedy = remedy
         self._shown = value is not _NONE
-        super().__init__(self._text(argument, "=") if argument else message, *args)
+        self._sep = " " if spaced else "="
+        text = self._text(argument, self._sep) if argument else message
+        super().__init__(text + (f"; {remedy[0]}" if remedy else ""), *args)
 
     def _text(self, name: str, sep: str) -> str:
         return f"{name}{sep}{self.value!r}: {self.detail}" if self._shown else f"{name}: {self.detail}"
 
     def named(self, name: str) -> str:
-        """The message with ``name`` for the argument: ``--at 'Z': ...`` for ``at='Z': ...``."""
-        return self._text(name, " ") if self.argument else str(self)
+        """The message with ``name`` for the argument: ``--at 'Z': ...`` for ``at='Z': ...``.
+
+        A ``remedy`` (``(library form, command-line form)``, e.g.
+        ``("overwrite=True replaces it", "--overwrite replaces it")``) ends the
+        message in its command-line form.
+        """
+        if not self.argument:
+            return str(self)
+        return self._text(name, " ") + (f"; {self.remedy[1]}" if self.remedy else "")
 
 
 class SceneError(TrisplitError, ValueError):

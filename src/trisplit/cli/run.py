@@ -7,7 +7,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from trisplit.cli._common import ArgumentError, Progress
+from trisplit.cli._common import ArgumentError, Progress, as_flags
 from trisplit.errors import RunDirError, SceneError, TrisplitError
 from trisplit.model.scene_files import BUILTIN_SCENES
 
@@ -58,17 +58,13 @@ def _cmd_run(args) -> int:
         out = Path(args.resume)
         if args.max_memory_gb is not None:
             Budget(args.max_memory_gb, source="--max-memory-gb")  # a bad value, before anything
-        try:
+        with as_flags(resume="--resume"):
             scene = read_run_scene(out)
             show = not args.quiet and sys.stderr.isatty()
             if show and (out / "checkpoint.npz").is_file():
                 print(f"resuming {out}: checking the checkpoint first (its exact geometry and "
                       f"every contact; a while for big runs)", file=sys.stderr)
             result = resume_run(out, (_progress(scene, show),), args.max_memory_gb)
-        except RunDirError as exc:
-            # the library says "resume 'DIR': ..."; on the command line that is --resume
-            msg = str(exc)
-            raise RunDirError("--" + msg if msg.startswith("resume ") else msg) from None
         return _report(result, out, args.quiet)
     if args.max_memory_gb is not None:
         raise ArgumentError("--max-memory-gb: expected --resume DIR with it (a new run's cap is "
@@ -90,11 +86,8 @@ def _cmd_run(args) -> int:
                             f"got {exc.strerror}") from None
     overwrite = _may_replace(out, args.overwrite, args.quiet)
     show = not args.quiet and sys.stderr.isatty()
-    try:
+    with as_flags(out="--out"):
         result = run_scene(scene, out, (_progress(scene, show),), overwrite)
-    except RunDirError as exc:
-        raise RunDirError(str(exc).replace("overwrite=True", "--overwrite")
-                          .replace("out '", "--out '", 1)) from None
     return _report(result, out, args.quiet)
 
 

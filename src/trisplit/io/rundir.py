@@ -302,9 +302,10 @@ class RunDir:
         self.path.mkdir(parents=True, exist_ok=True)
         held = run_files(self.path)
         if held and not overwrite:
-            raise RunDirError(f"out {str(self.path)!r}: expected a new or empty run directory, "
-                              f"got one holding another run ({', '.join(held[:3])}"
-                              f"{', ...' if len(held) > 3 else ''}); overwrite=True replaces it")
+            raise RunDirError(f"expected a new or empty run directory, got one holding another "
+                              f"run ({', '.join(held[:3])}{', ...' if len(held) > 3 else ''})",
+                              argument="out", value=str(self.path), spaced=True,
+                              remedy=("overwrite=True replaces it", "--overwrite replaces it"))
         clear_run(self.path)
 
     def run_id(self) -> str | None:

@@ -134,7 +134,9 @@ def read_run_scene(out: str | Path) -> Scene:
     try:
         return RunDir(out).read_scene()
     except RunDirError as exc:
-        raise RunDirError(f"resume {exc}") from None
+        text = str(exc)
+        detail = text.split(": ", 1)[1] if text.startswith(f"{str(Path(out))!r}: ") else text
+        raise RunDirError(detail, argument="resume", value=str(Path(out)), spaced=True) from None
 
 
 def resume_run(out: str | Path, observers: tuple = (), max_memory_gb: float | None = None) -> Run:
@@ -165,15 +167,15 @@ def resume_run(out: str | Path, observers: tuple = (), max_memory_gb: float | No
 
 def _resume(d: RunDir, scene: Scene, observers: tuple, budget) -> Run:
     if d.summary.exists():
-        raise RunDirError(f"resume {str(d.path)!r}: expected an unfinished run, got a complete "
-                          f"one (summary.json exists)")
+        raise RunDirError("expected an unfinished run, got a complete one (summary.json exists)",
+                          argument="resume", value=str(d.path), spaced=True)
     d.clean_partial()
     sim = Simulation(scene, observers, budget)
     if d.checkpoint.exists():
         cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget,
                              scene.loading.max_grains)
         if not _same_scene(cp.scene, scene) or cp.run_id not in (None, d.run_id()):
-            raise RunDirError(f"resume {str(d.path)!r}: expected checkpoint.npz of the scene in "
-                              f"scene.toml, got one of a different scene")
+            raise RunDirError("expected checkpoint.npz of the scene in scene.toml, got one of a "
+                              "different scene", argument="resume", value=str(d.path), spaced=True)
         sim.restore(cp.state, cp.rng, cp.next_increment, cp.elapsed)
     return _execute(sim, d)
