@@ -38,10 +38,12 @@ def test_mesh_exports_hold_every_grain_with_its_volume(run3, fmt, capsys):
 
 
 def test_png_export_draws_each_frame(run3):
-    paths = export3d(run3, "png", "all")
+    from trisplit.io.export import export
+
+    paths = export(run3, "png", "all")
     assert len(paths) >= 2 and all(p.suffix == ".png" and p.stat().st_size > 10_000
                                    for p in paths)
-    (one,) = export3d(run3, None, "last", run3 / "one.png")
+    (one,) = export(run3, None, "last", out=run3 / "one.png")
     assert one == run3 / "one.png" and one.exists()
     assert not list(run3.rglob(".*.png"))  # no temporary left behind
 

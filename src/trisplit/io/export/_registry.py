@@ -133,7 +133,7 @@ _BUILTIN = (
            description="grain outlines, DXF R12 (mm, layer per level)", options=("at", "roi")),
     Format("png", (".png",), _X + "image:write_png",
            description="image coloured by the color option, colour bar", options=_PICTURE,
-           target3=_3D),
+           target3="trisplit.plots.sections:export_png"),
     Format("image-svg", (".svg",), _X + "image:write_svg", description="the same image as SVG",
            stem="crushing-image", options=_PICTURE),
     Format("msh", (".msh",), _X + "conforming:write_msh",

@@ -5,9 +5,8 @@ a frame as four outward triangles with its own vertices (grains stay
 separate solids, as in the 2D meshes of :mod:`trisplit.io.export.meshes`),
 points in mm, faces coloured by grain size on the shared log scale of
 :func:`trisplit.io.export._colors.size_scale` (PLY and GLB; STL has no
-colour). ``--format png`` writes the figure of
-:func:`trisplit.plots.sections.write_section_figures` per frame: the outside
-of the specimen and plane cuts through x, y and z coloured by size.
+colour). ``--format png`` of a 3D run is a figure, drawn where the figures
+are (:func:`trisplit.plots.sections.export_png`).
 
 Examples
 --------
@@ -20,7 +19,6 @@ Examples
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -31,7 +29,7 @@ from trisplit.io.files import atomic_write
 if TYPE_CHECKING:
     import trimesh
 
-__all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_png3"]
+__all__ = ["tetra_mesh", "surface_faces", "write_mesh3"]
 # outward faces of a positively oriented tetrahedron (v0, v1, v2, v3)
 _OUT = np.array([(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)])
 
@@ -107,18 +105,4 @@ def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path
             v = f.vertices.astype(np.float64) * scale
             mesh = tetra_mesh(v, np.asarray(f.cells["size_mm"], np.float64))
         written.append(atomic_write(path, mesh.export(file_type=file_type)))
-    return written
-
-
-def write_png3(frames, out) -> list[Path]:
-    """The outside view and three plane cuts per frame (:mod:`trisplit.plots.sections`)."""
-    from trisplit.plots.common import save
-    from trisplit.plots.sections import section_figure  # matplotlib only when asked for
-
-    written = []
-    for f, path in zip(frames, _targets(frames, Path(out), ".png")):
-        tmp = path.with_name(f".{path.stem}")
-        (made,) = save(section_figure(f), tmp, formats=("png",))
-        os.replace(made, path)  # a rename: the figure was written atomically
-        written.append(path)
     return written

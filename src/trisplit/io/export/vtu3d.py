@@ -82,12 +82,13 @@ def format3(fmt: str | None, out) -> str:
 
 
 def export3d(run, fmt: str | None = None, at: str | None = None, out=None) -> list[Path]:
-    """Export a 3D run: VTU/PVD (all frames), or PNG, STL, PLY, GLB (the last frame by default).
+    """Export a 3D run: VTU/PVD (all frames), or STL, PLY, GLB (the last frame by default).
 
     ``run`` is a :class:`~trisplit.model.run.Run` or a run directory; ``out``
     defaults to ``RUN_DIR/export/crushing.<ext>`` (a run in memory needs
-    ``out``). PNG, STL, PLY and GLB are written by
-    :mod:`trisplit.io.export.mesh3d`; the 2D-only formats are refused by name.
+    ``out``). STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`
+    (PNG by :func:`trisplit.plots.sections.export_png`); the 2D-only formats
+    are refused by name.
     :func:`trisplit.io.export.export` comes here for a 3D run once it has
     refused the options 3D does not take.
     """
@@ -100,8 +101,6 @@ def export3d(run, fmt: str | None = None, at: str | None = None, out=None) -> li
         return write_frames3(frames, target)
     from trisplit.io.export import mesh3d
 
-    if fmt == "png":
-        return mesh3d.write_png3(frames, target)
     return mesh3d.write_mesh3(frames, target, fmt)
 
 
