@@ -5,7 +5,11 @@
 made as numpy columns (``level``, ``child``, ``parent``, ``birth``, ``cnt``
 with ``C = cnt.sum(axis=1)``, the live list ``leaves[:n_leaves]``, the
 per-level ``level_counts`` and ``level_splits``, the scheme's ``extra``
-columns) and share the views below. Each adds its geometry (``vertices``),
+columns) and share the views below. ``C`` is ``cnt.sum(axis=1)`` in both, but the
+three columns of ``cnt`` are each engine's own bookkeeping: bodies touched
+along each of a triangle's three sides in 2D (so a side on a wall counts 1),
+``(grain neighbours, walls touched, 0)`` in 3D; only their sum is read above
+the engine. Each adds its geometry (``vertices``),
 :meth:`GrainState.grain_columns` (a snapshot's columns), ``columns`` (what
 ``grains.npz`` keeps), ``specimen_record`` and
 ``equal_level_neighbours`` (the ``sammis`` rule's walk).
