@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from trisplit.engine.breakage import PaperRule, start_stress
 from trisplit.engine.grains import Grains
@@ -42,3 +43,14 @@ class EveryIncrement:
 
     def on_end(self, state, reason):
         pass
+
+
+def slow_but(values, *keep, unpack=False):
+    """Parametrize ``values`` with all but those in ``keep`` marked slow.
+
+    The kept values run by default, the rest with ``-m slow`` (CI runs both);
+    the test ids are those of the plain values. With ``unpack``, each value
+    is a tuple of several arguments.
+    """
+    return [v if v in keep else pytest.param(*(v if unpack else (v,)), marks=pytest.mark.slow)
+            for v in values]

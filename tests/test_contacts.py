@@ -1,6 +1,6 @@
 import pytest
 
-from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
+from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed, slow_but
 from trisplit.engine.contacts import contact_pairs, locate_point
 from trisplit.engine.grains import Grains
 from trisplit.engine.specimen import Specimen
@@ -13,14 +13,14 @@ def _assert_ok(state):
 
 
 @pytest.mark.parametrize("name", sorted(SPECIMENS))
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", slow_but(SEEDS, 0))
 def test_contacts_equal_strtree_after_every_increment(name, seed):
     watch = EveryIncrement(_assert_ok)
     state = crushed(SPECIMENS[name], seed, sigma_max=1.15, observers=(watch,))
     assert watch.calls > 50 and state.n_leaves > SPECIMENS[name].n_grains
 
 
-@pytest.mark.parametrize("seed", SEEDS[:2])
+@pytest.mark.parametrize("seed", slow_but(SEEDS[:2], 0))
 def test_contacts_at_sampled_increments_past_ten_thousand_grains(seed):
     seen = []
 

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed
+from helpers import SEEDS, SPECIMENS, EveryIncrement, crushed, slow_but
 from trisplit.engine import classes, sampler
 from trisplit.engine.breakage import PaperRule, start_stress
 from trisplit.engine.classes import W
@@ -43,8 +43,9 @@ def _assert_classes(state):
         assert (key[parent] <= key[live[up]]).all()
 
 
-@pytest.mark.parametrize("name", sorted(SPECIMENS))
-@pytest.mark.parametrize("seed", SEEDS[:2])
+@pytest.mark.parametrize("name", slow_but(sorted(SPECIMENS), "paper", "periodic-alike", "thin",
+                                          "single-square"))
+@pytest.mark.parametrize("seed", slow_but(SEEDS[:2], 0))
 def test_per_class_contacts_equal_shapely_after_every_increment(name, seed):
     watch = EveryIncrement(_assert_ok)
     state = crushed(SPECIMENS[name], seed, sigma_max=1.15, observers=(watch,),
@@ -52,7 +53,7 @@ def test_per_class_contacts_equal_shapely_after_every_increment(name, seed):
     assert watch.calls > 50 and state.n_leaves > SPECIMENS[name].n_grains
 
 
-@pytest.mark.parametrize("name", ["alternating", "periodic"])
+@pytest.mark.parametrize("name", slow_but(["alternating", "periodic"], "periodic"))
 def test_quenched_per_class_contacts_and_heaps_after_every_increment(name):
     watch = EveryIncrement(_assert_ok)
     state = crushed(SPECIMENS[name], 1, sigma_max=1.6, observers=(watch,),
@@ -82,6 +83,7 @@ def test_quenched_per_class_breaks_exactly_the_grains_whose_strength_is_reached(
             sampler="per-class")
 
 
+@pytest.mark.slow
 def test_per_class_contacts_at_sampled_increments_past_ten_thousand_grains():
     state = crushed(SPECIMENS["paper"], 1, sigma_max=2.6, a=5.0, sampler="per-class",
                     observers=(EveryIncrement(_assert_ok, every=40),))
@@ -230,7 +232,7 @@ class _CrashAt:
 
 
 @pytest.mark.parametrize("scheme", ["paper", "quenched"])
-@pytest.mark.parametrize("crash_at", [9, 40])
+@pytest.mark.parametrize("crash_at", slow_but([9, 40], 40))
 def test_per_class_resume_gives_the_same_bytes(tmp_path, scheme, crash_at):
     scene = Scene.from_dict({"seed": 5, "loading": {"sigma_max": 1.6, "sampler": "per-class",
                                                     "scheme": scheme},
