@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine.memory import ENV_MAX_MEMORY
 from trisplit.engine.records import Recorder
@@ -140,17 +141,18 @@ def test_a_crafted_checkpoint_is_one_line_and_exit_2(crashed, tmp_path, capsys, 
     assert not Path("/tmp/i16-abs-outside.npz").exists()
 
 
-def test_a_crafted_checkpoint_in_a_subprocess_is_no_signal(crashed, tmp_path):
+@pytest.mark.parametrize("name", slow_but(["g_leaves out of range", "g_child out of range", "g_dirs = 9"],
+                                          "g_child out of range"))
+def test_a_crafted_checkpoint_in_a_subprocess_is_no_signal(crashed, tmp_path, name):
     # on the old code these segfaulted or hung inside the compiled kernels
-    for name in ("g_leaves out of range", "g_child out of range", "g_dirs = 9"):
-        d = copy_run(crashed, tmp_path / name.replace(" ", "_"))
-        z, meta = checkpoint_parts(d)
-        CRAFTED[name](z, meta)
-        write_checkpoint(d, z, meta)
-        proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "run", "--resume",
-                               str(d), "--quiet"], capture_output=True, text=True, timeout=120,
-                              env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-        assert proc.returncode == 2 and proc.stderr.count("\n") == 1, (name, proc.stderr)
+    d = copy_run(crashed, tmp_path / name.replace(" ", "_"))
+    z, meta = checkpoint_parts(d)
+    CRAFTED[name](z, meta)
+    write_checkpoint(d, z, meta)
+    proc = subprocess.run([sys.executable, "-m", "trisplit.cli.main", "run", "--resume",
+                           str(d), "--quiet"], capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, (name, proc.stderr)
 
 
 def test_an_edited_checkpoint_fails_its_digest(crashed, tmp_path, capsys):
@@ -340,8 +342,9 @@ DAMAGE = {
 
 @pytest.mark.parametrize("kind", list(DAMAGE))
 @pytest.mark.parametrize("name", ["snapshots/B.npz", "grains.npz"])
-@pytest.mark.parametrize("command", [["export", "--format", "png", "--at", "all"],
-                                     ["validate"], ["figures"]])
+@pytest.mark.parametrize("command", slow_but([["export", "--format", "png", "--at", "all"],
+                                               ["validate"], ["figures"]], ["validate"],
+                                              ["export", "--format", "png", "--at", "all"]))
 def test_damaged_npz_in_readers_is_one_line(finished, tmp_path, capsys, kind, name, command):
     d = copy_run(finished, tmp_path / "run")
     data = DAMAGE[kind]
@@ -358,7 +361,8 @@ def test_damaged_npz_in_readers_is_one_line(finished, tmp_path, capsys, kind, na
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
 
 
-@pytest.mark.parametrize("text", ["[1,2,3]", "{}", '{"grains": 1}', "", "nul\x00l", "{" * 5000])
+@pytest.mark.parametrize("text", slow_but(["[1,2,3]", "{}", '{"grains": 1}', "", "nul\x00l", "{" * 5000],
+                                          "{}"))
 def test_a_tampered_summary_is_one_line(finished, tmp_path, capsys, text):
     d = copy_run(finished, tmp_path / "run")
     (d / "summary.json").write_text(text)
