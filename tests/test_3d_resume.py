@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine3d.contacts3 import contact_pairs, split_batch
 from trisplit.engine3d.grains3 import Grains3
@@ -72,7 +73,7 @@ def test_replay_rebuilds_the_state_entry_for_entry():
         replay(Grains3(Specimen3(2, 1, 1)), np.array([10**6]), np.array([1]))
 
 
-@pytest.mark.parametrize(("rule", "scheme"), PAIRS3)
+@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS3, ("paper", "quenched"), unpack=True))
 def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
     args = _args(rule, scheme)
     ref, cut = tmp_path / "ref", tmp_path / "cut"
@@ -90,7 +91,7 @@ def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
     assert not (cut / CHECKPOINT).exists()
 
 
-@pytest.mark.parametrize("scheme", ["paper", "quenched"])
+@pytest.mark.parametrize("scheme", slow_but(["paper", "quenched"], "paper"))
 def test_periodic_3d_resume_is_byte_identical(tmp_path, scheme):
     args = _args("paper", scheme, "periodic")
     ref, cut = tmp_path / "ref", tmp_path / "cut"

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine.grains import BYTES_PER_LEAF, BYTES_PER_NODE, Grains
 from trisplit.engine.loading import SCHEMES
@@ -58,7 +59,7 @@ def _scene(**loading):
 
 
 @pytest.mark.parametrize("scheme", ["paper", "quenched"])
-@pytest.mark.parametrize("crash_at", [3, 7, 30, 60])
+@pytest.mark.parametrize("crash_at", slow_but([3, 7, 30, 60], 3, 30))
 def test_resume_after_a_crash_gives_the_same_bytes(tmp_path, scheme, crash_at):
     scene = _scene(scheme=scheme)
     ref, cut = tmp_path / "ref", tmp_path / "cut"
@@ -218,7 +219,7 @@ def test_the_matrix_lists_every_valid_pair_and_the_scene_refuses_the_rest():
                                                                       "max_grains": 100}})
 
 
-@pytest.mark.parametrize(("rule", "scheme"), PAIRS)
+@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS, ("paper", "paper"), unpack=True))
 def test_sigkill_at_a_random_increment_then_resume_is_byte_identical(tmp_path, rule, scheme):
     args = [*MATRIX_SCENE, "--set", f"breakage.rule={rule}", "--set", f"loading.scheme={scheme}"]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
@@ -331,7 +332,7 @@ def test_palmer_sanderson_resume_gives_the_same_summary(tmp_path, crash_at):
     assert _outputs(cut) == _outputs(ref)
 
 
-@pytest.mark.parametrize("kill_after", [1, 6, 17])
+@pytest.mark.parametrize("kill_after", slow_but([1, 6, 17], 6))
 def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, kill_after):
     # issue 16.2, its exact case: resumed ended with 56 grains, uninterrupted with 53
     args = ["--seed", "2", "--set", "breakage.rule=palmer-sanderson", "--set", "breakage.p=0.1",
@@ -345,7 +346,8 @@ def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, k
     assert _tree(cut) == _tree(ref)
 
 
-@pytest.mark.parametrize(("rule", "scheme"), PAIRS)
+@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS, ("paper", "paper"), ("weibull", "quenched"),
+                                                     unpack=True))
 def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_path, rule, scheme):
     """A checkpoint's arrays are held while the state is built beside them: the guard
     counts both (a cap the state alone fits, but not both, is refused before allocating),
