@@ -226,6 +226,7 @@ def test_crafted_checkpoints(base, capsys, data):
     assert not box.outside()
 
 
+@pytest.mark.slow
 @settings(FUZZ, max_examples=N or 15)
 @given(st.lists(st.integers(0, 10**9), min_size=1, max_size=8))
 def test_bit_flipped_checkpoints(base, capsys, flips):
@@ -254,6 +255,7 @@ def reference_summary(base):
     shutil.copy(d / "summary.json", base["root"] / "ref-summary.json")
 
 
+@pytest.mark.slow
 def test_crafted_checkpoints_in_subprocesses_give_no_signal_and_bounded_memory(base, tmp_path):
     rng = np.random.default_rng(16)
     for i in range(3):
@@ -278,6 +280,7 @@ _RUN_FILES = ["summary.json", "series.csv", "levels.csv", "scene.toml", "snapsho
               "snapshots/B.npz", "grains.npz", "timing.json"]
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.sampled_from(_RUN_FILES), st.sampled_from(["bytes", "truncate", "flip", "swap"]),
        st.binary(max_size=200), st.integers(0, 10**9))

@@ -19,6 +19,7 @@ import numba
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.engine import contacts, sampler, split
 from trisplit.engine.classes import ClassIndex
 from trisplit.errors import CapacityError
@@ -103,6 +104,7 @@ def test_parallel_passes_keep_the_geometry_exact(monkeypatch):
     assert report.ok, report.failures
 
 
+@pytest.mark.slow
 def test_a_memory_stop_in_the_class_moves_keeps_a_whole_state(monkeypatch):
     """The memory guard stops a per-class run while its class lists grow (on the worker
     thread, a chunk behind): the kept state (written as grains.npz of a stopped run)
@@ -166,7 +168,7 @@ def test_a_stop_between_the_passes_leaves_the_chunk_unmade(monkeypatch, keys, mo
     assert report.ok, report.failures
 
 
-@pytest.mark.parametrize("sampler", ["per-grain", "per-class"])
+@pytest.mark.parametrize("sampler", slow_but(["per-grain", "per-class"], "per-grain"))
 def test_one_thread_or_two_give_the_same_files(tmp_path, sampler):
     """The CLI's files with NUMBA_NUM_THREADS=1 and with the default (both cores)."""
     out = {}
@@ -211,6 +213,7 @@ print(out[0], out[1], out[2], out[3])
 """
 
 
+@pytest.mark.slow
 def test_runs_in_threads_of_one_process_share_the_parallel_kernels():
     """numba's built-in thread pool (workqueue) aborts the process when two threads enter
     parallel kernels at once (it did, before engine/parallel.py's lock); four runs in four
