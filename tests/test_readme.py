@@ -17,6 +17,8 @@ headline table are the numbers of ``assets/reproduction.md``, rounded.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 import shutil
@@ -63,11 +65,16 @@ def script(*argv: str, **kw) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def work(tmp_path_factory):
-    """A directory holding the README's default run (``trisplit-out``), made as written."""
+    """A directory holding the README's default run (``trisplit-out``), made as written.
+
+    In-process (``trisplit run`` as a subprocess: tests/test_cli.py).
+    """
     d = tmp_path_factory.mktemp("readme")
-    out = subprocess.run([sys.executable, "-m", "trisplit", "run"], cwd=d, capture_output=True,
-                         text=True, check=True, timeout=600)
-    (d / "printed.txt").write_text(out.stdout)
+    printed = io.StringIO()
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(printed):
+        mp.chdir(d)
+        trisplit("run")
+    (d / "printed.txt").write_text(printed.getvalue())
     return d
 
 
@@ -115,8 +122,9 @@ def _resume(d):  # a killed run is simulated by removing what only a finished ru
 
 
 def _run_help(d):
-    out = subprocess.run([sys.executable, "-m", "trisplit", "run", "--help"], capture_output=True,
-                         text=True, check=True).stdout
+    with contextlib.redirect_stdout(io.StringIO()) as printed:
+        trisplit("run", "--help")
+    out = printed.getvalue()
     assert "docs/scene.md" in out and "material.m" in out
 
 
@@ -303,9 +311,17 @@ def test_every_readme_command_has_a_case():
     found = readme_commands()
     assert found - set(CASES) == set(), "README commands without a case in CASES"
     assert set(CASES) - found == set(), "cases of commands no longer in the README"
+    assert SLOW <= set(CASES)
 
 
-@pytest.mark.parametrize("command", list(CASES))
+# the commands taking several seconds each (reproduce, the scripts, figures, gif, sweep)
+SLOW = {"trisplit reproduce", "trisplit reproduce [--seeds N]", "python scripts/reproduce_paper.py",
+        "python scripts/bench_engine.py", "trisplit figures RUN_DIR",
+        "trisplit export trisplit-out --format gif", "trisplit sweep SWEEP.toml [--scheduler ADDR]"}
+
+
+@pytest.mark.parametrize("command", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW else c
+                                     for c in CASES])
 def test_readme_command(command, here):
     case = CASES[command]
     if isinstance(case, tuple):
@@ -325,6 +341,7 @@ def test_printed_line_is_the_readme_line_but_for_the_time(work):
     assert time_.search(got) and time_.sub("; T -> ", got) == time_.sub("; T -> ", want)
 
 
+@pytest.mark.slow  # the same block runs by default in tests/test_api.py
 def test_python_block_runs_and_writes_what_it_says(here):
     (block,) = fenced("python")
     exec(compile(block, "README.md", "exec"), {})  # noqa: S102
