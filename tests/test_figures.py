@@ -1,5 +1,7 @@
 """Figures: the right panels, curves and polygons; valid PNG/SVG files; run-dir errors."""
 
+import contextlib
+import io
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -32,6 +34,15 @@ def run_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("run")
     assert main(["run", "--out", str(d), "--quiet", *SMALL, "--set", "output.figures=true"]) == 0
     return d
+
+
+@pytest.fixture(scope="module")
+def drawn(run_dir, tmp_path_factory):
+    """``trisplit figures RUN_DIR --out DIR`` once: the directory and the printed lines."""
+    out = tmp_path_factory.mktemp("figures") / "a"
+    with contextlib.redirect_stdout(io.StringIO()) as printed:
+        assert main(["figures", str(run_dir), "--out", str(out)]) == 0
+    return out, printed.getvalue().splitlines()
 
 
 def test_figure1_is_the_50_triangles_of_the_initial_array():
@@ -95,9 +106,8 @@ def test_default_run_draws_no_figures(tmp_path):
     assert not (tmp_path / "figures").exists()
 
 
-def test_figures_command_on_a_run_dir(run_dir, tmp_path):
-    out = tmp_path / "f"
-    assert main(["figures", str(run_dir), "--out", str(out), "--quiet"]) == 0
+def test_figures_command_on_a_run_dir(run_dir, drawn):
+    out, _ = drawn
     assert _is_png(out / "panels.png") and _is_svg(out / "array.svg")
     # same records, same SVG bytes
     assert (out / "panels.svg").read_bytes() == (run_dir / "figures" / "panels.svg").read_bytes()
@@ -113,11 +123,10 @@ def test_figures_without_geometry_skip_the_array(tmp_path):
     assert "output.geometry" in fg.skipped_figures(d)["array"]
 
 
-def test_figures_command_says_what_it_skipped_and_why(run_dir, tmp_path, capsys):
+def test_figures_command_says_what_it_skipped_and_why(run_dir, drawn, tmp_path, capsys):
     assert fg.skipped_figures(run_dir) == {}
-    assert main(["figures", str(run_dir), "--out", str(tmp_path / "a")]) == 0
-    assert capsys.readouterr().out.splitlines() == [
-        f"6 figure files (fig1, panels, array) -> {tmp_path / 'a'}"]
+    out, printed = drawn
+    assert printed == [f"6 figure files (fig1, panels, array) -> {out}"]
     d = tmp_path / "run"
     assert main(["run", "--out", str(d), "--quiet", *SMALL, "--set", "output.geometry=false",
                  "--set", "output.state=false"]) == 0

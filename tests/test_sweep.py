@@ -188,6 +188,7 @@ def test_a_row_equals_trisplit_run_on_the_command_line(tmp_path, client):
     assert float(row["e"]) == s["voids_ratio"]
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_only_its_runs(tmp_path, client):
     text = SMALL.replace("[1, 2, 3]", "[1, 2, 3, 4, 5, 6]").replace("1.5", "2.0")
     sw = load_sweep(_sweep_file(tmp_path, text))

@@ -201,6 +201,7 @@ def test_right_angle_vertex_is_found_in_any_order(shift, direction, level):
     assert ok and np.array_equal(np.sort(snapped.reshape(-1)), np.sort(v.reshape(-1)))
 
 
+@pytest.mark.slow  # the same, in-process: test_good_run_and_its_exports_validate
 def test_real_subprocess_export_then_validate(run, tmp_path):
     import subprocess
     import sys
