@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.engine3d.contacts3 import contact_pairs, touch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.specimen3 import Specimen3
@@ -35,7 +36,7 @@ def test_a_periodic_cube_has_no_walls_and_touches_across():
     assert not rep.ok and "contacts" in rep.failures
 
 
-@pytest.mark.parametrize("n", [(1, 1, 1), (1, 2, 2), (2, 1, 3), (2, 2, 2)])
+@pytest.mark.parametrize("n", slow_but([(1, 1, 1), (1, 2, 2), (2, 1, 3), (2, 2, 2)], (1, 2, 2)))
 def test_periodic_contacts_agree_with_the_recompute_after_every_increment(n):
     sim = Simulation(_scene(n, seed=sum(n)))
     checked = 0

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from helpers import slow_but
 from trisplit.engine.rules import epstein_levels
 from trisplit.engine3d.lattice3 import sizes3
 from trisplit.engine3d.rules3 import PaperRule3, SammisRule3, make_rule3
@@ -28,7 +29,7 @@ def _sem(v):
     return float(v.std(ddof=1) / np.sqrt(v.size))
 
 
-@pytest.mark.parametrize("rule", SELECTING)
+@pytest.mark.parametrize("rule", slow_but(SELECTING, "epstein", "palmer-sanderson"))
 def test_every_3d_rule_keeps_the_geometry_and_contacts_exact(rule):
     sim = Simulation(_scene(rule, seed=2))
     steps = 0

@@ -6,6 +6,7 @@ import pytest
 import trimesh
 
 from export_helpers import make_run, read_vtu_vtk
+from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.errors import ExportError, RunDirError, TrisplitError
 from trisplit.io.export import (
@@ -282,7 +283,8 @@ def test_docstring_examples_and_api(name):
     assert doctest.testmod(module, optionflags=doctest.ELLIPSIS).failed == 0
 
 
-@pytest.mark.parametrize("rule", ["paper", "weibull", "epstein", "palmer-sanderson", "sammis"])
+@pytest.mark.parametrize("rule", slow_but(["paper", "weibull", "epstein", "palmer-sanderson", "sammis"],
+                                          "paper", "epstein"))
 def test_every_rule_exports_and_validates_without_special_cases(tmp_path, rule):
     from trisplit.cli.main import main
     from trisplit.io.validate.files import validate_path
