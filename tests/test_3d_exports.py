@@ -37,6 +37,7 @@ def test_mesh_exports_hold_every_grain_with_its_volume(run3, fmt, capsys):
         assert not np.array_equal(colours[lv == lv.min()][0], colours[lv == lv.max()][0])
 
 
+@pytest.mark.slow
 def test_png_export_draws_each_frame(run3):
     paths = export3d(run3, "png", "all")
     assert len(paths) >= 2 and all(p.suffix == ".png" and p.stat().st_size > 10_000

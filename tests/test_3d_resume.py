@@ -91,7 +91,8 @@ def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
     assert not (cut / CHECKPOINT).exists()
 
 
-@pytest.mark.parametrize("scheme", slow_but(["paper", "quenched"], "paper"))
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", ["paper", "quenched"])
 def test_periodic_3d_resume_is_byte_identical(tmp_path, scheme):
     args = _args("paper", scheme, "periodic")
     ref, cut = tmp_path / "ref", tmp_path / "cut"

@@ -12,7 +12,8 @@ def _assert_ok(state):
     assert report.ok, report.failures
 
 
-@pytest.mark.parametrize("name", sorted(SPECIMENS))
+@pytest.mark.parametrize("name", slow_but(sorted(SPECIMENS), "periodic", "periodic-alike", "thin",
+                                          "single-square"))
 @pytest.mark.parametrize("seed", slow_but(SEEDS, 0))
 def test_contacts_equal_strtree_after_every_increment(name, seed):
     watch = EveryIncrement(_assert_ok)

@@ -19,7 +19,6 @@ import numba
 import numpy as np
 import pytest
 
-from helpers import slow_but
 from trisplit.engine import contacts, sampler, split
 from trisplit.engine.classes import ClassIndex
 from trisplit.errors import CapacityError
@@ -168,7 +167,8 @@ def test_a_stop_between_the_passes_leaves_the_chunk_unmade(monkeypatch, keys, mo
     assert report.ok, report.failures
 
 
-@pytest.mark.parametrize("sampler", slow_but(["per-grain", "per-class"], "per-grain"))
+@pytest.mark.slow  # in-process: test_parallel_passes_give_the_sequential_bytes
+@pytest.mark.parametrize("sampler", ["per-grain", "per-class"])
 def test_one_thread_or_two_give_the_same_files(tmp_path, sampler):
     """The CLI's files with NUMBA_NUM_THREADS=1 and with the default (both cores)."""
     out = {}

@@ -317,7 +317,8 @@ def test_every_readme_command_has_a_case():
 # the commands taking several seconds each (reproduce, the scripts, figures, gif, sweep)
 SLOW = {"trisplit reproduce", "trisplit reproduce [--seeds N]", "python scripts/reproduce_paper.py",
         "python scripts/bench_engine.py", "trisplit figures RUN_DIR",
-        "trisplit export trisplit-out --format gif", "trisplit sweep SWEEP.toml [--scheduler ADDR]"}
+        "trisplit export trisplit-out --format gif", "trisplit sweep SWEEP.toml [--scheduler ADDR]",
+        "scripts/speed_accuracy.py"}
 
 
 @pytest.mark.parametrize("command", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW else c

@@ -332,7 +332,8 @@ def test_palmer_sanderson_resume_gives_the_same_summary(tmp_path, crash_at):
     assert _outputs(cut) == _outputs(ref)
 
 
-@pytest.mark.parametrize("kill_after", slow_but([1, 6, 17], 6))
+@pytest.mark.slow
+@pytest.mark.parametrize("kill_after", [1, 6, 17])
 def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, kill_after):
     # issue 16.2, its exact case: resumed ended with 56 grains, uninterrupted with 53
     args = ["--seed", "2", "--set", "breakage.rule=palmer-sanderson", "--set", "breakage.p=0.1",
@@ -346,8 +347,7 @@ def test_palmer_sanderson_p01_seed2_sigkill_resume_is_byte_identical(tmp_path, k
     assert _tree(cut) == _tree(ref)
 
 
-@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS, ("paper", "paper"), ("weibull", "quenched"),
-                                                     unpack=True))
+@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS, ("weibull", "quenched"), unpack=True))
 def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_path, rule, scheme):
     """A checkpoint's arrays are held while the state is built beside them: the guard
     counts both (a cap the state alone fits, but not both, is refused before allocating),

@@ -43,8 +43,7 @@ def _assert_classes(state):
         assert (key[parent] <= key[live[up]]).all()
 
 
-@pytest.mark.parametrize("name", slow_but(sorted(SPECIMENS), "paper", "periodic-alike", "thin",
-                                          "single-square"))
+@pytest.mark.parametrize("name", slow_but(sorted(SPECIMENS), "thin", "single-square"))
 @pytest.mark.parametrize("seed", slow_but(SEEDS[:2], 0))
 def test_per_class_contacts_equal_shapely_after_every_increment(name, seed):
     watch = EveryIncrement(_assert_ok)
@@ -231,7 +230,7 @@ class _CrashAt:
         pass
 
 
-@pytest.mark.parametrize("scheme", ["paper", "quenched"])
+@pytest.mark.parametrize("scheme", slow_but(["paper", "quenched"], "quenched"))
 @pytest.mark.parametrize("crash_at", slow_but([9, 40], 40))
 def test_per_class_resume_gives_the_same_bytes(tmp_path, scheme, crash_at):
     scene = Scene.from_dict({"seed": 5, "loading": {"sigma_max": 1.6, "sampler": "per-class",

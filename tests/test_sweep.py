@@ -256,6 +256,7 @@ def test_unreachable_scheduler_is_a_user_error(tmp_path):
             run_sweep(sw, tmp_path / "out", address="tcp://127.0.0.1:9")
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
 def test_embedded_local_cluster(tmp_path):
     path = _sweep_file(tmp_path, SMALL.replace("[1, 2, 3]", "[1]"))

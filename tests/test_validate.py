@@ -216,6 +216,7 @@ def test_real_subprocess_export_then_validate(run, tmp_path):
     assert "4 of 4 frame(s) valid" in proc.stdout
 
 
+@pytest.mark.slow  # 25 random examples: 4-18 s
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_fuzzed_vtu_and_pvd_give_a_verdict_or_one_line(last, tmp_path, data):
