@@ -260,7 +260,9 @@ def _vtk_line(d):
     if not (d / "trisplit-out" / "export" / "crushing_last.vtu").exists():
         _paraview_line(d)
     code = line.split('"', 1)[1].rsplit('"', 1)[0]
-    out = script("-c", code, cwd=d).stdout
+    with contextlib.redirect_stdout(io.StringIO()) as printed:  # python -c, in-process
+        exec(code, {})  # noqa: S102
+    out = printed.getvalue()
     assert int(out) == json.loads((d / "trisplit-out" / "summary.json").read_text())["grains"]
 
 
