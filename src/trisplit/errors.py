@@ -44,10 +44,11 @@ class TrisplitError(Exception):
     value : object, optional
         The value given for ``argument``, shown by its ``repr``.
     spaced : bool
-        ``argument 'value': message`` (a name, not a keyword: ``resume '/x': ...``).
+        Begin with the argument and its value apart, as a name is written
+        rather than a keyword (``resume '/x': expected ...``).
     remedy : (str, str), optional
         How to get past the error, said in the library's terms and the command
-        line's (``named`` uses the second), appended after ``; ``.
+        line's (``named`` uses the second), appended after a semicolon.
 
     Attributes
     ----------

@@ -162,7 +162,7 @@ def read_table(path: str | Path) -> list[dict[str, str]]:
 
     Raises
     ------
-    SweepError
+    trisplit.errors.SweepError
         The file is not a readable CSV table (binary, too large, no header).
     """
     path = Path(path)

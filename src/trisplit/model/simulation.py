@@ -62,10 +62,11 @@ class Simulation:
 
     Attributes
     ----------
-    scene, geometry, state, rule, rng, recorder, sigma_start
-        The run's parts; ``geometry`` is the grains' dimension
-        (:func:`trisplit.engine.geometry.geometry_of`), ``sigma_start`` the
-        stress of increment 1 (eq. 21 for the scene's rule).
+    scene, state, rule, rng, recorder, sigma_start
+        The run's parts; ``sigma_start`` is the stress of increment 1 (eq. 21
+        for the scene's rule).
+    geometry : trisplit.engine.geometry.Geometry
+        The grains' dimension (:func:`trisplit.engine.geometry.geometry_of`).
     increment : int
         The next increment :meth:`step` runs (1-based).
     reason : str or None
