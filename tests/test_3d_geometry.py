@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from trisplit.engine.breakage import PaperRule
-from trisplit.engine.loading import Loading, make_scheme
+from trisplit.engine.loading import Loading, make_scheme, run_increment
 from trisplit.engine3d.contacts3 import split_batch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.lattice3 import (
@@ -19,7 +19,6 @@ from trisplit.engine3d.lattice3 import (
     sizes3,
     volume6,
 )
-from trisplit.engine3d.loading3 import run_increment3
 from trisplit.engine3d.specimen3 import Specimen3
 from trisplit.errors import DepthLimitError, SceneError
 
@@ -108,8 +107,8 @@ def test_depth_limit_is_a_clear_error():
     lo = Loading(sigma_max=1e9)
     rule = PaperRule(5.0, 0.0, w=3)
     scheme = make_scheme(state, rule, lo, np.random.default_rng(0))
-    with pytest.raises(DepthLimitError, match="deepest the exact 3D lattice"):
-        run_increment3(state, scheme, lo, 1, 1e8)   # Pf = 1 at any level
+    with pytest.raises(DepthLimitError, match="deepest the exact lattice of this specimen"):
+        run_increment(state, scheme, lo, 1, 1e8)   # Pf = 1 at any level, the one loop
 
 
 def test_kernel_split_equals_reference_bisection():

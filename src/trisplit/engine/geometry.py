@@ -152,8 +152,14 @@ class Geometry:
         return make_rule(scene)
 
     def run_increment(self, *args):
-        """One stress increment of section 3's loop (``(row, reason)``)."""
-        raise NotImplementedError
+        """One stress increment of section 3's loop (``(row, reason)``): the one loop of both dimensions.
+
+        :func:`trisplit.engine.loading.run_increment`; the state splits its own
+        grains (``state.split``).
+        """
+        from trisplit.engine.loading import run_increment
+
+        return run_increment(*args)
 
     def check(self, scene) -> None:
         """Refuse, naming the key, what this dimension cannot run."""
@@ -203,11 +209,6 @@ class _Triangles(Geometry):
         cap = None if lo.max_grains is None else \
             lo.max_grains if lo.sampler == "per-class" else int(lo.max_grains * 1.25)
         return Grains(specimen, capacity=cap, budget=budget)
-
-    def run_increment(self, *args):
-        from trisplit.engine.loading import run_increment
-
-        return run_increment(*args)
 
     def check(self, scene):
         from trisplit.engine.rules import RULE_DIMS
@@ -312,11 +313,6 @@ class _Tetrahedra(Geometry):
         from trisplit.engine3d.grains3 import Grains3
 
         return Grains3(specimen, capacity=lo.max_grains, budget=budget)
-
-    def run_increment(self, *args):
-        from trisplit.engine3d.loading3 import run_increment3
-
-        return run_increment3(*args)
 
     def check(self, scene):
         from trisplit.engine3d.scene3 import check_scene3

@@ -35,15 +35,8 @@ from trisplit.errors import CapacityError, RunDirError
 
 __all__ = ["Grains", "BYTES_PER_NODE", "BYTES_PER_LEAF"]
 
-_NODE_COLUMNS = {
-    "rx": np.int64,
-    "ry": np.int64,
-    "dirs": np.int8,
-    "level": np.int8,
-    "child": np.int32,
-    "parent": np.int32,
-    "birth": np.int32,
-}
+_NODE_COLUMNS = {"rx": np.int64, "ry": np.int64, "dirs": np.int8, "level": np.int8,
+                 "child": np.int32, "parent": np.int32, "birth": np.int32}
 # The columns a point location reads, node by node down or up the tree, live
 # side by side in one packed (unaligned) record, so a visited node costs one
 # cache line instead of one per column (random node visits several times
@@ -304,14 +297,19 @@ class Grains(GrainState):
         """Vertices in length units (``d0`` per square side), ``(n, 3, 2)`` float64."""
         return to_float(self.vertices(ids), self.S, d0)
 
-    GRAIN_COLUMN_BYTES = 4 + 8 + 8 + 1 + 1 + 4 + 4 + 4
-    KEEPS_CLASS_CACHE = True
+    GRAIN_COLUMN_BYTES, KEEPS_CLASS_CACHE = 4 + 8 + 8 + 1 + 1 + 4 + 4 + 4, True
+
+    def split(self, positions: np.ndarray, increment: int) -> None:
+        """Split the live grains at ``positions`` of ``leaves`` (:func:`~.contacts.apply_splits`)."""
+        from trisplit.engine import contacts  # numba kernels: only when a run splits
+
+        contacts.apply_splits(self, positions, increment)
 
     def equal_level_neighbours(self, finest: int) -> np.ndarray:
         """Positions of live grains at level ``<= finest`` touching a grain of their own level."""
-        from trisplit.engine.equal_level import equal_neighbours  # numba: only when a rule asks
+        from trisplit.engine import equal_level
 
-        return equal_neighbours(self, finest)
+        return equal_level.equal_neighbours(self, finest)
 
     def specimen_record(self) -> np.ndarray:
         """``[nx, ny, S, periodic]``: the specimen as ``grains.npz`` keeps it."""

@@ -35,7 +35,6 @@ import numpy as np
 
 from trisplit.engine.classes import TABLE_COORD
 from trisplit.engine.constants import SAMPLERS, SCHEMES
-from trisplit.engine.contacts import apply_splits
 from trisplit.engine.grains import Grains
 from trisplit.engine.numerics import beyond
 from trisplit.engine.sampler import PerClassFresh, PerClassQuenched
@@ -123,7 +122,7 @@ class _ByPosition:
         return int(state.level[state.leaves[sel]].max())
 
     def split(self, state, sel, increment):
-        apply_splits(state, sel, increment)
+        state.split(sel, increment)
 
 
 class _Fresh(_ByPosition):

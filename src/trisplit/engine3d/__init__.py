@@ -5,10 +5,11 @@ the bisection, sizes and face areas), :mod:`~trisplit.engine3d.specimen3`
 (``nx x ny x nz`` cubes, six Kuhn tetrahedra each), :mod:`~trisplit.engine3d.contacts3`
 (face contacts kept locally at each split, numba), :mod:`~trisplit.engine3d.grains3`
 (the state's columns), :mod:`~trisplit.engine3d.rules3` (the 3D docs of the
-rules, and ``sammis``' equal-level face neighbours), :mod:`~trisplit.engine3d.loading3`
-(the loop of section 3) and :mod:`~trisplit.engine3d.replay3` (a state rebuilt
-from its split history). What the model layers above ask of 3D (sizes, D, U,
-surface, the 3D work equation) is :data:`trisplit.engine.geometry.TETRAHEDRA`.
+rules, and ``sammis``' equal-level face neighbours) and
+:mod:`~trisplit.engine3d.replay3` (a state rebuilt from its split history). The
+loop of section 3 is the one of :func:`trisplit.engine.loading.run_increment`.
+What the model layers above ask of 3D (sizes, D, U, surface, the 3D work
+equation) is :data:`trisplit.engine.geometry.TETRAHEDRA`.
 """
 
 __all__: list[str] = []

@@ -168,6 +168,12 @@ class Grains3(GrainState):
         """The live grains' columns: what ``grains.npz`` keeps of a 3D state."""
         return self.grain_columns()
 
+    def split(self, positions: np.ndarray, increment: int) -> None:
+        """Split the live grains at ``positions`` of ``leaves`` (:func:`~.contacts3.split_batch`)."""
+        from trisplit.engine3d.contacts3 import split_batch
+
+        split_batch(self, positions, increment)
+
     def equal_level_neighbours(self, finest: int) -> np.ndarray:
         """Positions of live grains at level ``<= finest`` with a face neighbour of their level."""
         from trisplit.engine3d.rules3 import equal_neighbours3
