@@ -21,7 +21,7 @@ import numpy as np
 from trisplit.plots.common import new_figure, save
 
 __all__ = ["section_polygons", "draw_section", "draw_exterior", "section_figure",
-           "write_section_figures", "export_png"]
+           "write_section_figures", "write_png"]
 
 _EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
 
@@ -150,27 +150,11 @@ def write_section_figures(frames, out_stem, formats=("png",)) -> list[Path]:
     return written
 
 
-def export_png(run, fmt: str | None = "png", at: str | None = None, out=None) -> list[Path]:
-    """``trisplit export --format png`` of a 3D run: :func:`section_figure` of each frame.
-
-    ``run`` is a :class:`~trisplit.model.run.Run` or a run directory; ``at``
-    as in :func:`trisplit.io.export.load_frames` (default ``"last"``); ``out``
-    defaults to ``RUN_DIR/export/crushing.png``, ``<stem>_<label>.png`` for
-    several frames. Each file is written atomically.
-    """
+def write_png(frame, out, options=None) -> list[Path]:
+    """The 3D writer of the ``png`` format: :func:`section_figure` of one frame, written atomically."""
     import os
 
-    from trisplit.io.export._load import load_frames
-    from trisplit.io.export.vtu3d import _run_path
-
-    frames = load_frames(run, at or "last")
-    out = Path(out) if out is not None else _run_path(run) / "export" / "crushing.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    one = len(frames) == 1 and out.suffix.lower() == ".png"
-    written = []
-    for f in frames:
-        path = out if one else out.with_name(f"{out.stem}_{f.label}.png")
-        (made,) = save(section_figure(f), path.with_name(f".{path.stem}"), formats=("png",))
-        os.replace(made, path)  # a rename: the figure was written atomically
-        written.append(path)
-    return written
+    out = Path(out)
+    (made,) = save(section_figure(frame), out.with_name(f".{out.stem}"), formats=("png",))
+    os.replace(made, out)  # a rename: the figure was written atomically
+    return [out]

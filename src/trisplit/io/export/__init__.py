@@ -135,25 +135,24 @@ def export(run_dir, fmt: str | None = None, at: str | None = None,
     RunDirError
         If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
+    from trisplit.io.export._load import load_frames
     from trisplit.io.export.vtu3d import _run_path, format3
 
     dim = _geometry(run_dir).dim
+    # the formats of a 3D run are looked up among those the table gives a 3D writer
     spec = formats()[format3(fmt, out)] if dim == 3 else get_format(fmt, out)
     check_at(at)
     box = check_roi(roi)
     options = ExportOptions(color=color, flat=flat, width=width, roi=box, conforming=bool(conforming))
     check_options(spec, dim, {"at": at, "roi": roi, "color": color, "flat": flat, "width": width,
                               "conforming": conforming})
-    if dim == 3:  # tetrahedra: VTK_TETRA cells, meshes and sections (trisplit.io.export.vtu3d)
-        return spec.writer3(run_dir, spec.name, at, out)
-    from trisplit.io.export._load import load_frames
 
     frames = load_frames(run_dir, at or spec.at)
     if box is not None:
         frames = [_cut(f, box, roi) for f in frames]
     target = Path(out) if out is not None else default_out(_run_path(run_dir), spec)
     target.parent.mkdir(parents=True, exist_ok=True)
-    writer = spec.writer
+    writer = spec.writer_for(dim)
     if spec.multi:
         return list(writer(frames, target, options))
     if len(frames) == 1:

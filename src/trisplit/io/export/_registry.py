@@ -10,8 +10,9 @@ call, as meshio's are::
     register_format("count", [".count"], write_count)        # or "my.module:write_count"
 
 ``writer(frames, out, options)`` (``multi=True``: all frames at once) or
-``writer(frame, out, options)`` writes a 2D run's files and returns their
-paths; a 3D run's formats are written by ``writer3(run_dir, name, at, out)``.
+``writer(frame, out, options)`` writes the files and returns their paths; a
+format that also writes 3D runs names a second writer, called the same way,
+for frames of tetrahedra (:meth:`Format.writer_for`).
 An option given with a value other than its default to a format, or a
 dimension, that does not take it is refused by name (:func:`check_options`).
 """
@@ -74,7 +75,9 @@ class Format:
     """One export format: what ``trisplit export --format NAME`` writes.
 
     ``target`` is the 2D writer (a function or ``"module:function"``),
-    ``target3`` the 3D one (None: the format draws 2D grains only);
+    ``target3`` the 3D one (None: the format draws 2D grains only); both are
+    called alike, ``writer(frames, out, options)`` for a ``multi`` format and
+    ``writer(frame, out, options)`` per frame otherwise;
     ``options`` the options of :data:`OPTIONS` it takes in 2D (a 3D run
     takes :data:`DIM_OPTIONS` ``[3]`` of them).
     """
@@ -99,13 +102,13 @@ class Format:
         """The 2D writer (its module imported now)."""
         return _load(self.target)
 
-    @property
-    def writer3(self) -> Callable:
-        """The 3D writer, ``writer3(run_dir, name, at, out)`` (its module imported now)."""
-        if self.target3 is None:
-            raise ExportError(f"expected a format that writes 3D runs, got {self.name!r}",
+    def writer_for(self, dim: int) -> Callable:
+        """The writer of a run of dimension ``dim`` (its module imported now)."""
+        target = self.target if dim == 2 else self.target3
+        if target is None:
+            raise ExportError(f"expected a format that writes {dim}D runs, got {self.name!r}",
                               argument="fmt", value=self.name)
-        return _load(self.target3)
+        return _load(target)
 
     def takes(self, dim: int) -> tuple[str, ...]:
         """The options this format takes for a run of dimension ``dim``."""
@@ -113,19 +116,18 @@ class Format:
 
 
 _X = "trisplit.io.export."
-_3D = _X + "vtu3d:export3d"
 _PICTURE = ("at", "roi", "color", "width")
 # the built-in formats, in the order an extension is looked up (.svg means outlines)
 _BUILTIN = (
     Format("vtu", (".vtu", ".pvd"), _X + "vtu:write_frames", "all", True,
            "ParaView: one .vtu per frame and a .pvd collection", options=("at", "roi", "conforming"),
-           target3=_3D),
+           target3=_X + "vtu3d:write_frames"),
     Format("glb", (".glb",), _X + "meshes:write_glb", description="glTF binary mesh (trimesh)",
-           options=("at", "roi", "color", "flat"), target3=_3D),
+           options=("at", "roi", "color", "flat"), target3=_X + "mesh3d:write_glb"),
     Format("ply", (".ply",), _X + "meshes:write_ply", description="PLY mesh with face colours",
-           options=("at", "roi", "color", "flat"), target3=_3D),
+           options=("at", "roi", "color", "flat"), target3=_X + "mesh3d:write_ply"),
     Format("stl", (".stl",), _X + "meshes:write_stl", description="STL mesh (no colour)",
-           options=("at", "roi", "flat"), target3=_3D),
+           options=("at", "roi", "flat"), target3=_X + "mesh3d:write_stl"),
     Format("svg", (".svg",), _X + "outlines:write_svg_outlines",
            description="grain outlines, SVG (filled by the color option, y down, mm)",
            options=("at", "roi", "color")),
@@ -133,7 +135,7 @@ _BUILTIN = (
            description="grain outlines, DXF R12 (mm, layer per level)", options=("at", "roi")),
     Format("png", (".png",), _X + "image:write_png",
            description="image coloured by the color option, colour bar", options=_PICTURE,
-           target3="trisplit.plots.sections:export_png"),
+           target3="trisplit.plots.sections:write_png"),
     Format("image-svg", (".svg",), _X + "image:write_svg", description="the same image as SVG",
            stem="crushing-image", options=_PICTURE),
     Format("msh", (".msh",), _X + "conforming:write_msh",

@@ -29,7 +29,7 @@ from trisplit.io.files import atomic_write
 if TYPE_CHECKING:
     import trimesh
 
-__all__ = ["tetra_mesh", "surface_faces", "write_mesh3"]
+__all__ = ["tetra_mesh", "surface_faces", "write_mesh3", "write_glb", "write_ply", "write_stl"]
 # outward faces of a positively oriented tetrahedron (v0, v1, v2, v3)
 _OUT = np.array([(1, 2, 3), (0, 3, 2), (0, 1, 3), (0, 2, 1)])
 
@@ -106,3 +106,15 @@ def write_mesh3(frames, out, file_type: str, surface: bool = False) -> list[Path
             mesh = tetra_mesh(v, np.asarray(f.cells["size_mm"], np.float64))
         written.append(atomic_write(path, mesh.export(file_type=file_type)))
     return written
+
+
+def _writer(file_type: str):
+    def writer(frame, out, options=None) -> list[Path]:
+        return write_mesh3([frame], out, file_type)
+
+    writer.__name__ = f"write_{file_type}"
+    writer.__doc__ = f"The 3D writer of the ``{file_type}`` format: one frame's grains."
+    return writer
+
+
+write_glb, write_ply, write_stl = _writer("glb"), _writer("ply"), _writer("stl")

@@ -8,10 +8,10 @@ merged on the exact lattice coordinates (neighbouring tetrahedra share
 points); a frame is a snapshot with geometry or the final state
 (``grains.npz``). Field data as in 2D, plus ``nz`` and ``dim = 3``
 (``periodic`` 1 for a periodic box). ``failure_probability`` only for the
-rules with a per-grain Pf, as in 2D. ``trisplit export`` and
-:func:`trisplit.export` come here for a 3D run (:func:`export3d`), which also
-writes PNG, STL, PLY and GLB through :mod:`trisplit.io.export.mesh3d`. The
-frames are :func:`trisplit.io.export.load_frames`' (either dimension).
+rules with a per-grain Pf, as in 2D. It is the 3D writer of the ``vtu`` format in the format table
+(:mod:`trisplit.io.export._registry`; STL, PLY and GLB are
+:mod:`trisplit.io.export.mesh3d`'s, PNG :mod:`trisplit.plots.sections`');
+the frames are :func:`trisplit.io.export.load_frames`' (either dimension).
 """
 
 from __future__ import annotations
@@ -22,14 +22,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from trisplit.errors import ExportError
-from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame, load_frames
+from trisplit.io.export._load import CELL_FIELDS, LENGTH_UNIT, Frame
 from trisplit.io.export._registry import formats
 from trisplit.io.export.vtu import write_mesh_vtu, write_pvd
 
 if TYPE_CHECKING:
     import meshio
 
-__all__ = ["frame_mesh3", "write_frames3", "export3d", "format3"]
+__all__ = ["frame_mesh3", "write_frames3", "write_frames", "export3d", "format3"]
 
 _DTYPES = {"grain_id": np.int64, "level": np.int32, "size_mm": np.float64,
            "coordination": np.int32, "parent_id": np.int64, "birth_stress": np.float64,
@@ -81,27 +81,16 @@ def format3(fmt: str | None, out) -> str:
     return fmt
 
 
+def write_frames(frames: list[Frame], out, options=None) -> list[Path]:
+    """The 3D writer of the ``vtu`` format (:func:`write_frames3`; no options)."""
+    return write_frames3(frames, out)
+
+
 def export3d(run, fmt: str | None = None, at: str | None = None, out=None) -> list[Path]:
-    """Export a 3D run: VTU/PVD (all frames), or STL, PLY, GLB (the last frame by default).
+    """:func:`trisplit.io.export.export` of a 3D run (VTU, STL, PLY, GLB, PNG), by format name."""
+    from trisplit.io.export import export
 
-    ``run`` is a :class:`~trisplit.model.run.Run` or a run directory; ``out``
-    defaults to ``RUN_DIR/export/crushing.<ext>`` (a run in memory needs
-    ``out``). STL, PLY and GLB are written by :mod:`trisplit.io.export.mesh3d`
-    (PNG by :func:`trisplit.plots.sections.export_png`); the 2D-only formats
-    are refused by name.
-    :func:`trisplit.io.export.export` comes here for a 3D run once it has
-    refused the options 3D does not take.
-    """
-    fmt = format3(fmt, out)
-    frames = load_frames(run, at or ("all" if fmt == "vtu" else "last"))
-    ext = ".pvd" if fmt == "vtu" else f".{fmt}"
-    target = Path(out) if out is not None else _run_path(run) / "export" / f"crushing{ext}"
-    target.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "vtu":
-        return write_frames3(frames, target)
-    from trisplit.io.export import mesh3d
-
-    return mesh3d.write_mesh3(frames, target, fmt)
+    return export(run, fmt, at, out=out)
 
 
 def _run_path(run) -> Path:
