@@ -6,7 +6,7 @@ geometry snapshots, no state file), each size in a fresh subprocess so the
 peak resident memory is that run's. Bytes per grain are
 (peak RSS - RSS after imports) / grains, measured before the checkpoint
 steps. Then the final state is saved as a checkpoint (``save s``) and read
-back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint3`),
+back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint_state`),
 and, up to ``--validate-max`` grains, checked by the independent exact
 validator (``validate s``, :mod:`trisplit.io.validate.tetrahedra`). The load
 average is printed with the table: on a shared machine the times scale with it.

@@ -6,7 +6,7 @@ separate solids, as in the 2D meshes of :mod:`trisplit.io.export.meshes`),
 points in mm, faces coloured by grain size on the shared log scale of
 :func:`trisplit.io.export._colors.size_scale` (PLY and GLB; STL has no
 colour). ``--format png`` of a 3D run is a figure, drawn where the figures
-are (:func:`trisplit.plots.sections.export_png`).
+are (:func:`trisplit.plots.sections.write_png`).
 
 Examples
 --------
