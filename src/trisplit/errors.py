@@ -42,7 +42,8 @@ class TrisplitError(Exception):
         then begins with it, ``argument=value: message`` (``value`` given) or
         ``argument: message``.
     value : object, optional
-        The value given for ``argument``, shown by its ``repr``.
+        The value given for ``argument``, shown by its ``repr``; without an
+        argument, the message begins with it (a path: ``'/x': expected ...``).
     spaced : bool
         Begin with the argument and its value apart, as a name is written
         rather than a keyword (``resume '/x': expected ...``).
@@ -74,7 +75,8 @@ class TrisplitError(Exception):
         self.remedy = remedy
         self._shown = value is not _NONE
         self._sep = " " if spaced else "="
-        text = self._text(argument, self._sep) if argument else message
+        text = self._text(argument, self._sep) if argument else \
+            f"{self.value!r}: {message}" if self._shown else message
         super().__init__(text + (f"; {remedy[0]}" if remedy else ""), *args)
 
     def _text(self, name: str, sep: str) -> str:

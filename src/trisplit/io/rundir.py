@@ -158,11 +158,12 @@ class RunDir:
     def require(self, name: str, what: str = "a run directory", hint: str = "") -> Path:
         """``path / name``, or a :class:`RunDirError` saying which of the two is missing."""
         if not self.path.is_dir():
-            raise RunDirError(f"{str(self.path)!r}: expected {what}, got "
-                              f"{'a file' if self.path.exists() else 'no such directory'}")
+            raise RunDirError(f"expected {what}, got "
+                              f"{'a file' if self.path.exists() else 'no such directory'}",
+                              value=str(self.path))
         file = self.path / name
         if not file.is_file():
-            raise RunDirError(f"{str(self.path)!r}: expected {what} with {name}, got none{hint}")
+            raise RunDirError(f"expected {what} with {name}, got none{hint}", value=str(self.path))
         return file
 
     # -- reading -----------------------------------------------------------

@@ -133,10 +133,8 @@ def read_run_scene(out: str | Path) -> Scene:
     """The scene of a run directory to resume (its ``scene.toml``)."""
     try:
         return RunDir(out).read_scene()
-    except RunDirError as exc:
-        text = str(exc)
-        detail = text.split(": ", 1)[1] if text.startswith(f"{str(Path(out))!r}: ") else text
-        raise RunDirError(detail, argument="resume", value=str(Path(out)), spaced=True) from None
+    except RunDirError as exc:  # the directory's error, said of the argument resume
+        raise RunDirError(exc.detail, argument="resume", value=str(Path(out)), spaced=True) from None
 
 
 def resume_run(out: str | Path, observers: tuple = (), max_memory_gb: float | None = None) -> Run:

@@ -90,7 +90,7 @@ class Run:
     """Seconds spent writing the run directory (``trisplit run``), beside ``wall_time``."""
 
     @classmethod
-    def from_records(cls, scene: Scene, state,  summary: dict, series: dict,
+    def from_records(cls, scene: Scene, state, summary: dict, series: dict,
                      snapshots: list, wall_time: float = 0.0) -> Run:
         """A run rebuilt from its records (a run directory), not from a recorder."""
         run = cls(scene, state, None, summary["stop_reason"], summary["sigma_start"], wall_time)

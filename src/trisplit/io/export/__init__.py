@@ -92,6 +92,15 @@ def _geometry(run):
     return run.geometry if isinstance(run, Run) else RunDir(run).geometry
 
 
+def _run_path(run) -> Path:
+    """The directory of a run (a Run that has one, or a path); a run in memory has none."""
+    path = getattr(run, "path", run)
+    if path is None:
+        raise ExportError("expected an output path for a run in memory (it has no run "
+                          "directory to write export/ into), got none", argument="out")
+    return Path(path)
+
+
 def export(run_dir, fmt: str | None = None, at: str | None = None,
            roi: tuple[float, float, float, float] | str | None = None, color: str = "size",
            out: str | Path | None = None, flat: bool = False, width: int = 1600,
@@ -136,7 +145,7 @@ def export(run_dir, fmt: str | None = None, at: str | None = None,
         If ``run_dir`` is not a finished run or lacks the frames asked for.
     """
     from trisplit.io.export._load import load_frames
-    from trisplit.io.export.vtu3d import _run_path, format3
+    from trisplit.io.export.vtu3d import format3
 
     dim = _geometry(run_dir).dim
     # the formats of a 3D run are looked up among those the table gives a 3D writer

@@ -59,21 +59,13 @@ def cell_arrays(frame: Frame) -> dict[str, np.ndarray]:
             for name in CELL_FIELDS if name in frame.cells}
 
 
+# the field data only 3D files carry (2D files as they were before 3D existed)
+_FIELDS_3D = ("nz", "dim", "S")
+
+
 def field_values(frame: Frame) -> dict[str, float | int]:
-    """The per-file values written as VTU field data."""
-    return {
-        "TimeValue": float(frame.sigma),
-        "sigma": float(frame.sigma),
-        "sigma_MPa": float(frame.sigma * frame.sigma0),
-        "increment": int(frame.increment),
-        "d0_mm": float(frame.d0),
-        "m": float(frame.m),
-        "a": float(frame.a),
-        "nx": int(frame.nx),
-        "ny": int(frame.ny),
-        "periodic": int(frame.periodic),
-        "max_level": -1 if frame.max_level is None else int(frame.max_level),
-    }
+    """The per-file values a 2D VTU writes as field data: :attr:`Frame.fields` less nz, dim, S."""
+    return {k: v for k, v in frame.fields.items() if k not in _FIELDS_3D}
 
 
 # meshio cell type -> (VTK cell type, points per cell) of the meshes trisplit writes

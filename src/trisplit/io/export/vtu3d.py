@@ -91,11 +91,3 @@ def export3d(run, fmt: str | None = None, at: str | None = None, out=None) -> li
     from trisplit.io.export import export
 
     return export(run, fmt, at, out=out)
-
-
-def _run_path(run) -> Path:
-    path = getattr(run, "path", run)
-    if path is None:
-        raise ExportError("expected an output path for a run in memory (it has no run "
-                          "directory to write export/ into), got none", argument="out")
-    return Path(path)
