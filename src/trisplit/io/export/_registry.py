@@ -97,11 +97,6 @@ class Format:
         """The dimensions this format writes: ``(2,)`` or ``(2, 3)``."""
         return (2, 3) if self.target3 is not None else (2,)
 
-    @property
-    def writer(self) -> Callable:
-        """The 2D writer (its module imported now)."""
-        return _load(self.target)
-
     def writer_for(self, dim: int) -> Callable:
         """The writer of a run of dimension ``dim`` (its module imported now)."""
         target = self.target if dim == 2 else self.target3
