@@ -10,7 +10,8 @@ Each line is ``scene  file  sha256[:16]``; ``timing.json`` (wall time) is the on
 ``--quick`` runs the small scenes only, ``--only 3d`` the scenes whose name starts so.
 ``--without-stamps`` digests ``.npz`` files array by array without ``run_id`` and
 ``summary.json`` without ``run_id`` and ``voids_ratio_negative_from``: the content a run
-had before its 3D files were stamped.
+had before its 3D files were stamped. ``--npz-arrays`` digests ``.npz`` files array by array
+(stamps kept): the arrays a reader gets, whatever the zip container's compression.
 """
 
 from __future__ import annotations
@@ -67,16 +68,16 @@ def _sh(*args: str) -> None:
 _STAMPS = ("run_id", "voids_ratio_negative_from")
 
 
-def _content(p: Path, without_stamps: bool) -> bytes:
-    if not without_stamps:
-        return p.read_bytes()
-    if p.suffix == ".npz":
+def _content(p: Path, without_stamps: bool, npz_arrays: bool = False) -> bytes:
+    if p.suffix == ".npz" and (npz_arrays or without_stamps):
         import numpy as np
 
         with zipfile.ZipFile(p) as z:
             arrays = {n: np.load(io.BytesIO(z.read(n))) for n in sorted(z.namelist())}
         return b"".join(n.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()
-                        for n, a in arrays.items() if n != "run_id.npy")
+                        for n, a in arrays.items() if not (without_stamps and n == "run_id.npy"))
+    if not without_stamps:
+        return p.read_bytes()
     if p.name == "summary.json":
         summary = {k: v for k, v in json.loads(p.read_text()).items() if k not in _STAMPS}
         return json.dumps(summary, sort_keys=True).encode()
@@ -84,7 +85,7 @@ def _content(p: Path, without_stamps: bool) -> bytes:
 
 
 def digest(name: str, keys: list[str], root: Path, exports: bool,
-           without_stamps: bool = False) -> list[str]:
+           without_stamps: bool = False, npz_arrays: bool = False) -> list[str]:
     out = root / name
     three = "specimen.dim=3" in keys
     sets = [a for k in keys for a in ("--set", k)]
@@ -96,7 +97,7 @@ def digest(name: str, keys: list[str], root: Path, exports: bool,
     lines = []
     for p in sorted(out.rglob("*")):
         if p.is_file() and p.name != "timing.json" and ".trisplit" not in p.name:
-            h = hashlib.sha256(_content(p, without_stamps)).hexdigest()[:16]
+            h = hashlib.sha256(_content(p, without_stamps, npz_arrays)).hexdigest()[:16]
             lines.append(f"{name}  {p.relative_to(out)}  {h}")
     return lines
 
@@ -108,6 +109,8 @@ def main() -> None:
     ap.add_argument("--only", default="", help="scenes whose name starts with this")
     ap.add_argument("--without-stamps", action="store_true",
                     help="npz arrays and summary.json without the run id stamps")
+    ap.add_argument("--npz-arrays", action="store_true",
+                    help="npz files array by array (stamps kept), not as zip bytes")
     args = ap.parse_args()
     scenes = SMALL if args.quick else {**SMALL, **LARGE}
     scenes = {k: v for k, v in scenes.items() if k.startswith(args.only)}
@@ -115,7 +118,7 @@ def main() -> None:
         for name, keys in scenes.items():
             small = name in SMALL
             for line in digest(name, keys, Path(tmp), small and not args.no_exports,
-                               args.without_stamps):
+                               args.without_stamps, args.npz_arrays):
                 print(line, flush=True)
 
 
