@@ -26,7 +26,6 @@ __all__ = ["atomic_write", "write_json", "write_csv", "write_npz", "read_npz", "
            "read_bytes", "open_checked", "guard_bytes", "check_regular", "read_table",
            "check_no_link", "make_dir"]
 
-_FIXED_TIME = (1980, 1, 1, 0, 0, 0)
 
 
 def _file_mode() -> int:
@@ -80,19 +79,24 @@ def make_dir(directory: str | Path) -> Path:
     return directory
 
 
-def atomic_write(path: str | Path, data: bytes) -> Path:
+def atomic_write(path: str | Path, data) -> Path:
     """Write ``data`` to ``path`` through a temporary file and ``os.replace``.
 
-    A write into a run directory never follows a link out of it
-    (:func:`check_no_link`).
+    ``data`` is bytes, or a function that writes into the open binary file it
+    is given (a file streamed, never whole in memory). A write into a run
+    directory never follows a link out of it (:func:`check_no_link`).
     """
     path = Path(path)
     make_dir(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        os.fchmod(fd, _file_mode())
+        if hasattr(os, "fchmod"):  # POSIX; Windows has no modes to set
+            os.fchmod(fd, _file_mode())
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            if callable(data):
+                data(fh)
+            else:
+                fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -130,16 +134,15 @@ def write_csv(path, header: list[str], rows) -> Path:
 
 
 def write_npz(path, arrays: dict[str, np.ndarray], compress: bool = True) -> Path:
-    """An ``.npz`` that :func:`numpy.load` reads, with fixed zip timestamps."""
-    buf = io.BytesIO()
-    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
-    with zipfile.ZipFile(buf, "w", compression=method) as zf:
-        for name, arr in arrays.items():
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=_FIXED_TIME)
-            info.compress_type = method
-            with zf.open(info, "w", force_zip64=True) as fh:
-                np.lib.format.write_array(fh, np.ascontiguousarray(arr), allow_pickle=False)
-    return atomic_write(path, buf.getvalue())
+    """An ``.npz`` that :func:`numpy.load` reads, deflated on every core, streamed, atomically.
+
+    :func:`trisplit.io.npz.write_members`: libdeflate level
+    :data:`~trisplit.io.npz.LEVEL`, members on threads, fixed timestamps;
+    ``compress=False`` stores the arrays.
+    """
+    from trisplit.io.npz import write_members
+
+    return atomic_write(path, lambda fh: write_members(fh, arrays, compress))
 
 
 def _inside(path: Path) -> None:

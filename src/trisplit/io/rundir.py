@@ -83,8 +83,6 @@ _INT_COLUMNS = ("increment", "grains", "splits", "rounds")
 _SUMMARY_KEYS = ("grains", "increments", "stop_reason", "sigma_start", "scene", "level_counts")
 # no file of a run directory is read if larger (a crafted one must not exhaust memory)
 _MAX_FILE = 16 << 30
-# state and snapshot files whose arrays are all smaller are written two at a time
-_PARALLEL_BELOW = 64 << 20
 # the final grains' columns, as in snapshots/<label>.npz (trisplit.engine.records); the arrays
 # of grains.npz, of which the final grains need all but child
 GRAIN_COLUMNS = ("node", "rx", "ry", "dirs", "level", "coordination", "parent", "birth")
@@ -417,16 +415,8 @@ class RunDir:
         if run.scene.output.state and run.state is not None:
             files.append((self.grains, {**run.state.columns(), **mark,
                                         "specimen": run.state.specimen_record(), **rid}))
-        # small files are compressed two at a time (zlib lets go of the GIL; the same bytes);
-        # large ones one after the other, so that one compressed file at a time is in memory
-        if files and max(sum(a.nbytes for a in z.values()) for _, z in files) < _PARALLEL_BELOW:
-            from concurrent.futures import ThreadPoolExecutor
-
-            with ThreadPoolExecutor(2) as pool:
-                list(pool.map(lambda f: write_npz(*f), files))
-        else:
-            for path, arrays in files:
-                write_npz(path, arrays)
+        for path, arrays in files:  # each deflated on every core (trisplit.io.npz.write_members)
+            write_npz(path, arrays)
         write_json(self.path / self.TIMING, {"wall_time_s": round(run.wall_time, 3)})
 
     def write_summary(self, summary: dict) -> None:
