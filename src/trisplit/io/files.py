@@ -18,11 +18,14 @@ import struct
 import tempfile
 import zipfile
 import zlib
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
-__all__ = ["atomic_write", "write_json", "write_csv", "write_npz", "read_npz", "read_text",
+__all__ = ["atomic_stream", "atomic_write", "write_json", "write_csv", "write_npz", "read_npz", "read_text",
            "read_bytes", "open_checked", "guard_bytes", "check_regular", "read_table",
            "check_no_link", "make_dir"]
 
@@ -79,12 +82,25 @@ def make_dir(directory: str | Path) -> Path:
     return directory
 
 
-def atomic_write(path: str | Path, data) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``.
+@contextmanager
+def atomic_stream(path: str | Path) -> Iterator[BinaryIO]:
+    """Yield a binary file that replaces ``path`` when the block ends without error.
 
-    ``data`` is bytes, or a function that writes into the open binary file it
-    is given (a file streamed, never whole in memory). A write into a run
-    directory never follows a link out of it (:func:`check_no_link`).
+    Written to a temporary file beside ``path``, flushed, ``fsync``-ed and
+    renamed over it (``os.replace``): ``path`` holds its old content or the
+    complete new one, never a part; on an error the temporary file goes. The
+    large writers (state files, VTU, SVG, msh at 10^7 grains) stream through it.
+    A write into a run directory never follows a link out of it
+    (:func:`check_no_link`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.txt"
+    >>> with atomic_stream(p) as fh:
+    ...     _ = fh.write(b"a"); _ = fh.write(b"b")
+    >>> p.read_bytes()
+    b'ab'
     """
     path = Path(path)
     make_dir(path.parent)
@@ -92,18 +108,21 @@ def atomic_write(path: str | Path, data) -> Path:
     try:
         if hasattr(os, "fchmod"):  # POSIX; Windows has no modes to set
             os.fchmod(fd, _file_mode())
-        with os.fdopen(fd, "wb") as fh:
-            if callable(data):
-                data(fh)
-            else:
-                fh.write(data)
+        with os.fdopen(fd, "wb", buffering=1 << 20) as fh:
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+
+
+def atomic_write(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_stream`)."""
+    with atomic_stream(path) as fh:
+        fh.write(data)
+    return Path(path)
 
 
 def _strict(obj):
@@ -142,7 +161,9 @@ def write_npz(path, arrays: dict[str, np.ndarray], compress: bool = True) -> Pat
     """
     from trisplit.io.npz import write_members
 
-    return atomic_write(path, lambda fh: write_members(fh, arrays, compress))
+    with atomic_stream(path) as fh:
+        write_members(fh, arrays, compress)
+    return Path(path)
 
 
 def _inside(path: Path) -> None:

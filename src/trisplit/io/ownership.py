@@ -10,9 +10,9 @@ mixed two runs. The rules now are:
   :class:`~trisplit.io.rundir.RunDir`, ``snapshots/*.npz``, ``figures/`` and
   ``export/``) and leaves any other file alone;
 * a run holds an exclusive lock (:func:`lock`, ``flock`` on
-  ``.trisplit.lock``) while it writes, so two runs started at once into one
-  directory cannot mix their files; the kernel drops the lock when the
-  process dies, even by SIGKILL;
+  ``.trisplit.lock``; ``msvcrt.locking`` on Windows) while it writes, so two
+  runs started at once into one directory cannot mix their files; the
+  system drops the lock when the process dies, even by SIGKILL;
 * files carry the run id (:func:`trisplit.model.run.run_id`, a digest of the
   scene) and readers check it against ``scene.toml``
   (:meth:`RunDir.check_run_id`).
@@ -20,7 +20,6 @@ mixed two runs. The rules now are:
 
 from __future__ import annotations
 
-import fcntl
 import os
 import shutil
 from contextlib import contextmanager
@@ -29,6 +28,20 @@ from pathlib import Path
 from trisplit.errors import RunDirError
 
 __all__ = ["LOCK", "RUN_FILES", "RUN_DIRS", "run_files", "clear_run", "lock"]
+
+try:  # POSIX
+    import fcntl
+
+    def _lock_fd(fd: int) -> None:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+except ImportError:  # pragma: no cover - Windows
+    import msvcrt
+
+    def _lock_fd(fd: int) -> None:
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError as exc:  # held by another process: said as flock says it
+            raise BlockingIOError(*exc.args) from None
 
 LOCK = ".trisplit.lock"
 RUN_FILES = ("scene.toml", "summary.json", "series.csv", "levels.csv", "distributions.csv",
@@ -77,10 +90,10 @@ def lock(path: Path):
 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            _lock_fd(fd)
         except BlockingIOError:
             raise RunDirError(f"{str(path)!r}: expected a run directory no other run is "
                               f"writing into, got one locked by another trisplit process "

@@ -219,7 +219,7 @@ def write_msh(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
     ``$ElementData`` block (meshio reads them as cell data). Points in mm.
     ``options.report`` (a dict), when given, gets :func:`mesh_quality`.
     """
-    from trisplit.io.export._stream import atomic_stream
+    from trisplit.io.files import atomic_stream
     from trisplit.io.export.vtu import cell_arrays
 
     check_memory(frame, "msh")

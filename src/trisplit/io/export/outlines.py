@@ -32,7 +32,7 @@ from trisplit.io.export._colors import face_rgba
 from trisplit.io.export._fmt import fill_template, to_fixed
 from trisplit.io.export._load import Frame
 from trisplit.io.export._registry import ExportOptions
-from trisplit.io.export._stream import atomic_stream
+from trisplit.io.files import atomic_stream
 
 __all__ = ["write_svg_outlines", "write_dxf_outlines", "svg_scale", "SVG_DRAWN_MM"]
 

@@ -26,7 +26,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from trisplit.io.export._stream import atomic_stream
+from trisplit.io.files import atomic_stream
 
 __all__ = ["ZLIB_LEVEL", "VTK_TRIANGLE", "VTK_POLYGON", "VTK_TETRA", "write_unstructured", "field_xml"]
 
