@@ -114,22 +114,46 @@ def _load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-class Table:
-    def __init__(self):
-        print(f"{'row':<32}{'grains':>11}{'wall s':>9}{'target':>8}{'peak MB':>9}{'B/grain':>9}"
-              f"{'target':>8}  load", flush=True)
+def _disk(path: Path) -> int | None:
+    """Bytes of the files under ``path`` (what a step leaves on disk)."""
+    if not path.exists():
+        return None
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
-    def row(self, key: str, n: int, grains: int, r: dict):
+
+class Table:
+    """The rows as they come (text), and again as Markdown at the end with ``--markdown``."""
+
+    HEAD = ["row", "grains", "wall s", "target", "peak MB", "B/grain", "target", "disk MB", "load"]
+
+    def __init__(self, markdown: bool = False):
+        self.markdown, self.rows = markdown, []
+        print(f"{'row':<32}{'grains':>11}{'wall s':>9}{'target':>8}{'peak MB':>9}{'B/grain':>9}"
+              f"{'target':>8}{'disk MB':>9}  load", flush=True)
+
+    def row(self, key: str, n: int, grains: int, r: dict, disk: int | None = None):
         label, t6, t7, t8, bt = TARGETS[key]
         target = {6: t6, 7: t7, 8: t8}.get(round(math.log10(n)))
         if "error" in r:
             print(f"{label:<32}{grains:>11}  error: {r['error']}", flush=True)
+            self.rows.append([label, f"{grains}", f"error: {r['error']}", *[""] * 6])
             return
         peak = r.get("peak")
-        per = f"{peak / grains:>9.0f}" if peak and grains > 1 else f"{'-':>9}"
-        mb = f"{peak / 2**20:>9.0f}" if peak else f"{'-':>9}"
-        print(f"{label:<32}{grains:>11}{r['wall']:>9.2f}{target or '-':>8}{mb}{per}{bt or '-':>8}  "
-              f"{_load()}", flush=True)
+        per = f"{peak / grains:.0f}" if peak and grains > 1 else "-"
+        mb = f"{peak / 2**20:.0f}" if peak else "-"
+        dmb = f"{disk / 1e6:.0f}" if disk else "-"
+        cells = [label, f"{grains}", f"{r['wall']:.2f}", f"{target or '-'}", mb, per, f"{bt or '-'}",
+                 dmb, _load()]
+        self.rows.append(cells)
+        print(f"{label:<32}{grains:>11}{cells[2]:>9}{cells[3]:>8}{mb:>9}{per:>9}{cells[6]:>8}"
+              f"{dmb:>9}  {cells[8]}", flush=True)
+
+    def close(self):
+        if self.markdown:
+            print("\n| " + " | ".join(self.HEAD) + " |")
+            print("| --- |" + " ---: |" * (len(self.HEAD) - 2) + " --- |")
+            for cells in self.rows:
+                print("| " + " | ".join(cells) + " |")
 
 
 def main(argv=None) -> int:
@@ -137,6 +161,7 @@ def main(argv=None) -> int:
     p.add_argument("--sizes", nargs="+", default=["1e6", "1e7"])
     p.add_argument("--rows", default=",".join(ROWS), help=f"comma-separated, of {list(ROWS)}")
     p.add_argument("--workdir", default=None, help="where the runs go (default: a temporary folder, removed)")
+    p.add_argument("--markdown", action="store_true", help="print the table again as Markdown at the end")
     args = p.parse_args(argv)
     rows = [r for r in args.rows.split(",") if r]
     unknown = [r for r in rows if r not in ROWS]
@@ -144,7 +169,7 @@ def main(argv=None) -> int:
         p.error(f"--rows: unknown {unknown}; pick from {list(ROWS)}")
     work = Path(args.workdir) if args.workdir else Path(tempfile.mkdtemp(prefix="trisplit-bench-"))
     cli = _cli()
-    table = Table()
+    table = Table(args.markdown)
     if "startup" in rows:
         runs = [_measure([*cli, "--version"]) for _ in range(5)]
         wall = statistics.median(r["wall"] for r in runs)
@@ -163,7 +188,7 @@ def main(argv=None) -> int:
                 out = work / f"{key}_{n}"
                 r = _measure([*cli, "run", "--quiet", "--overwrite", "--out", str(out), *STATS,
                               "--set", f"loading.max_grains={n}", *extra])
-                table.row(key, n, _grains(out) if "error" not in r else n, r)
+                table.row(key, n, _grains(out) if "error" not in r else n, r, _disk(out))
                 shutil.rmtree(out, ignore_errors=True)
         if "pipeline" in rows or "msh" in rows:
             out = work / f"geo_{n}"
@@ -174,18 +199,21 @@ def main(argv=None) -> int:
                      "validate": [*cli, "validate", str(out)],
                      "msh": [*cli, "export", str(out), "--format", "msh"]}
             total = {"wall": 0.0, "peak": 0}
+            before = 0
             for key, cmd in steps.items():
                 if key == "msh" and "msh" not in rows or key != "msh" and key != "run-geo" \
                         and "pipeline" not in rows:
                     continue
                 r = _measure(cmd)
                 grains = _grains(out) if (out / "summary.json").exists() else n
-                table.row(key, n, grains, r)
+                after = _disk(out) or 0
+                table.row(key, n, grains, r, after - before)  # what this step wrote
+                before = after
                 if key != "msh" and "error" not in r:
                     total["wall"] += r["wall"]
                     total["peak"] = max(total["peak"], r["peak"])
             if "pipeline" in rows:
-                table.row("pipeline", n, grains, total)
+                table.row("pipeline", n, grains, total, before)
             shutil.rmtree(out, ignore_errors=True)
         if "3d" in rows:
             out = work / f"3d_{n}"
@@ -193,8 +221,9 @@ def main(argv=None) -> int:
                           "--set", "specimen.dim=3", "--set", "specimen.nx=4", "--set", "specimen.ny=4",
                           "--set", "specimen.nz=4", "--set", "loading.sigma_max=1000",
                           "--set", "output.geometry=false", "--set", f"loading.max_grains={n}"])
-            table.row("3d", n, _grains(out) if "error" not in r else n, r)
+            table.row("3d", n, _grains(out) if "error" not in r else n, r, _disk(out))
             shutil.rmtree(out, ignore_errors=True)
+    table.close()
     if not args.workdir:
         shutil.rmtree(work, ignore_errors=True)
     return 0
