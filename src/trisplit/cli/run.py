@@ -66,13 +66,19 @@ def _cmd_run(args) -> int:
         if main:
             signal.signal(signal.SIGTERM, old)
     out = Path(args.resume or args.out or "trisplit-out")
-    if (out / "checkpoint.npz").is_file():
+    if _has_checkpoint(out):
         print(f"trisplit: interrupted: no new checkpoint written; the last one is kept: continue with: "
               f"trisplit run --resume {str(out)!r}", file=sys.stderr)
     else:
         print(f"trisplit: interrupted: no checkpoint could be written (none yet); trisplit run "
               f"--resume {str(out)!r} starts over", file=sys.stderr)
     return 128 + int(signum)
+
+
+def _has_checkpoint(out: Path) -> bool:
+    from trisplit.io.rundir import RunDir
+
+    return RunDir(out).has_checkpoint()
 
 
 def _run(args) -> int:
@@ -96,11 +102,12 @@ def _run(args) -> int:
         with as_flags(resume="--resume"):
             scene = read_run_scene(out)
             show = not args.quiet and sys.stderr.isatty()
-            if show and (out / "checkpoint.npz").is_file():
+            if show and _has_checkpoint(out):
                 print(f"resuming {out}: checking the checkpoint first (its exact geometry and "
                       f"every contact; a while for big runs)", file=sys.stderr)
-            elif not (out / "checkpoint.npz").is_file() and not (out / "summary.json").is_file():
-                print(f"trisplit: resume {str(out)!r}: no checkpoint.npz, so the run starts over from "
+            elif not _has_checkpoint(out) and not (out / "summary.json").is_file() \
+                    and not (out / "checkpoint.npz").exists():
+                print(f"trisplit: resume {str(out)!r}: no checkpoint, so the run starts over from "
                       f"increment 1 (the same files as a run from the start)", file=sys.stderr)
             result = resume_run(out, (_progress(scene, show),), args.max_memory_gb)
         return _report(result, out, args.quiet)
@@ -151,9 +158,9 @@ def _may_replace(out: Path, overwrite: bool, quiet: bool) -> bool:
     if not held or overwrite:
         return overwrite
     d = RunDir(out)
-    if d.checkpoint.is_file() and not d.summary.is_file():
+    if (d.has_checkpoint() or (out / "checkpoint.npz").is_file()) and not d.summary.is_file():
         raise RunDirError(f"--out {str(out)!r}: expected a new or finished run directory, got an "
-                          f"unfinished run that --resume can continue (checkpoint.npz); "
+                          f"unfinished run that --resume can continue (a checkpoint); "
                           f"--overwrite replaces it")
     if not quiet:
         def what(name: str) -> str:  # a folder with the number of files it holds

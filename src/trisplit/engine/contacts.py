@@ -37,7 +37,8 @@ from trisplit.engine.parallel import on_all_cores
 from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _count, chunks, grow, ungrow
 
-__all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point"]
+__all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point", "rebuild_counts",
+           "tree_leaves"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -109,7 +110,14 @@ def _count_all_tracked(positions, lo, hi, walks, leaves, n_leaves, n_nodes,
 
 
 @_jit
-def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt, out):
+def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt, out,
+           fix=False):
+    """Walk every side of grains ``leaf_ids``; the pairs into ``out`` (as room allows).
+
+    Returns the number of contacts walked, or ``-1 - g`` for the first grain
+    whose walk disagrees with its kept counts; with ``fix`` the walk sets
+    the counts instead (a state rebuilt from its tree: checkpoints).
+    """
     n = 0
     n_ids = leaf_ids.shape[0]
     for j in range(n_ids):
@@ -140,7 +148,9 @@ def _pairs(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, pare
                     break
                 x = fx
                 y = fy
-            if found != cnt[g, side]:
+            if fix:
+                cnt[g, side] = found
+            elif found != cnt[g, side]:
                 return -1 - g
     return n
 
@@ -173,7 +183,8 @@ def apply_splits(state, positions: np.ndarray, increment: int) -> None:
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def _walk_counts(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt):
+def _walk_counts(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child, parent, cnt,
+                 fix=False):
     """:func:`_pairs` with no output, in parallel chunks: (contacts walked, first bad grain or -1)."""
     n_chunks = 64
     totals = np.zeros(n_chunks, np.int64)
@@ -184,7 +195,7 @@ def _walk_counts(leaf_ids, nx, ny, S, periodic, diag, rx, ry, dirs, level, child
         lo = min(c * size, leaf_ids.shape[0])
         hi = min(lo + size, leaf_ids.shape[0])
         n = _pairs(leaf_ids[lo:hi], nx, ny, S, periodic, diag, rx, ry, dirs, level, child,
-                   parent, cnt, none)
+                   parent, cnt, none, fix)
         if n < 0:
             bad[c] = -1 - n
         else:
@@ -209,6 +220,52 @@ def check_counts(state) -> None:
                               state.dirs, state.level, state.child, state.parent, state.cnt)
     if bad >= 0:  # every side's walk matched its count otherwise, so the totals agree
         raise AssertionError(f"contact walk disagrees with kept counts at grain {bad}")
+
+
+def rebuild_counts(state) -> None:
+    """Set every live grain's contact counts by the walk :func:`check_counts` makes.
+
+    The counts a run keeps are those walks' (the engine's own consistency,
+    :func:`check_counts`), so a state rebuilt from its tree (a checkpoint,
+    :meth:`Grains.rebuild <trisplit.engine.grains.Grains.rebuild>`) gets them
+    exactly, without saving them; the tree must be sound (checked first).
+    """
+    leaf_ids = np.ascontiguousarray(state.leaf_ids())
+    on_all_cores(_walk_counts, leaf_ids, *state.specimen_arrays, state.rx, state.ry, state.dirs,
+                 state.level, state.child, state.parent, state.cnt, True)
+
+
+@_jit
+def _tree_leaves(parent, n0, n, where, leaves):
+    """The live list a run's splits leave, replayed in node order (:func:`_count_all`'s rule)."""
+    for g in range(n0):
+        leaves[g] = g
+        where[g] = g
+    n_leaves = n0
+    for c in range(n0, n, 2):
+        pos = where[parent[c]]
+        leaves[pos] = c  # the first child in its parent's slot
+        where[c] = pos
+        leaves[n_leaves] = c + 1  # the second appended
+        where[c + 1] = n_leaves
+        n_leaves += 1
+    return n_leaves
+
+
+def tree_leaves(state) -> None:
+    """Rebuild ``state.leaves`` from its tree: the order :func:`apply_splits` makes.
+
+    Each split puts its first child in its grain's place in ``leaves`` and
+    appends the second, and the children of the ``i``-th split are nodes
+    ``n0 + 2i, n0 + 2i + 1``; so replaying the splits in node order gives
+    the live list of the run, in its draw order. (A sampler keeping its own
+    lists, :mod:`trisplit.engine.sampler`, orders them otherwise: its list is saved.)
+    The tree must be sound (every split names an earlier live grain, checked first).
+    """
+    where = np.empty(state.n_nodes, np.int32)
+    n = _tree_leaves(state.parent, state.specimen.n_grains, state.n_nodes, where, state.leaves)
+    if n != state.n_leaves:
+        raise AssertionError(f"the tree leaves {n} grains, the state counts {state.n_leaves}")
 
 
 def contact_pairs(state) -> np.ndarray:

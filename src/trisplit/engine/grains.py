@@ -350,16 +350,19 @@ class Grains(GrainState):
     def from_columns(cls, specimen: Specimen, columns: dict[str, np.ndarray],
                      level_counts: np.ndarray, level_splits: np.ndarray,
                      budget: Budget | None = None, capacity: int | None = None,
-                     consume: bool = False) -> Grains:
+                     consume: bool = False, n_leaves: int | None = None) -> Grains:
         """Rebuild a state saved with :meth:`columns` (a checkpoint).
 
         Columns not among the node columns and ``leaves`` become
         :attr:`extra` columns. The rebuilt state equals the saved one in
         every column, so a run continued from it draws and splits the same.
-        ``capacity`` (live grains, a hint as in :class:`Grains`) reserves
-        room up front, so a resumed run does not regrow, holding old and new
-        columns at once, on its way there. With ``consume`` each column is
-        removed from ``columns`` once copied, so it can be freed at once.
+        The columns the tree determines (``child``, ``cnt``, ``leaves``) may
+        be left out (with ``n_leaves`` given if ``leaves`` is): they are then
+        left for :meth:`rebuild`. ``capacity`` (live grains, a hint as in
+        :class:`Grains`) reserves room up front, so a resumed run does not
+        regrow, holding old and new columns at once, on its way there. With
+        ``consume`` each column is removed from ``columns`` once copied, so
+        it can be freed at once.
 
         Examples
         --------
@@ -368,14 +371,16 @@ class Grains(GrainState):
         >>> h.n_leaves, h.n_nodes, h.coordination().tolist()
         (4, 4, [3, 3, 3, 3])
         """
+        derived = ("child", "cnt", "leaves")
         names = (*_NODE_COLUMNS, "cnt", "leaves")
-        missing = [n for n in names if n not in columns]
-        if missing:
+        missing = [n for n in names if n not in columns and n not in derived]
+        if missing or ("leaves" not in columns and n_leaves is None):
             raise RunDirError(f"checkpoint: expected grain columns {list(names)}, "
-                              f"got none for {missing}")
+                              f"got none for {missing or ['leaves']}")
         n = int(columns["rx"].shape[0])
-        n_leaves = int(columns["leaves"].shape[0])
-        if n < specimen.n_grains or any(columns[k].shape[0] != n for k in names[:-1]):
+        n_leaves = int(columns["leaves"].shape[0]) if "leaves" in columns else int(n_leaves)
+        if n < specimen.n_grains or any(columns[k].shape[0] != n for k in names[:-1]
+                                        if k in columns):
             raise RunDirError(f"checkpoint: expected {n} rows in every node column and at "
                               f"least {specimen.n_grains} nodes, got mismatched columns")
         state = cls(specimen, budget=budget)
@@ -400,9 +405,11 @@ class Grains(GrainState):
         state._alloc_nodes(nodes)
         take = columns.pop if consume else columns.__getitem__
         for name in (*_NODE_COLUMNS, "cnt"):
-            getattr(state, name)[:n] = take(name)
+            if name in columns:
+                getattr(state, name)[:n] = take(name)
         state.leaves = np.empty(max(n_leaves, cap), dtype=np.int32)
-        state.leaves[:n_leaves] = take("leaves")
+        if "leaves" in columns:
+            state.leaves[:n_leaves] = take("leaves")
         state.n_nodes, state.n_leaves = n, n_leaves
         for name in [k for k in columns if k not in names]:
             col = take(name)
@@ -411,3 +418,47 @@ class Grains(GrainState):
         state.level_counts = np.array(level_counts, dtype=np.int64)
         state.level_splits = np.array(level_splits, dtype=np.int64)
         return state
+
+    def rebuild(self, split_cnt: np.ndarray, leaves: bool = True) -> None:
+        """Set the columns the tree determines, after :meth:`from_columns` without them.
+
+        ``child`` from ``parent`` (the children of the ``i``-th split are
+        nodes ``n0 + 2i`` and the next); ``leaves`` (if ``leaves``) in the
+        order the splits made it (:func:`~trisplit.engine.contacts.tree_leaves`);
+        ``cnt`` of every split grain from ``split_cnt`` (its counts when it
+        split, one row per split, never changed after) and of every live
+        grain by walking its sides (:func:`~trisplit.engine.contacts.rebuild_counts`).
+        The tree must be sound (:func:`trisplit.io.checkpoint_check.check_arrays`).
+
+        Examples
+        --------
+        >>> g = Grains(Specimen(2, 1)); g.split(np.array([1, 2]), 1); g.split(np.array([0]), 2)
+        >>> cols = g.columns(); n0 = g.specimen.n_grains
+        >>> split_cnt = g.cnt[g.parent[n0 : g.n_nodes : 2]]
+        >>> h = Grains.from_columns(g.specimen, {k: v for k, v in cols.items()
+        ...                         if k not in ("child", "cnt", "leaves")},
+        ...                         g.level_counts, g.level_splits, n_leaves=g.n_leaves)
+        >>> h.rebuild(split_cnt)
+        >>> all((h.columns()[k] == v).all() for k, v in cols.items())
+        True
+        """
+        from trisplit.engine import contacts
+
+        n0, n = self.specimen.n_grains, self.n_nodes
+        parents = self.parent[n0:n:2]
+        self.child[:n] = -1
+        self.child[parents] = np.arange(n0, n, 2, dtype=np.int32)
+        self.cnt[parents] = split_cnt
+        if leaves:
+            contacts.tree_leaves(self)
+        contacts.rebuild_counts(self)
+
+    @property
+    def leaves_kept(self) -> bool:
+        """Whether :attr:`leaves` is the split order's (not detached by a sampler's lists)."""
+        return self._leaf_source is None
+
+    @property
+    def leaves_pending_bytes(self) -> int:
+        """Bytes reading :attr:`leaves` allocates now (detached and not yet rebuilt: 4 a grain)."""
+        return 0 if self._leaves is not None else BYTES_PER_LEAF * self.n_leaves

@@ -98,6 +98,7 @@ class Budget:
             max_gb = parse_gb(repr(max_gb), where)
         self.max_bytes = None if max_gb is None else int(max_gb * _GB)
         self.held = 0  # bytes held besides the grain state (records, snapshots)
+        self.peak = 0  # the most any check asked to allow (beside held, under a cap)
 
     def limit(self) -> tuple[int | None, str]:
         """Bytes the state's arrays may take now, and where that figure comes from."""
@@ -124,4 +125,19 @@ class Budget:
         """Whether arrays of ``new_bytes`` may be allocated (beside :attr:`held`, under a cap)."""
         limit, _ = self.limit()
         held = self.held if self.max_bytes is not None else 0
+        self.peak = max(self.peak, new_bytes + held)
         return limit is None or new_bytes + held <= limit
+
+    def fits_beside(self, state_bytes: int, new_bytes: int) -> bool:
+        """Whether a buffer of ``new_bytes`` may be allocated while a state of ``state_bytes`` is held.
+
+        Under a cap the state, :attr:`held` and the buffer must fit in it;
+        without, the buffer must fit in ``MemAvailable`` (the state is there already).
+
+        Examples
+        --------
+        >>> b = Budget(0.001)
+        >>> b.fits_beside(600_000, 300_000), b.fits_beside(600_000, 500_000)
+        (True, False)
+        """
+        return self.fits(state_bytes + new_bytes if self.max_bytes is not None else new_bytes)

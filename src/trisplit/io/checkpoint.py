@@ -2,15 +2,21 @@
 
 :class:`Checkpointer` is an observer of :func:`trisplit.engine.loading.crush`. After
 every ``every`` increments, or once ``seconds`` have passed since the last
-checkpoint, it writes ``checkpoint.npz`` atomically (temporary file +
-rename, :func:`trisplit.io.files.atomic_write`), holding
+checkpoint, it writes the folder ``checkpoint/``
+(:mod:`trisplit.io.checkpoint_store`: append-only segments, arrays written
+whole, a manifest written last and atomically), holding
 
 * the grain state, in its dimension's encoding (:mod:`trisplit.io.checkpoint_state`:
-  a 2D state's node columns, a 3D state's split history);
-* the recorder's increment rows and snapshots so far;
+  a 2D state's node columns, a 3D state's split history), of which each
+  checkpoint appends only what was made since the last one;
+* the recorder's increment rows and snapshots so far (a snapshot's grains
+  written once);
 * the random generator's ``bit_generator.state``, the next increment, the
   wall time so far and the scene as run (JSON in ``meta``).
 
+So a checkpoint costs what changed since the last one, in time and on disk,
+and needs a buffer of at most :data:`~trisplit.io.checkpoint_store.CHUNK_BYTES`,
+asked of the run's memory :class:`~trisplit.engine.memory.Budget` first.
 A run continued from it (:func:`restore`, then ``crush(...,
 first_increment=next_increment)``) draws the same numbers and splits the
 same grains as the run that was stopped, so its files are byte-identical
@@ -27,7 +33,7 @@ Examples
 >>> from trisplit.model.scene import Scene
 >>> scene = Scene.from_dict({"specimen": {"nx": 2, "ny": 1}}).to_dict()
 >>> rng = np.random.default_rng(4)
->>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint.npz"
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "checkpoint"
 >>> _ = save(path, Grains(Specimen(2, 1)), rng, Recorder(), next_increment=1, scene=scene,
 ...          run_id=run_id(scene))
 >>> cp = load(path, Specimen(2, 1))
@@ -39,7 +45,6 @@ from __future__ import annotations
 
 import json
 import time
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,31 +52,43 @@ import numpy as np
 
 from trisplit.engine.memory import Budget
 from trisplit.engine.records import Recorder, Snapshot
-from trisplit.errors import RunDirError
-from trisplit.io import checkpoint_check
+from trisplit.errors import CapacityError, RunDirError
+from trisplit.io import checkpoint_check, checkpoint_store
 from trisplit.io.checkpoint_state import ENCODINGS as _ENCODINGS
-from trisplit.io.files import read_npz, write_npz
+from trisplit.io.checkpoint_store import MANIFEST, Rows, Store
 
-__all__ = ["CHECKPOINT", "Checkpoint", "Checkpointer", "save", "load",
-           "recorder_arrays", "restore_recorder", "rng_of"]
+__all__ = ["CHECKPOINT", "LEGACY", "Checkpoint", "Checkpointer", "save", "load", "exists",
+           "recorder_arrays", "restore_recorder", "rng_of", "read_parts", "write_parts"]
 
-CHECKPOINT = "checkpoint.npz"
-_FORMAT = 2
-# format 1 (trisplit 0.2) had no digest, so a format rewritten to 1 would pass any edit: refused
-_FORMATS = (2,)
+CHECKPOINT = "checkpoint"
+#: The one-file checkpoint of trisplit <= 0.4 (format 2), which this version does not read.
+LEGACY = "checkpoint.npz"
 _ROWS = ("increment", "sigma", "grains", "splits", "rounds", "level_splits", "level_counts")
 
 
-def recorder_arrays(recorder: Recorder, arrays: dict) -> list[dict]:
-    """Put the recorder's rows and snapshots into ``arrays``; the snapshots' ``meta`` entries."""
+def exists(path) -> bool:
+    """Whether the checkpoint folder ``path`` holds a complete checkpoint (its manifest)."""
+    return (Path(path) / MANIFEST).is_file()
+
+
+def _records_bytes(recorder: Recorder) -> int:
+    """Bytes :meth:`Recorder.arrays` and the measures allocate (before they do)."""
+    n = len(recorder.increment)
+    levels = recorder.level_counts[0].size if recorder.level_counts else 0
+    return n * (5 * 8 + 2 * 8 * levels + 8 * len(recorder.measured))
+
+
+def recorder_arrays(recorder: Recorder, append: dict, whole: dict) -> list[dict]:
+    """Put the recorder's rows (whole) and snapshots (written once) into the arrays; their ``meta``."""
     rows = recorder.arrays()
-    arrays.update({f"r_{k}": rows[k] for k in _ROWS})
-    arrays.update({f"r_m_{k}": np.asarray(v, np.float64) for k, v in recorder.measured.items()})
+    whole.update({f"r_{k}": Rows.of(rows[k]) for k in _ROWS})
+    whole.update({f"r_m_{k}": Rows.of(np.asarray(v, np.float64))
+                  for k, v in recorder.measured.items()})
     snaps = []
     for i, sn in enumerate(recorder.snapshots):
-        arrays[f"s{i}_level_counts"] = sn.level_counts
-        for k, v in (sn.geometry or {}).items():
-            arrays[f"s{i}_geom_{k}"] = v
+        whole[f"s{i}_level_counts"] = Rows.of(sn.level_counts)
+        for k, v in (sn.geometry or {}).items():  # a snapshot never changes: append-only
+            append[f"s{i}_geom_{k}"] = Rows.of(v)
         snaps.append({"label": sn.label, "increment": sn.increment, "sigma": sn.sigma,
                       "geometry": sn.geometry is not None})
     return snaps
@@ -112,24 +129,63 @@ def rng_of(path: Path, meta: dict) -> np.random.Generator:
 
 
 def save(path, state, rng, recorder: Recorder, next_increment: int,
-         elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None) -> Path:
-    """Write a checkpoint of a run between increments (atomically).
+         elapsed: float = 0.0, scene: dict | None = None, run_id: str | None = None,
+         store: Store | None = None) -> Store:
+    """Write a checkpoint of a run between increments; the :class:`Store` to write the next with.
 
-    The state goes in as its geometry's encoding (:data:`_ENCODINGS`);
-    ``meta`` holds a SHA-256 digest of the scene, the run id and every
-    array (:func:`trisplit.io.checkpoint_check.digest`), checked on load.
+    The state goes in as its geometry's encoding (:data:`_ENCODINGS`). With
+    ``store`` (the last checkpoint's) only what was made since is appended;
+    without, the folder ``path`` is written afresh. The buffer it needs
+    (:meth:`Store.buffer_bytes`, the records' arrays) is asked of
+    ``state.budget`` first.
+
+    Raises
+    ------
+    CapacityError
+        The buffer does not fit beside the state under the memory cap; the
+        last checkpoint is kept.
     """
+    store = store if store is not None else Store(path)
     encoding = _ENCODINGS[state.specimen.dim]
-    arrays = encoding.arrays(state)
-    snaps = recorder_arrays(recorder, arrays)
-    meta = {
-        "format": _FORMAT, **encoding.meta, "next_increment": int(next_increment),
-        "rng": rng.bit_generator.state, "elapsed": float(elapsed),
-        "snapshots": snaps, "scene": scene, "run_id": run_id,
-    }
-    meta["digest"] = checkpoint_check.digest(arrays, meta)
-    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    return write_npz(path, arrays, compress=False)
+    append, whole = encoding.append(state), encoding.whole(state)
+    held = _records_bytes(recorder) + encoding.pending_bytes(state)
+    need = store.buffer_bytes(append, whole) + held
+    budget = state.budget
+    if not budget.fits_beside(state.nbytes, need):
+        limit, why = budget.limit()
+        raise CapacityError(
+            f"memory: expected a checkpoint's buffer ({need / 1e6:.3g} MB) to fit beside the "
+            f"grain state ({state.nbytes / 1e9:.3g} GB) and records ({budget.held / 1e9:.3g} "
+            f"GB) in {limit / 1e9:.3g} GB ({why}); the last checkpoint is kept; allow more "
+            f"({budget.more})")
+    snaps = recorder_arrays(recorder, append, whole)
+    meta = {**encoding.meta, "next_increment": int(next_increment),
+            "rng": rng.bit_generator.state, "elapsed": float(elapsed),
+            "snapshots": snaps, "scene": scene, "run_id": run_id}
+    store.write(append, whole, meta)
+    return store
+
+
+def read_parts(path) -> tuple[dict, dict]:
+    """A checkpoint's arrays and ``meta`` as they are on disk (tests and tools; nothing checked but digests)."""
+    m = checkpoint_store.read_manifest(path)
+    return checkpoint_store.read_arrays(path, m), m["meta"]
+
+
+def write_parts(path, z: dict, meta: dict, redigest: bool = True) -> None:
+    """Write arrays and ``meta`` as a checkpoint afresh (a crafted one, in tests).
+
+    Each array keeps the kind it has in the checkpoint at ``path`` (new ones are
+    append-only); without ``redigest`` the ``meta`` digest is kept as given.
+    """
+    try:
+        kinds = {k: e["kind"] for k, e in checkpoint_store.read_manifest(path)["arrays"].items()}
+    except (OSError, ValueError):
+        kinds = {}
+    parts = {"append": {}, "whole": {}}
+    for k, v in z.items():
+        parts[kinds.get(k, "append")][k] = Rows.of(np.asarray(v))
+    Store(path).write(parts["append"], parts["whole"], meta, redigest=redigest)
 
 
 @dataclass
@@ -143,31 +199,28 @@ class Checkpoint:
     elapsed: float
     scene: dict | None
     run_id: str | None = None
+    manifest: dict | None = None  # what is on disk: a resumed run appends to it
 
 
-def _read(path: Path, budget: Budget | None) -> tuple[dict, dict]:
+def _read(path: Path, budget: Budget | None) -> tuple[dict, dict, dict]:
     budget = budget if budget is not None else Budget()
     limit, why = budget.limit()
     try:
-        z = read_npz(path, max_bytes=limit)
-        meta = json.loads(z["meta"].item())
+        m = checkpoint_store.read_manifest(path)
+        meta = m["meta"]
+        checkpoint_check.check_header(path, meta)  # both dimensions, before any array is read
+        z = checkpoint_store.read_arrays(path, m, limit)
+    except checkpoint_store.DigestError:
+        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of this run, got "
+                          f"one whose digest does not match its content (damaged or edited)"
+                          ) from None
     except MemoryError as exc:
         raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint that fits in "
                           f"memory ({why}), got {exc}") from None
-    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError,
-            RecursionError) as exc:
+    except (OSError, KeyError, ValueError, TypeError, EOFError, RecursionError) as exc:
         raise RunDirError(f"checkpoint {str(path)!r}: expected a trisplit checkpoint, "
-                          f"got an unreadable file ({type(exc).__name__}: {exc})") from None
-    if not isinstance(meta, dict) or meta.get("format") not in _FORMATS or \
-            isinstance(meta.get("format"), bool):
-        got = meta.get("format") if isinstance(meta, dict) else meta
-        raise RunDirError(f"checkpoint {str(path)!r}: expected format {_FORMAT}, got "
-                          f"{str(got)[:40]!r} (a checkpoint of trisplit 0.2 has format 1, "
-                          f"without a digest: run the scene again)")
-    if meta["format"] >= 2 and meta.get("digest") != checkpoint_check.digest(z, meta):
-        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of this run, got "
-                          f"one whose digest does not match its content (damaged or edited)")
-    return z, meta
+                          f"got an unreadable one ({type(exc).__name__}: {exc})") from None
+    return m, z, meta
 
 
 def load(path, specimen, recorder: Recorder | None = None,
@@ -179,9 +232,10 @@ def load(path, specimen, recorder: Recorder | None = None,
 
     Every array is checked before it is used (a 2D state's by
     :func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
-    ranges, the split tree, contact counts, rows, snapshot labels; a 3D
-    history by replaying it through the split kernel), and the digest of a
-    format-2 checkpoint against its content.
+    ranges, the split tree, rows, snapshot labels; then ``child``, the live
+    grains and their contact counts are rebuilt from the tree; a 3D history
+    by replaying it through the split kernel), and every segment against its
+    digest (:mod:`trisplit.io.checkpoint_store`).
 
     Raises
     ------
@@ -190,8 +244,7 @@ def load(path, specimen, recorder: Recorder | None = None,
         dimension, or not a trisplit checkpoint.
     """
     path = Path(path)
-    z, meta = _read(path, budget)
-    checkpoint_check.check_header(path, meta)  # both dimensions, before any array is used
+    manifest, z, meta = _read(path, budget)
     encoding = _ENCODINGS[specimen.dim]
     if meta.get("dim", 2) != specimen.dim:
         raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of a "
@@ -206,7 +259,7 @@ def load(path, specimen, recorder: Recorder | None = None,
                           f"unreadable records ({type(exc).__name__}: {exc})") from None
     encoding.check_records(path, state, rows, z)
     return Checkpoint(state, rng_of(path, meta), rec, int(meta["next_increment"]),
-                      float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"))
+                      float(meta["elapsed"]), meta.get("scene"), meta.get("run_id"), manifest)
 
 
 class Checkpointer:
@@ -214,7 +267,7 @@ class Checkpointer:
 
     Parameters
     ----------
-    path : path of ``checkpoint.npz``
+    path : path of the checkpoint folder (``checkpoint/`` of a run directory)
     rng : the run's generator (its state is saved, never drawn from)
     recorder : the run's :class:`~trisplit.engine.records.Recorder`
     every : int
@@ -228,12 +281,17 @@ class Checkpointer:
         The scene as run, stored to check a resume against ``scene.toml``.
     run_id : str, optional
         The run's id (:func:`trisplit.model.run.run_id`), stored likewise.
+    manifest : dict, optional
+        The manifest of the checkpoint a resumed run was loaded from
+        (:attr:`Checkpoint.manifest`): the checkpoints of this session append
+        to it. Without, the first one writes the folder afresh.
     """
 
     def __init__(self, path, rng, recorder: Recorder, every: int = 0, seconds: float = 0.0,
                  elapsed: float = 0.0, scene: dict | None = None, clock=time.monotonic,
-                 run_id: str | None = None):
+                 run_id: str | None = None, manifest: dict | None = None):
         self.path, self.rng, self.recorder = Path(path), rng, recorder
+        self.store = Store(self.path, manifest)
         self.run_id = run_id
         self.every, self.seconds = int(every), float(seconds)
         self.clock, self.scene = clock, scene
@@ -253,7 +311,7 @@ class Checkpointer:
         by_time = self.seconds > 0 and now - self.last >= max(self.seconds, 9 * self.cost)
         if by_count or by_time:
             save(self.path, state, self.rng, self.recorder, row.increment + 1,
-                 self.elapsed0 + now - self.t0, self.scene, self.run_id)
+                 self.elapsed0 + now - self.t0, self.scene, self.run_id, self.store)
             self.last = self.clock()
             self.cost = self.last - now
             self.written += 1
@@ -267,8 +325,8 @@ class Checkpointer:
         if not saved:
             try:
                 save(self.path, state, self.rng, self.recorder, row.increment + 1,
-                     self.elapsed0 + self.clock() - self.t0, self.scene, self.run_id)
-            except (OSError, MemoryError) as exc:
+                     self.elapsed0 + self.clock() - self.t0, self.scene, self.run_id, self.store)
+            except (OSError, MemoryError, CapacityError) as exc:
                 raise RunInterrupted(self.stop_signal, f"trisplit: interrupted after increment "
                                      f"{row.increment}: no checkpoint could be written ({exc}); the "
                                      f"last one, if any, is kept") from None

@@ -7,31 +7,32 @@ contact count or a NaN stress would give silently wrong results.
 :func:`check_arrays` refuses all of that with one :class:`RunDirError`
 naming the first thing wrong. The checks are linear in the number of nodes:
 
-* dtypes and shapes of every column (those :meth:`Grains.columns` writes);
+* dtypes and shapes of every column a checkpoint keeps
+  (:mod:`trisplit.io.checkpoint_state`);
 * the roots equal the specimen's initial grains (Fig. 1);
 * the split tree: every non-root node is one of the two consecutive
-  children of an earlier node, one level deeper, born no earlier, with the
-  exact integer geometry of the split (``M = R + v``, directions turned by
-  +3 and +5, :mod:`trisplit.engine.lattice`);
-* the live grains are exactly the childless nodes, each once; counts per
-  level and splits per level agree with the tree;
-* contact counts: every kept count is checked against an exact walk of the
-  sides (:func:`trisplit.engine.contacts.contact_pairs`) once the tree is
-  known to be sound;
+  children of an earlier node, split at most once, one level deeper, born
+  no earlier, with the exact integer geometry of the split (``M = R + v``,
+  directions turned by +3 and +5, :mod:`trisplit.engine.lattice`); ``child``,
+  the live grains and their contact counts are rebuilt from it (exact walks
+  of the sides, :meth:`Grains.rebuild <trisplit.engine.grains.Grains.rebuild>`),
+  so they are never read from the file, and the walks only run on a tree
+  these checks passed;
+* a saved live-grain list (a sampler keeping its own order) holds exactly
+  the childless nodes, each once; counts per level and splits per level
+  agree with the tree; the split grains' counts are at least one body;
 * the increment rows (increasing, finite positive stresses, grain counts
   that match the tree at the last row) and the snapshots (labels ``A, B,
   ...`` in order, so a label can never name a path).
 
-:func:`digest` binds a checkpoint to its scene: a SHA-256 over the scene
-and every array, stored in the checkpoint's ``meta``. It catches a damaged
-or edited file; it is not a signature (anyone can recompute it), which is
-why the structural checks above run whatever the digest says.
+The manifest's digests (:mod:`trisplit.io.checkpoint_store`) bind a
+checkpoint to its scene and catch a damaged or edited file; they are not a
+signature (anyone can recompute them), which is why the structural checks
+above run whatever the digests say.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 
 import numpy as np
@@ -40,32 +41,19 @@ from trisplit.engine.lattice import DIR_X, DIR_Y, max_level
 from trisplit.engine.records import snapshot_label
 from trisplit.errors import RunDirError
 
-__all__ = ["digest", "check_arrays", "check_meta", "check_header", "check_records",
-           "check_snapshots3", "check_contacts", "RNG_NAMES"]
+__all__ = ["check_arrays", "check_meta", "check_header", "check_records", "check_extras",
+           "check_snapshots3", "RNG_NAMES"]
 
 # the bit generators a checkpoint may name (default_rng's); any other name
 # would make the loader look up an arbitrary numpy.random attribute
 RNG_NAMES = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
+# the node columns a checkpoint keeps (``child``, ``cnt`` and ``leaves`` follow from them)
 _NODE = {"rx": np.int64, "ry": np.int64, "dirs": np.int8, "level": np.int8,
-         "child": np.int32, "parent": np.int32, "birth": np.int32}
+         "parent": np.int32, "birth": np.int32}
 _ROWS1 = {"increment": np.int64, "sigma": np.float64, "grains": np.int64, "splits": np.int64,
           "rounds": np.int64}
 _GEOM = {"node": np.int32, "rx": np.int64, "ry": np.int64, "dirs": np.int8, "level": np.int8,
          "coordination": np.int32, "parent": np.int32, "birth": np.int32}
-
-
-def digest(arrays: dict[str, np.ndarray], meta: dict) -> str:
-    """SHA-256 of every array (name, dtype, shape, bytes) and of ``meta`` without its digest."""
-    h = hashlib.sha256()
-    body = {k: v for k, v in meta.items() if k != "digest"}
-    h.update(json.dumps(body, sort_keys=True).encode())
-    for name in sorted(arrays):
-        if name == "meta":
-            continue
-        a = np.ascontiguousarray(arrays[name])
-        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
 
 
 class _Bad(Exception):
@@ -144,22 +132,20 @@ def check_records(path, z: dict, meta: dict, n_levels: int, n_leaves: int,
     counts per level at the last row, each snapshot at a row.
     """
     try:
-        _rows(z, meta, n_levels, np.empty(n_leaves, np.int32), np.asarray(counts))
+        _rows(z, meta, n_levels, n_leaves, np.asarray(counts))
     except _Bad as exc:
         raise _fail(path, exc) from None
 
 
 def _tree(z: dict, specimen, n_max: int) -> tuple[np.ndarray, ...]:
     cols = {k: _array(z, f"g_{k}", t) for k, t in _NODE.items()}
-    cnt = _array(z, "g_cnt", np.int32, 2)
-    leaves = _array(z, "g_leaves", np.int32)
     n, n0 = cols["rx"].shape[0], specimen.n_grains
     _need(n0 <= n <= n_max and (n - n0) % 2 == 0,
           f"node columns: expected {n0} + 2 k nodes (at most {n_max}), got {n}")
-    _need(all(c.shape[0] == n for c in cols.values()) and cnt.shape == (n, 3),
-          f"node columns: expected {n} rows in every column and cnt of shape ({n}, 3)")
+    _need(all(c.shape[0] == n for c in cols.values()),
+          f"node columns: expected {n} rows in every column")
     rx, ry, dirs, level = cols["rx"], cols["ry"], cols["dirs"], cols["level"]
-    child, parent, birth = cols["child"], cols["parent"], cols["birth"]
+    parent, birth = cols["parent"], cols["birth"]
     deepest = max_level(specimen.S)
     _need(((dirs >= 0) & (dirs <= 7)).all(), "dirs: expected direction indices 0..7")
     _need(((level >= 0) & (level <= deepest)).all(),
@@ -169,14 +155,12 @@ def _tree(z: dict, specimen, n_max: int) -> tuple[np.ndarray, ...]:
           and np.array_equal(dirs[:n0], r_dirs) and not level[:n0].any()
           and (parent[:n0] == -1).all() and not birth[:n0].any(),
           f"the first {n0} nodes: expected the specimen's initial grains")
-    # non-root nodes come in sibling pairs (c, c + 1) whose parent names c as its child
+    # non-root nodes come in sibling pairs (c, c + 1) of one parent, each node split at most once
     p = parent[n0::2].astype(np.int64)
     first = np.arange(n0, n, 2, dtype=np.int64)
     _need(((p >= 0) & (p < first)).all() and np.array_equal(parent[n0 + 1::2], parent[n0::2]),
           "parent: expected every split to name an earlier node, for both children")
-    _need(np.array_equal(child[p], first) and np.unique(p).size == p.size,
-          "child: expected each split node to point at its two children, split once")
-    _need(int((child >= 0).sum()) == p.size, "child: expected -1 for every node not split")
+    _need(np.unique(p).size == p.size, "parent: expected every node split at most once")
     _need((birth[n0:] >= 0).all() and np.array_equal(birth[n0::2], birth[n0 + 1::2])
           and (np.diff(birth[n0::2]) >= 0).all() and (birth[n0::2] >= birth[p]).all(),
           "birth: expected children born at one increment, in order, after their parent")
@@ -192,31 +176,42 @@ def _tree(z: dict, specimen, n_max: int) -> tuple[np.ndarray, ...]:
           and np.array_equal(dirs[n0::2], (dp + 3) & 7)
           and np.array_equal(dirs[n0 + 1::2], (dp + 5) & 7),
           "rx, ry, dirs: expected the exact geometry of each split")
-    # the live grains: each childless node once
-    _need(leaves.size == n - p.size and ((leaves >= 0) & (leaves < n)).all(),
-          "leaves: expected the ids of the childless nodes")
-    seen = np.bincount(leaves, minlength=n)
-    _need(np.array_equal(seen, (child < 0).astype(seen.dtype)),
-          "leaves: expected every childless node exactly once")
-    _need(((cnt[leaves] >= 1) & (cnt[leaves] <= 2 ** 31 // 16)).all()
-          and int(cnt[leaves].sum()) <= 9 * leaves.size + 64,
-          "cnt: expected at least one body across every side and a planar number of contacts")
+    live = np.ones(n, bool)
+    live[p] = False
+    cnt = _array(z, "g_cnt_split", np.int32, 2)
+    _need(cnt.shape == (p.size, 3) and ((cnt >= 1) & (cnt <= 2 ** 31 // 16)).all(),
+          f"g_cnt_split: expected ({p.size}, 3) counts of at least one body each")
+    # the live grains: each childless node once (saved only by a sampler keeping its own lists)
+    leaves = z.get("g_leaves")
+    if leaves is not None:
+        leaves = _array(z, "g_leaves", np.int32)
+        _need(leaves.size == n - p.size and ((leaves >= 0) & (leaves < n)).all(),
+              "leaves: expected the ids of the childless nodes")
+        seen = np.bincount(leaves, minlength=n)
+        _need(np.array_equal(seen, live.astype(seen.dtype)),
+              "leaves: expected every childless node exactly once")
     size = deepest + 2
-    counts = np.bincount(level[leaves], minlength=size)
+    counts = np.bincount(level[live], minlength=size)
     splits = np.bincount(level[p], minlength=size)
     for name, want in (("g_level_counts", counts), ("g_level_splits", splits)):
         a = _array(z, name, np.int64)
         _need(np.array_equal(a, want), f"{name[2:]}: expected the counts of the tree")
+    check_extras(z, "g_", n, p.size, ("cnt_split", *_NODE, "leaves", "level_counts",
+                                      "level_splits"))
+    return cols, n - p.size, counts
+
+
+def check_extras(z: dict, prefix: str, n: int, n_splits: int, known=()) -> None:
+    """A scheme's per-node columns: ``<prefix><name>`` (one per node) or ``..._split`` (one per split)."""
     for name in z:
-        if name.startswith("g_") and name[2:] not in (*_NODE, "cnt", "leaves", "level_counts",
-                                                     "level_splits"):
+        if name.startswith(prefix) and name[len(prefix):] not in known:
+            rows = n_splits if name.endswith("_split") else n
             a = z[name]
-            _need(a.dtype == np.float64 and a.shape == (n,) and np.isfinite(a).all(),
-                  f"{name!r}: expected an extra column of {n} finite float64 values")
-    return cols, leaves, counts
+            _need(a.dtype == np.float64 and a.shape == (rows,) and np.isfinite(a).all(),
+                  f"{name!r}: expected a scheme's column of {rows} finite float64 values")
 
 
-def _rows(z: dict, meta: dict, n_levels: int, leaves: np.ndarray, counts: np.ndarray) -> None:
+def _rows(z: dict, meta: dict, n_levels: int, n_leaves: int, counts: np.ndarray) -> None:
     rows = {k: _array(z, f"r_{k}", t) for k, t in _ROWS1.items()}
     m = rows["increment"].shape[0]
     _need(all(r.shape == (m,) for r in rows.values()), "r_*: expected rows of equal length")
@@ -227,7 +222,7 @@ def _rows(z: dict, meta: dict, n_levels: int, leaves: np.ndarray, counts: np.nda
     inc, sig = rows["increment"], rows["sigma"]
     nxt = meta["next_increment"]
     if m == 0:  # saved before the first increment (the library allows it)
-        _need(nxt == 1 and leaves.size == counts.sum() == counts[0] and not meta["snapshots"],
+        _need(nxt == 1 and n_leaves == counts.sum() == counts[0] and not meta["snapshots"],
               "r_increment: expected rows, or a state before its first increment")
         return
     _need(m >= 1 and inc[0] >= 1 and (np.diff(inc) > 0).all() and int(inc[-1]) == nxt - 1,
@@ -235,7 +230,7 @@ def _rows(z: dict, meta: dict, n_levels: int, leaves: np.ndarray, counts: np.nda
           f"{nxt - 1}")
     _need((np.isfinite(sig) & (sig > 0)).all() and (np.diff(sig) >= 0).all(),
           "r_sigma: expected finite, positive, non-decreasing stresses")
-    _need((rows["grains"] >= 1).all() and int(rows["grains"][-1]) == leaves.size
+    _need((rows["grains"] >= 1).all() and int(rows["grains"][-1]) == n_leaves
           and (rows["splits"] >= 0).all() and (rows["rounds"] >= 0).all(),
           "r_grains: expected the tree's grain count at the last row")
     _need(np.array_equal(z["r_level_counts"][-1], counts),
@@ -273,8 +268,8 @@ def check_arrays(path, z: dict, meta: dict, specimen, n_max: int) -> None:
     """Refuse a checkpoint whose arrays a kernel must not see (one :class:`RunDirError`)."""
     try:
         check_meta(meta)
-        cols, leaves, counts = _tree(z, specimen, n_max)
-        _rows(z, meta, max_level(specimen.S) + 2, leaves, counts)
+        cols, n_leaves, counts = _tree(z, specimen, n_max)
+        _rows(z, meta, max_level(specimen.S) + 2, n_leaves, counts)
         _need(int(cols["birth"].max()) < meta["next_increment"],
               "birth: expected no grain born after the last increment")
         _snapshot_geometry(z, meta, cols)
@@ -313,14 +308,3 @@ def check_snapshots3(path, z: dict, meta: dict, state) -> None:
                   f"snapshot {sn['label']}: expected grains alive at its increment")
     except _Bad as exc:
         raise _fail(path, exc) from None
-
-
-def check_contacts(path, state) -> None:
-    """Every kept contact count against an exact walk of the sides (a sound tree only)."""
-    from trisplit.engine.contacts import check_counts
-
-    try:
-        check_counts(state)
-    except AssertionError as exc:
-        raise RunDirError(f"checkpoint {str(path)!r}: expected a checkpoint of this run, "
-                          f"got a damaged or crafted one (cnt: {exc})") from None

@@ -1,28 +1,47 @@
-"""How a checkpoint holds the grain state: one encoding per geometry.
+"""How a checkpoint holds the grain state: one encoding per geometry, as declarations.
 
 :mod:`trisplit.io.checkpoint` writes what every checkpoint holds (records,
-random generator, next increment, scene, run id, digest) and leaves the
-state to the encoding of its dimension, chosen by ``specimen.dim``:
+random generator, next increment, scene, run id) and leaves the state to
+the encoding of its dimension, chosen by ``specimen.dim``. An encoding
+declares
 
-* triangles (:class:`_NodeColumns`): every node column of the split tree
-  (:meth:`Grains.columns <trisplit.engine.grains.Grains.columns>`, ``extra``
-  columns such as quenched strengths included) and the per-level counts,
-  as ``g_<name>``; every array is checked before a kernel sees it
-  (:mod:`trisplit.io.checkpoint_check`), and the state is rebuilt from them;
-* tetrahedra (:class:`_SplitHistory`): the split history, ``t_parent`` and
-  ``t_birth`` (int32, one per split, in order) and the scheme's per-node
-  columns as ``x_<name>``, with ``meta["dim"] = 3``. Loading replays the
-  splits through the engine's own split kernel
-  (:mod:`trisplit.engine3d.replay3`), so the vertices, contact lists,
-  live-grain order and counts are those of the state that was saved (the
-  replay refuses a history no run can make), and checks the result against
-  the records' last row. The history is 8 bytes per split (plus 8 per node
-  for the quenched scheme) instead of the state's 165 bytes per node and its
-  contact pool; loading costs about what the run's splits cost
-  (``scripts/bench_3d.py``).
+* :meth:`append`: its *append-only* arrays, whose rows never change once
+  made (a node's lattice position, level, parent and birth; a split's
+  parent), as :class:`~trisplit.io.checkpoint_store.Rows`: a checkpoint
+  writes only the rows made since the last one
+  (:mod:`trisplit.io.checkpoint_store`);
+* :meth:`whole`: its small or mutable arrays, written whole every time;
+* :meth:`state`: how the state is rebuilt from them, after the checks.
 
-A run continued from either draws the same numbers on the same grains as
-the uninterrupted one: its files are byte-identical (``timing.json`` apart).
+Per-node columns change in two ways only, and each has one rule here
+(:data:`_EXTRA`, shared by both dimensions): set when the node is made
+(``birth``: quenched strengths, one row per node) or set when the node
+splits, and never after (``split``: the avalanche a split belongs to, the
+contact counts a grain had when it split: one row per split, gathered at
+the split's grain, the live grains holding the column's value before).
+A column an encoding does not know is written whole.
+
+* Triangles (:class:`_NodeColumns`): the node columns ``g_rx, g_ry, g_dirs,
+  g_level, g_parent, g_birth`` (34 bytes a node), the counts of each split
+  grain ``g_cnt_split`` (12 bytes a split) and the scheme's columns;
+  ``child``, the live list in its draw order and the live grains' contact
+  counts are rebuilt from the tree (:meth:`Grains.rebuild
+  <trisplit.engine.grains.Grains.rebuild>`, after
+  :func:`~trisplit.io.checkpoint_check.check_arrays`). A sampler that keeps
+  its own lists (per-class) orders the live grains its own way: its list,
+  ``g_leaves``, is written whole.
+* Tetrahedra (:class:`_SplitHistory`): the split history, ``t_parent`` and
+  ``t_birth`` (int32, one per split, in order) and the scheme's columns as
+  ``x_<name>``, with ``meta["dim"] = 3``. Loading replays the splits through
+  the engine's own split kernel (:mod:`trisplit.engine3d.replay3`), so the
+  vertices, contact lists, live-grain order and counts are those of the
+  state that was saved (the replay refuses a history no run can make), and
+  checks the result against the records' last row.
+
+A new encoding is a class with these four methods (a few declarations and
+its rebuild). A run continued from either draws the same numbers on the same
+grains as the uninterrupted one: its files are byte-identical
+(``timing.json`` apart).
 """
 
 from __future__ import annotations
@@ -33,34 +52,95 @@ import numpy as np
 
 from trisplit.errors import RunDirError
 from trisplit.io import checkpoint_check
+from trisplit.io.checkpoint_store import Rows
 
 __all__ = ["ENCODINGS"]
+
+# the per-node columns a scheme adds (trisplit.engine.loading, sampler, cascade):
+# name -> (dtype, when it is set, the value of a node not split yet)
+_EXTRA = {"ln_strength": (np.dtype(np.float64), "birth", None),
+          "avalanche": (np.dtype(np.float64), "split", -1.0)}
+
+
+def _split_parents(state) -> np.ndarray:
+    """The grain of each split, in order (a view): the children of split ``i`` are ``n0 + 2i``, ``+ 1``."""
+    return state.parent[state.specimen.n_grains : state.n_nodes : 2]
+
+
+def _extra_rows(state, prefix: str, parents) -> tuple[dict, dict]:
+    """The scheme's columns: ``(append, whole)`` by :data:`_EXTRA`'s rule."""
+    append, whole = {}, {}
+    for name, col in state.extra.items():
+        kind = _EXTRA.get(name, (None, None))[1]
+        if kind == "birth":
+            append[prefix + name] = Rows.of(col[: state.n_nodes])
+        elif kind == "split":
+            append[f"{prefix}{name}_split"] = Rows.at(col, parents)
+        else:
+            whole[prefix + name] = Rows.of(col[: state.n_nodes])
+    return append, whole
+
+
+def _restore_extras(z: dict, prefix: str, state, parents) -> None:
+    """Put the scheme's columns (checked: ``check_extras``) into ``state``."""
+    for key in [k for k in z if k.startswith(prefix)]:
+        name, col = key[len(prefix):], z.pop(key)
+        if name.endswith("_split") and _EXTRA.get(name[:-6], (0, ""))[1] == "split":
+            dtype, _, before = _EXTRA[name[:-6]]
+            out = state.add_column(name[:-6], dtype)
+            out[: state.n_nodes] = before
+            out[parents] = col
+        else:
+            state.add_column(name, col.dtype)[: state.n_nodes] = col
 
 
 class _NodeColumns:
     """A 2D state as its node columns (module docstring)."""
 
     meta: dict = {}
+    _KEPT = ("rx", "ry", "dirs", "level", "parent", "birth")
 
     @staticmethod
-    def arrays(state) -> dict:
-        arrays = {f"g_{k}": v for k, v in state.columns().items()}
-        arrays["g_level_counts"] = state.level_counts
-        arrays["g_level_splits"] = state.level_splits
-        return arrays
+    def append(state) -> dict:
+        n, parents = state.n_nodes, _split_parents(state)
+        out = {f"g_{k}": Rows.of(getattr(state, k)[:n]) for k in _NodeColumns._KEPT}
+        out["g_cnt_split"] = Rows.at(state.cnt, parents)
+        out.update(_extra_rows(state, "g_", parents)[0])
+        return out
+
+    @staticmethod
+    def whole(state) -> dict:
+        out = {"g_level_counts": Rows.of(state.level_counts),
+               "g_level_splits": Rows.of(state.level_splits)}
+        if not state.leaves_kept:  # a sampler's own order, not the tree's
+            out["g_leaves"] = Rows(state.n_leaves, np.int32, (),
+                                   lambda lo, hi: state.leaf_ids()[lo:hi])
+        out.update(_extra_rows(state, "g_", _split_parents(state))[1])
+        return out
+
+    @staticmethod
+    def pending_bytes(state) -> int:
+        """Bytes the arrays of :meth:`whole` allocate when read (a detached live list)."""
+        return 0 if state.leaves_kept else state.leaves_pending_bytes
 
     @staticmethod
     def state(path: Path, z: dict, meta: dict, specimen, budget, capacity):
         from trisplit.engine.grains import _MAX_NODES, Grains
 
         checkpoint_check.check_arrays(path, z, meta, specimen, _MAX_NODES)
+        n0, n = specimen.n_grains, z["g_rx"].shape[0]
+        split_cnt = z.pop("g_cnt_split")
+        counts, splits = z.pop("g_level_counts"), z.pop("g_level_splits")
+        saved_leaves = "g_leaves" in z
         # the columns leave z, and each is freed once the state holds it: the
         # file's arrays and the state are never both whole in memory
-        columns = {k[2:]: z.pop(k) for k in list(z)
-                   if k.startswith("g_") and k not in ("g_level_counts", "g_level_splits")}
-        state = Grains.from_columns(specimen, columns, z["g_level_counts"], z["g_level_splits"],
-                                    budget, capacity, consume=True)
-        checkpoint_check.check_contacts(path, state)
+        columns = {k[2:]: z.pop(k) for k in [f"g_{c}" for c in _NodeColumns._KEPT]}
+        if saved_leaves:
+            columns["leaves"] = z.pop("g_leaves")
+        state = Grains.from_columns(specimen, columns, counts, splits, budget, capacity,
+                                    consume=True, n_leaves=n - (n - n0) // 2)
+        _restore_extras(z, "g_", state, _split_parents(state))
+        state.rebuild(split_cnt, leaves=not saved_leaves)
         return state
 
     @staticmethod
@@ -70,10 +150,6 @@ class _NodeColumns:
     @staticmethod
     def check_records(path: Path, state, rows: dict, z: dict) -> None:
         """Nothing beyond :func:`~trisplit.io.checkpoint_check.check_arrays`' checks of the rows."""
-
-
-# the per-node columns a scheme adds (trisplit.engine.loading): name -> dtype
-_EXTRA = {"ln_strength": np.dtype(np.float64), "avalanche": np.dtype(np.float64)}
 
 
 def _bad(path: Path, what: str) -> RunDirError:
@@ -87,13 +163,20 @@ class _SplitHistory:
     meta: dict = {"dim": 3}
 
     @staticmethod
-    def arrays(state) -> dict:
-        from trisplit.engine3d.replay3 import split_history
+    def append(state) -> dict:
+        parents = _split_parents(state)
+        births = state.birth[state.specimen.n_grains : state.n_nodes : 2]
+        out = {"t_parent": Rows.of(parents), "t_birth": Rows.of(births)}
+        out.update(_extra_rows(state, "x_", parents)[0])
+        return out
 
-        parents, births = split_history(state)
-        arrays = {"t_parent": parents, "t_birth": births}
-        arrays.update({f"x_{k}": v[: state.n_nodes] for k, v in state.extra.items()})
-        return arrays
+    @staticmethod
+    def whole(state) -> dict:
+        return _extra_rows(state, "x_", _split_parents(state))[1]
+
+    @staticmethod
+    def pending_bytes(state) -> int:
+        return 0
 
     @staticmethod
     def _history(path: Path, z: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -128,13 +211,16 @@ class _SplitHistory:
             replay(state, parents, births)
         except ReplayError as exc:
             raise _bad(path, f"a split history no run makes ({exc})") from None
+        n = state.n_nodes
         for k, v in z.items():
             if k.startswith("x_"):
-                if _EXTRA.get(k[2:]) != v.dtype or v.ndim != 1 or v.size != state.n_nodes \
+                name = k[2:-6] if k.endswith("_split") else k[2:]
+                rows = parents.size if k.endswith("_split") else n
+                if _EXTRA.get(name, (None,))[0] != v.dtype or v.ndim != 1 or v.size != rows \
                         or not np.isfinite(v).all():
                     raise _bad(path, f"column {k!r} of {v.size} {v.dtype} entries for "
-                                     f"{state.n_nodes} nodes (all finite)")
-                state.add_column(k[2:], v.dtype)[: state.n_nodes] = v
+                                     f"{rows} {'splits' if rows != n else 'nodes'} (all finite)")
+        _restore_extras(z, "x_", state, parents)
         return state
 
     @staticmethod

@@ -34,7 +34,7 @@ LOCK = ".trisplit.lock"
 RUN_FILES = ("scene.toml", "summary.json", "series.csv", "levels.csv", "distributions.csv",
              "fits.csv", "grains.npz", "timing.json", "checkpoint.npz", "stopped.json",
              "initial_grading.csv", "breakage.csv", "species.csv")
-RUN_DIRS = ("figures", "export")
+RUN_DIRS = ("figures", "export", "checkpoint")  # checkpoint/: io.checkpoint_store
 
 
 def run_files(path: Path) -> list[str]:

@@ -14,7 +14,7 @@ The run directory holds (DESIGN.md, product contract):
 * ``grains.npz``: every node of the split tree (level, parent, birth
   increment, exact lattice geometry), if ``[output] state``;
 * ``scene.toml``: the scene as run, written first; ``timing.json``: wall time;
-* ``checkpoint.npz`` while the run is going (:mod:`trisplit.io.checkpoint`),
+* ``checkpoint/`` while the run is going (:mod:`trisplit.io.checkpoint`),
   removed once ``summary.json`` is written;
 * ``stopped.json`` instead of ``summary.json`` if the run stopped on an
   error (depth or memory limit): the partial files are kept.
@@ -58,7 +58,8 @@ import tomli_w
 
 from trisplit.engine.records import Snapshot
 from trisplit.errors import RunDirError
-from trisplit.io.checkpoint import CHECKPOINT
+from trisplit.io.checkpoint import CHECKPOINT, LEGACY
+from trisplit.io.checkpoint_store import remove as remove_checkpoint
 from trisplit.io.files import (
     atomic_write,
     check_regular,
@@ -393,9 +394,20 @@ class RunDir:
                               f"scene.toml (run id {want}), got one of another run ({found})")
 
     def clean_partial(self) -> None:
-        """Remove temporary files a crash cut short (their final name was never given)."""
-        for tmp in [*self.path.glob(".*.tmp"), *self.path.glob(f"{self.SNAPSHOTS}/.*.tmp")]:
+        """Remove temporary files a crash cut short (their final name was never given).
+
+        A checkpoint cut short needs nothing removed: its manifest was not
+        written, so the last one stands (:mod:`trisplit.io.checkpoint_store`).
+        """
+        for tmp in [*self.path.glob(".*.tmp"), *self.path.glob(f"{self.SNAPSHOTS}/.*.tmp"),
+                    *self.path.glob(f"{self.CHECKPOINT}/.*.tmp")]:
             tmp.unlink()
+
+    def has_checkpoint(self) -> bool:
+        """Whether :attr:`checkpoint` holds a complete checkpoint to resume from."""
+        from trisplit.io.checkpoint import exists
+
+        return exists(self.checkpoint)
 
     def write_scene(self, scene: Scene) -> None:
         """``scene.toml``: the scene as run (written first, so the run can be resumed)."""
@@ -439,7 +451,8 @@ class RunDir:
 
     def finish(self) -> None:
         """A complete run: no checkpoint, no ``stopped.json``."""
-        self.checkpoint.unlink(missing_ok=True)
+        remove_checkpoint(self.checkpoint)
+        (self.path / LEGACY).unlink(missing_ok=True)
         self.stopped.unlink(missing_ok=True)
 
 

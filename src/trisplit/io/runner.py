@@ -27,12 +27,15 @@ from trisplit.model.simulation import Simulation
 __all__ = ["run_scene", "resume_run", "read_run_scene"]
 
 
-def _execute(sim: Simulation, d: RunDir) -> Run:
-    """Step ``sim`` to a stop with checkpoints into ``d``; write the run, or what there is."""
+def _execute(sim: Simulation, d: RunDir, manifest: dict | None = None) -> Run:
+    """Step ``sim`` to a stop with checkpoints into ``d``; write the run, or what there is.
+
+    ``manifest``: the checkpoint a resumed run was loaded from, which its checkpoints extend.
+    """
     o = sim.scene.output
     saver = Checkpointer(d.checkpoint, sim.rng, sim.recorder, o.checkpoint_every,
                          o.checkpoint_seconds, sim.elapsed, sim.scene.to_dict(),
-                         run_id=run_id(sim.scene.to_dict()))
+                         run_id=run_id(sim.scene.to_dict()), manifest=manifest)
     sim.observers.insert(0, saver)
     try:
         with stop_on_signal(saver):  # Ctrl-C: a checkpoint after this increment (io.interrupt)
@@ -170,12 +173,19 @@ def _resume(d: RunDir, scene: Scene, observers: tuple, budget) -> Run:
         raise RunDirError("expected an unfinished run, got a complete one (summary.json exists)",
                           argument="resume", value=str(d.path), spaced=True)
     d.clean_partial()
+    if (d / checkpoint.LEGACY).exists() and not d.has_checkpoint():
+        raise RunDirError(f"expected a checkpoint of this trisplit ({checkpoint.CHECKPOINT}/), got "
+                          f"{checkpoint.LEGACY} of an earlier version: resume it with that "
+                          f"version, or run the scene again", argument="resume",
+                          value=str(d.path), spaced=True)
     sim = Simulation(scene, observers, budget)
-    if d.checkpoint.exists():
+    manifest = None
+    if d.has_checkpoint():
         cp = checkpoint.load(d.checkpoint, sim.state.specimen, sim.recorder, sim.state.budget,
                              scene.loading.max_grains)
         if not _same_scene(cp.scene, scene) or cp.run_id != d.run_id():
-            raise RunDirError("expected checkpoint.npz of the scene in scene.toml, got one of a "
+            raise RunDirError("expected a checkpoint of the scene in scene.toml, got one of a "
                               "different scene", argument="resume", value=str(d.path), spaced=True)
         sim.restore(cp.state, cp.rng, cp.next_increment, cp.elapsed)
-    return _execute(sim, d)
+        manifest = cp.manifest
+    return _execute(sim, d, manifest)
