@@ -124,13 +124,10 @@ def test_a_crafted_3d_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
         run_scene(scene, cut, (_CrashAt(40),))
-    z = dict(np.load(cut / CHECKPOINT))
-    meta = json.loads(z["meta"].item())
+    z, meta = checkpoint.read_parts(cut / CHECKPOINT)
     z["t_parent"] = z["t_parent"].copy()
     z["t_parent"][-1] = z["t_parent"][0]
-    meta["digest"] = checkpoint.checkpoint_check.digest(z, meta)  # a consistent digest: crafted
-    z["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    np.savez(cut / CHECKPOINT, **z)
+    checkpoint.write_parts(cut / CHECKPOINT, z, meta)  # consistent digests: crafted
     with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a split "
                                           "history no run makes"):
         resume_run(cut)
@@ -146,12 +143,9 @@ def test_a_3d_checkpoint_with_a_foreign_column_is_refused(tmp_path):
     cut = tmp_path / "cut"
     with pytest.raises(KeyboardInterrupt):
         run_scene(scene, cut, (_CrashAt(30),))
-    z = dict(np.load(cut / CHECKPOINT))
+    z, meta = checkpoint.read_parts(cut / CHECKPOINT)
     assert z["x_ln_strength"].dtype == np.float64
     z["x_ln_strength"] = z["x_ln_strength"].astype(np.float32)
-    meta = json.loads(z["meta"].item())
-    meta["digest"] = checkpoint.checkpoint_check.digest(z, meta)
-    z["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    np.savez(cut / CHECKPOINT, **z)
+    checkpoint.write_parts(cut / CHECKPOINT, z, meta)
     with pytest.raises(RunDirError, match="column 'x_ln_strength' of .* float32 entries"):
         resume_run(cut)

@@ -209,7 +209,7 @@ def test_depth_stop_in_the_cli_keeps_partial_files(tmp_path, capsys, monkeypatch
     rows = (out / "series.csv").read_text().splitlines()
     assert len(rows) - 1 == stopped["increments_done"] > 10
     assert (out / "scene.toml").exists() and (out / "grains.npz").exists()
-    assert (out / "checkpoint.npz").exists()
+    assert (out / "checkpoint" / "manifest.json").is_file()
 
 
 # -- comminution limit -------------------------------------------------------

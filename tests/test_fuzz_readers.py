@@ -232,11 +232,13 @@ def test_crafted_checkpoints(base, capsys, data):
 def test_bit_flipped_checkpoints(base, capsys, flips):
     box = _Box(base["root"])
     shutil.copytree(base["crashed"], box.out)
-    path = box.out / checkpoint.CHECKPOINT
-    raw = bytearray(path.read_bytes())
+    files = sorted((box.out / checkpoint.CHECKPOINT).iterdir())  # the manifest and segments
     for f in flips:
-        raw[f % len(raw)] ^= 1 << (f % 8)
-    path.write_bytes(bytes(raw))
+        path = files[f % len(files)]
+        raw = bytearray(path.read_bytes())
+        if raw:
+            raw[f % len(raw)] ^= 1 << (f % 8)
+            path.write_bytes(bytes(raw))
     code, _ = _cli(["run", "--resume", str(box.out), "--quiet"], capsys)
     if code == 0:  # a flip that changed nothing the run depends on (zip padding, names)
         ref = json.loads((base["root"] / "ref-summary.json").read_text()) \

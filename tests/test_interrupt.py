@@ -50,7 +50,7 @@ def test_a_signal_mid_run_writes_a_checkpoint_says_how_to_resume_and_resume_give
     assert "writing a checkpoint" in lines[0]
     assert f"continue with: trisplit run --resume {str(cut)!r}" in lines[-1] and len(lines) == 2
     assert not (cut / "summary.json").exists()
-    assert (cut / checkpoint.CHECKPOINT).is_file()
+    assert checkpoint.exists(cut / checkpoint.CHECKPOINT)
     assert int(lines[-1].split("after increment ")[1].split(":")[0]) >= 3
     assert main(["run", "--resume", str(cut), "--quiet"]) == 0
     assert _tree(cut) == _tree(ref)
@@ -64,4 +64,4 @@ def test_resume_without_a_checkpoint_says_it_starts_over(tmp_path, capsys):
     capsys.readouterr()
     assert main(["run", "--resume", str(run), "--quiet"]) == 0
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no checkpoint.npz, so the run starts over" in err
+    assert err.count("\n") == 1 and "no checkpoint, so the run starts over" in err

@@ -160,7 +160,8 @@ def test_resume_cli_errors_are_one_line(tmp_path, capsys):
     assert "got a complete one" in capsys.readouterr().err
     # a truncated checkpoint is named, not a traceback
     (done / "summary.json").unlink()
-    (done / checkpoint.CHECKPOINT).write_bytes(b"PK\x03\x04 truncated")
+    (done / checkpoint.CHECKPOINT).mkdir()
+    (done / checkpoint.CHECKPOINT / "manifest.json").write_bytes(b'{"format": 3, "tru')
     assert main(["run", "--resume", str(done)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "expected a trisplit checkpoint" in err
@@ -371,22 +372,23 @@ def test_resume_counts_the_checkpoints_arrays_while_the_state_is_rebuilt(tmp_pat
     with pytest.raises(_Crash):
         run_scene(scene, out, (CrashPast(),))
     path = out / checkpoint.CHECKPOINT
-    before = path.read_bytes()
-    z = np.load(path)
-    held = sum(z[k].nbytes for k in z.files if k.startswith("g_") and
-               k not in ("g_level_counts", "g_level_splits"))
-    n_nodes, n_leaves = z["g_rx"].size, z["g_leaves"].size
-    known = {"g_rx", "g_ry", "g_dirs", "g_level", "g_child", "g_parent", "g_birth", "g_cnt",
-             "g_leaves", "g_level_counts", "g_level_splits"}
-    extra = sum(z[k].dtype.itemsize for k in z.files if k.startswith("g_") and k not in known)
+    before = {p.name: p.read_bytes() for p in path.iterdir()}
+    z, _ = checkpoint.read_parts(path)
+    # the node columns the state is rebuilt from (child, cnt and leaves follow from the tree)
+    known = {"g_level_counts", "g_level_splits", "g_cnt_split"}
+    held = sum(z[k].nbytes for k in z if k.startswith("g_") and k not in known)
+    n_nodes, n_splits = z["g_rx"].size, z["g_cnt_split"].shape[0]
+    n_leaves = n_nodes - n_splits
+    known |= {"g_rx", "g_ry", "g_dirs", "g_level", "g_parent", "g_birth"}
+    extra = sum(z[k].dtype.itemsize for k in z if k.startswith("g_") and k not in known)
     assert (extra > 0) == (scheme == "quenched")  # the strengths, one float64 per node
     need = n_nodes * (BYTES_PER_NODE + extra) + n_leaves * BYTES_PER_LEAF
-    total = sum(z[k].nbytes for k in z.files)  # what the reader checks against the cap
+    total = sum(z[k].nbytes for k in z)  # what the reader checks against the cap
     assert need > 10_000 * BYTES_PER_NODE and total < need + held
     tight = Budget((total + need + held) / 2 / 1e9)
     with pytest.raises(CapacityError, match=r"checkpoint's arrays \(.* GB, held while the state "
                                             r"is rebuilt\) and the grain state of \d+ grains"):
         checkpoint.load(path, Specimen(5, 5), budget=tight)
-    assert path.read_bytes() == before  # nothing lost
+    assert {p.name: p.read_bytes() for p in path.iterdir()} == before  # nothing lost
     cp = checkpoint.load(path, Specimen(5, 5), budget=Budget((need + held) * 1.01 / 1e9))
     assert cp.state.n_leaves == n_leaves and cp.state.n_nodes == n_nodes

@@ -5,6 +5,7 @@ file outside the run directory, or a silently wrong result).
 """
 
 import json
+import shutil
 import os
 import subprocess
 import sys
@@ -66,19 +67,20 @@ def _abs_label(z, meta):
     meta["snapshots"][0]["label"] = "/tmp/i16-abs-outside"
 
 
-def _leaf(z, meta):
-    z["g_leaves"] = z["g_leaves"].copy()
-    z["g_leaves"][0] = 10**6
+def _parent(z, meta):
+    z["g_parent"] = z["g_parent"].copy()
+    z["g_parent"][-2:] = 10**6
 
 
-def _neg_leaf(z, meta):
-    z["g_leaves"] = z["g_leaves"].copy()
-    z["g_leaves"][3] = -5
+def _neg_parent(z, meta):
+    z["g_parent"] = z["g_parent"].copy()
+    z["g_parent"][-2:] = -5
 
 
-def _child(z, meta):
-    z["g_child"] = z["g_child"].copy()
-    z["g_child"][np.flatnonzero(z["g_child"] >= 0)[0]] = 2**30
+def _twice(z, meta):  # the last split's grain made to be the first's: a node split twice
+    p = z["g_parent"] = z["g_parent"].copy()
+    n0 = int((p == -1).sum())
+    p[-2:] = p[n0]
 
 
 def _dirs(z, meta):
@@ -87,13 +89,8 @@ def _dirs(z, meta):
 
 
 def _cnt0(z, meta):
-    z["g_cnt"] = z["g_cnt"].copy()
-    z["g_cnt"][z["g_leaves"][0], 1] = 0
-
-
-def _cnt_wrong(z, meta):
-    z["g_cnt"] = z["g_cnt"].copy()
-    z["g_cnt"][z["g_leaves"][0], 2] += 1
+    z["g_cnt_split"] = z["g_cnt_split"].copy()
+    z["g_cnt_split"][0, 1] = 0
 
 
 def _level(z, meta):
@@ -110,17 +107,17 @@ CRAFTED = {
     "label ../../outside": _label,
     "absolute label": _abs_label,
     "short g_level_counts": _set("g_level_counts", lambda a: a[:3]),
-    "g_leaves out of range": _leaf,
-    "negative leaf": _neg_leaf,
-    "g_child out of range": _child,
+    "g_parent out of range": _parent,
+    "negative parent": _neg_parent,
+    "a node split twice": _twice,
     "g_dirs = 9": _dirs,
     "cnt = 0": _cnt0,
-    "cnt off by one": _cnt_wrong,
+    "short g_cnt_split": _set("g_cnt_split", lambda a: a[:-1]),
     "negative level": _level,
     "NaN r_sigma": _nan_sigma,
     "next_increment = 1": _meta("next_increment", 1),
     "float rx": _set("g_rx", lambda a: a.astype(np.float64)),
-    "2-D leaves": _set("g_leaves", lambda a: a.reshape(1, -1)),
+    "2-D parent": _set("g_parent", lambda a: a.reshape(1, -1)),
     "rng named seed": lambda z, m: m["rng"].__setitem__("bit_generator", "seed"),
     "negative elapsed": _meta("elapsed", -1.0),
 }
@@ -143,8 +140,8 @@ def test_a_crafted_checkpoint_is_one_line_and_exit_2(crashed, tmp_path, capsys, 
     assert not Path("/tmp/i16-abs-outside.npz").exists()
 
 
-@pytest.mark.parametrize("name", slow_but(["g_leaves out of range", "g_child out of range", "g_dirs = 9"],
-                                          "g_child out of range"))
+@pytest.mark.parametrize("name", slow_but(["g_parent out of range", "a node split twice", "g_dirs = 9"],
+                                          "a node split twice"))
 def test_a_crafted_checkpoint_in_a_subprocess_is_no_signal(crashed, tmp_path, name):
     # on the old code these segfaulted or hung inside the compiled kernels
     d = copy_run(crashed, tmp_path / name.replace(" ", "_"))
@@ -177,7 +174,8 @@ def test_a_checkpoint_of_another_scene_is_refused(crashed, tmp_path, capsys):
                                              "output": {"checkpoint_every": 1,
                                                         "checkpoint_seconds": 0}})
     d = copy_run(crashed, tmp_path / "run")
-    (d / checkpoint.CHECKPOINT).write_bytes((other / checkpoint.CHECKPOINT).read_bytes())
+    shutil.rmtree(d / checkpoint.CHECKPOINT)
+    shutil.copytree(other / checkpoint.CHECKPOINT, d / checkpoint.CHECKPOINT)
     assert "different scene" in one_line_exit_2(capsys, ["run", "--resume", str(d)])
 
 
@@ -269,17 +267,18 @@ def test_the_cli_replaces_a_finished_run_as_0_1_did_and_says_so(finished, tmp_pa
     assert open_run(d).summary["sigma"] <= 1.2
 
 
-def test_the_cli_keeps_an_unfinished_run_unless_overwrite(finished, tmp_path, capsys):
+def test_the_cli_keeps_an_unfinished_run_unless_overwrite(finished, crashed, tmp_path, capsys):
     d = copy_run(finished, tmp_path / "run")
     (d / "summary.json").unlink()
-    (d / "checkpoint.npz").write_bytes(b"a resumable run's checkpoint")
+    z, meta = checkpoint.read_parts(crashed / checkpoint.CHECKPOINT)
+    checkpoint.write_parts(d / checkpoint.CHECKPOINT, z, meta)  # a resumable run's checkpoint
     before = {p: p.read_bytes() for p in d.rglob("*") if p.is_file()}
     err = one_line_exit_2(capsys, ["run", "--out", str(d), "--set", "loading.sigma_max=1.2"])
     assert "--overwrite" in err and "unfinished run that --resume can continue" in err
     assert {p: p.read_bytes() for p in d.rglob("*") if p.is_file()} == before
     assert main(["run", "--out", str(d), "--overwrite", "--quiet", "--set",
                  "loading.sigma_max=1.2"]) == 0
-    assert not (d / "checkpoint.npz").exists() and (d / "summary.json").is_file()
+    assert not (d / checkpoint.CHECKPOINT).exists() and (d / "summary.json").is_file()
 
 
 def test_overwrite_removes_what_the_old_run_wrote(finished, tmp_path):

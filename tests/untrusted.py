@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from trisplit.cli.main import main
-from trisplit.io import checkpoint, checkpoint_check
-from trisplit.io.files import read_npz, write_npz
+from trisplit.io import checkpoint
 from trisplit.io.runner import run_scene
 from trisplit.model.scene import Scene
 
@@ -60,17 +59,12 @@ def copy_run(src: Path, dst: Path) -> Path:
 
 
 def checkpoint_parts(d: Path) -> tuple[dict, dict]:
-    z = read_npz(d / checkpoint.CHECKPOINT)
-    return z, json.loads(z["meta"].item())
+    return checkpoint.read_parts(d / checkpoint.CHECKPOINT)
 
 
 def write_checkpoint(d: Path, z: dict, meta: dict, redigest: bool = True) -> None:
-    """Write a (crafted) checkpoint; with ``redigest`` its digest is made to match."""
-    z = {k: v for k, v in z.items() if k != "meta"}
-    if redigest:
-        meta["digest"] = checkpoint_check.digest(z, meta)
-    write_npz(d / checkpoint.CHECKPOINT, {**z, "meta": np.array(json.dumps(meta))},
-              compress=False)
+    """Write a (crafted) checkpoint; with ``redigest`` its digests are made to match."""
+    checkpoint.write_parts(d / checkpoint.CHECKPOINT, z, meta, redigest)
 
 
 def one_line_exit_2(capsys, argv: list[str]) -> str:

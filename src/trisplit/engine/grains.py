@@ -227,7 +227,13 @@ class Grains(GrainState):
         return grown
 
     def add_column(self, name: str, dtype) -> np.ndarray:
-        """A per-node column only some schemes need (e.g. quenched strengths)."""
+        """A per-node column only some schemes need (e.g. quenched strengths), checked against the budget."""
+        self.extra[name] = np.empty(0, dtype=dtype)  # counted in the projection
+        try:
+            self._check_fits(self.node_capacity, self.leaves.shape[0])
+        except CapacityError:
+            del self.extra[name]
+            raise
         self.extra[name] = np.empty(self.node_capacity, dtype=dtype)
         return self.extra[name]
 

@@ -71,22 +71,25 @@ def exists(path) -> bool:
     return (Path(path) / MANIFEST).is_file()
 
 
-def _records_bytes(recorder: Recorder) -> int:
-    """Bytes :meth:`Recorder.arrays` and the measures allocate (before they do)."""
-    n = len(recorder.increment)
-    levels = recorder.level_counts[0].size if recorder.level_counts else 0
-    return n * (5 * 8 + 2 * 8 * levels + 8 * len(recorder.measured))
+def _list_rows(values: list, dtype, shape: tuple = ()) -> Rows:
+    """The rows of a recorder's list (one per increment, never changed once made), a chunk at a time."""
+    return Rows(len(values), dtype, shape,
+                lambda lo, hi: np.asarray(values[lo:hi], dtype).reshape(hi - lo, *shape))
 
 
-def recorder_arrays(recorder: Recorder, append: dict, whole: dict) -> list[dict]:
-    """Put the recorder's rows (whole) and snapshots (written once) into the arrays; their ``meta``."""
-    rows = recorder.arrays()
-    whole.update({f"r_{k}": Rows.of(rows[k]) for k in _ROWS})
-    whole.update({f"r_m_{k}": Rows.of(np.asarray(v, np.float64))
-                  for k, v in recorder.measured.items()})
+def recorder_arrays(recorder: Recorder, append: dict, whole: dict, n_levels: int) -> list[dict]:
+    """Put the recorder's rows and snapshots (both append-only) into the arrays; their ``meta``.
+
+    ``n_levels``: the length of a row of counts per level (the state's).
+    """
+    for k in _ROWS:
+        per_level = k in ("level_splits", "level_counts")
+        append[f"r_{k}"] = _list_rows(getattr(recorder, k), np.float64 if k == "sigma" else
+                                      np.int64, (n_levels,) if per_level else ())
+    append.update({f"r_m_{k}": _list_rows(v, np.float64) for k, v in recorder.measured.items()})
     snaps = []
     for i, sn in enumerate(recorder.snapshots):
-        whole[f"s{i}_level_counts"] = Rows.of(sn.level_counts)
+        append[f"s{i}_level_counts"] = Rows.of(sn.level_counts)
         for k, v in (sn.geometry or {}).items():  # a snapshot never changes: append-only
             append[f"s{i}_geom_{k}"] = Rows.of(v)
         snaps.append({"label": sn.label, "increment": sn.increment, "sigma": sn.sigma,
@@ -148,17 +151,16 @@ def save(path, state, rng, recorder: Recorder, next_increment: int,
     store = store if store is not None else Store(path)
     encoding = _ENCODINGS[state.specimen.dim]
     append, whole = encoding.append(state), encoding.whole(state)
-    held = _records_bytes(recorder) + encoding.pending_bytes(state)
-    need = store.buffer_bytes(append, whole) + held
+    snaps = recorder_arrays(recorder, append, whole, state.level_counts.size)
+    need = store.buffer_bytes(append, whole) + encoding.pending_bytes(state)
     budget = state.budget
     if not budget.fits_beside(state.nbytes, need):
         limit, why = budget.limit()
         raise CapacityError(
-            f"memory: expected a checkpoint's buffer ({need / 1e6:.3g} MB) to fit beside the "
-            f"grain state ({state.nbytes / 1e9:.3g} GB) and records ({budget.held / 1e9:.3g} "
-            f"GB) in {limit / 1e9:.3g} GB ({why}); the last checkpoint is kept; allow more "
+            f"memory: expected the checkpoint's buffer ({need / 1e6:.3g} MB), beside the grain "
+            f"state ({state.nbytes / 1e9:.3g} GB) and records ({budget.held / 1e9:.3g} GB), to "
+            f"fit in {limit / 1e9:.3g} GB ({why}); the last checkpoint is kept; allow more "
             f"({budget.more})")
-    snaps = recorder_arrays(recorder, append, whole)
     meta = {**encoding.meta, "next_increment": int(next_increment),
             "rng": rng.bit_generator.state, "elapsed": float(elapsed),
             "snapshots": snaps, "scene": scene, "run_id": run_id}
@@ -208,6 +210,11 @@ def _read(path: Path, budget: Budget | None) -> tuple[dict, dict, dict]:
     try:
         m = checkpoint_store.read_manifest(path)
         meta = m["meta"]
+        fmt = meta.get("format")
+        if type(fmt) is not int or fmt != checkpoint_store.FORMAT:
+            raise RunDirError(f"checkpoint {str(path)!r}: expected format "
+                              f"{checkpoint_store.FORMAT}, got {str(fmt)[:40]!r} "
+                              f"(a checkpoint of another trisplit version: run the scene again)")
         checkpoint_check.check_header(path, meta)  # both dimensions, before any array is read
         z = checkpoint_store.read_arrays(path, m, limit)
     except checkpoint_store.DigestError:

@@ -114,7 +114,7 @@ class _NodeColumns:
                "g_level_splits": Rows.of(state.level_splits)}
         if not state.leaves_kept:  # a sampler's own order, not the tree's
             out["g_leaves"] = Rows(state.n_leaves, np.int32, (),
-                                   lambda lo, hi: state.leaf_ids()[lo:hi])
+                                   lambda lo, hi: state.leaf_ids()[lo:hi], cost=0)
         out.update(_extra_rows(state, "g_", _split_parents(state))[1])
         return out
 
@@ -135,6 +135,9 @@ class _NodeColumns:
         # the columns leave z, and each is freed once the state holds it: the
         # file's arrays and the state are never both whole in memory
         columns = {k[2:]: z.pop(k) for k in [f"g_{c}" for c in _NodeColumns._KEPT]}
+        columns.update({k[2:]: z.pop(k) for k in [k for k in z if k.startswith("g_")
+                                                  and not k.endswith("_split")
+                                                  and k != "g_leaves"]})  # a node's columns
         if saved_leaves:
             columns["leaves"] = z.pop("g_leaves")
         state = Grains.from_columns(specimen, columns, counts, splits, budget, capacity,

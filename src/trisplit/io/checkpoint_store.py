@@ -71,28 +71,32 @@ _hasher = None  # one thread hashes a chunk while this one writes it (both let g
 class Rows:
     """An array written by rows: ``n`` rows of ``dtype`` and ``shape``, rows ``lo:hi`` from ``get``.
 
-    ``temp`` is the bytes per row ``get`` allocates besides its result (a
-    gather's index), counted in :meth:`Store.buffer_bytes`.
+    ``cost`` is the bytes per row ``get`` allocates (a copy, a gather and
+    its index; 0 for a view of contiguous rows), counted in
+    :meth:`Store.buffer_bytes`.
     """
 
-    def __init__(self, n: int, dtype, shape: tuple = (), get=None, temp: int = 0):
+    def __init__(self, n: int, dtype, shape: tuple = (), get=None, cost: int | None = None):
         self.n, self.dtype, self.shape = int(n), np.dtype(dtype), tuple(shape)
-        self.get, self.temp = get, int(temp)
+        self.get = get
         self.row_bytes = self.dtype.itemsize * int(np.prod(self.shape, dtype=np.int64))
+        self.cost = self.row_bytes if cost is None else int(cost)
 
     @classmethod
     def of(cls, a: np.ndarray) -> Rows:
-        """The rows of ``a`` (a view is written in chunks, copied only if not contiguous)."""
-        return cls(a.shape[0], a.dtype, a.shape[1:], lambda lo, hi: a[lo:hi])
+        """The rows of ``a``, written from it (copied a chunk at a time only if not contiguous)."""
+        return cls(a.shape[0], a.dtype, a.shape[1:], lambda lo, hi: a[lo:hi],
+                   0 if a.flags.c_contiguous else None)
 
     @classmethod
     def at(cls, column: np.ndarray, ids: np.ndarray) -> Rows:
         """``column[ids]``, gathered a chunk at a time (e.g. a column at each split's grain)."""
-        return cls(ids.shape[0], column.dtype, column.shape[1:],
-                   lambda lo, hi: column[ids[lo:hi]], temp=8)
+        rows = cls(ids.shape[0], column.dtype, column.shape[1:], lambda lo, hi: column[ids[lo:hi]])
+        rows.cost += 8  # the index, as numpy takes it
+        return rows
 
     def chunk_rows(self) -> int:
-        return max(1, CHUNK_BYTES // max(1, self.row_bytes + self.temp))
+        return max(1, CHUNK_BYTES // max(1, self.row_bytes, self.cost))
 
 
 def digest(meta: dict, arrays: dict) -> str:
@@ -147,9 +151,8 @@ class Store:
 
     def buffer_bytes(self, append: dict, whole: dict) -> int:
         """Bytes :meth:`write` allocates at most at once (one chunk of the array needing most)."""
-        need = [min(r.n - self._on_disk(k, r), r.chunk_rows()) * (r.row_bytes + r.temp)
-                for k, r in append.items()]
-        need += [min(r.n, r.chunk_rows()) * (r.row_bytes + r.temp) for r in whole.values()]
+        need = [min(r.n - self._on_disk(k, r), r.chunk_rows()) * r.cost for k, r in append.items()]
+        need += [min(r.n, r.chunk_rows()) * r.cost for r in whole.values()]
         return max(need, default=0)
 
     def _start(self) -> None:
@@ -172,7 +175,7 @@ class Store:
             if not _NAME.match(name):
                 raise ValueError(f"checkpoint array name {name!r}")
         arrays = {}
-        for name in sorted(append):
+        for name in append:  # (in the order given: a reader gets them so)
             rows, on = append[name], self._on_disk(name, append[name])
             e = _entry(rows, "append")
             e["segments"] = list(self.arrays[name]["segments"]) if on else []
@@ -192,7 +195,7 @@ class Store:
                      | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_BINARY", 0), 0o644)
         try:
             offset = 0
-            for name in sorted(whole):
+            for name in whole:
                 rows = whole[name]
                 e = _entry(rows, "whole")
                 e["offset"] = offset
@@ -202,11 +205,11 @@ class Store:
             os.fsync(fd)
         finally:
             os.close(fd)
-        meta = {**meta, "format": FORMAT}
+        meta = {"format": FORMAT, **meta}
         if redigest or "digest" not in meta:
             meta["digest"] = digest(meta, arrays)
         manifest = {"format": FORMAT, "seq": seq, "meta": meta, "arrays": arrays}
-        atomic_write(self.path / MANIFEST, json.dumps(manifest, sort_keys=True).encode())
+        atomic_write(self.path / MANIFEST, json.dumps(manifest).encode())
         for p in self.path.glob("whole-*.bin"):  # the last checkpoint's, now replaced
             if p.name != f"whole-{seq}.bin":
                 p.unlink()
@@ -287,7 +290,7 @@ def read_arrays(path, manifest: dict, limit: int | None = None) -> dict[str, np.
     as the manifest says.
     """
     path, out = Path(path), {}
-    entries = sorted(manifest["arrays"].items())
+    entries = list(manifest["arrays"].items())
     sizes = [np.dtype(e["dtype"]).itemsize * int(np.prod(e["shape"], dtype=np.int64))
              for _, e in entries]
     if limit is not None and sum(sizes) > limit:
