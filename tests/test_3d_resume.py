@@ -17,6 +17,7 @@ from trisplit.engine3d.contacts3 import contact_pairs, split_batch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.replay3 import ReplayError, replay, split_history
 from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.engine.constants import SAMPLERS
 from trisplit.errors import RunDirError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import CHECKPOINT
@@ -75,14 +76,31 @@ def test_replay_rebuilds_the_state_entry_for_entry():
         replay(Grains3(Specimen3(2, 1, 1)), np.array([10**6]), np.array([1]))
 
 
-@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS3, ("paper", "quenched"), unpack=True))
-def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
-    args = _args(rule, scheme)
+def _accepted(rule, scheme, sampler) -> bool:
+    """Whether a 3D scene takes this sampler (the matrix grows with what 3D supports)."""
+    from trisplit.errors import SceneError
+
+    try:
+        Scene.from_dict({"specimen": {"dim": 3, "nx": 2, "ny": 2, "nz": 2},
+                         "breakage": {"rule": rule}, "loading": {"scheme": scheme,
+                                                                 "sampler": sampler}})
+    except SceneError:
+        return False
+    return True
+
+
+TRIPLES3 = [(r, s, smp) for r, s in PAIRS3 for smp in SAMPLERS if _accepted(r, s, smp)]
+
+
+@pytest.mark.parametrize(("rule", "scheme", "sampler"),
+                         slow_but(TRIPLES3, ("paper", "quenched", "per-grain"), unpack=True))
+def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme, sampler):
+    args = [*_args(rule, scheme), "--set", f"loading.sampler={sampler}"]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", "--out", str(ref), *args]) == 0
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3
-    kill_after = random.Random(f"3d/{rule}/{scheme}").randint(1, n - 1)
+    kill_after = random.Random(f"3d/{rule}/{scheme}/{sampler}").randint(1, n - 1)
     cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert not (cut / "summary.json").exists()

@@ -14,6 +14,7 @@ import pytest
 from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine.grains import BYTES_PER_LEAF, BYTES_PER_NODE, Grains
+from trisplit.engine.constants import SAMPLERS
 from trisplit.engine.loading import SCHEMES
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
 from trisplit.engine.records import Recorder
@@ -222,14 +223,22 @@ def test_the_matrix_lists_every_valid_pair_and_the_scene_refuses_the_rest():
                                                                       "max_grains": 100}})
 
 
-@pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS, ("paper", "paper"), unpack=True))
-def test_sigkill_at_a_random_increment_then_resume_is_byte_identical(tmp_path, rule, scheme):
-    args = [*MATRIX_SCENE, "--set", f"breakage.rule={rule}", "--set", f"loading.scheme={scheme}"]
+# ... x every sampler (issue 25: the per-class sampler's live list is saved, the other's rebuilt)
+TRIPLES = [(rule, scheme, sampler) for rule, scheme in PAIRS for sampler in SAMPLERS]
+
+
+@pytest.mark.parametrize(("rule", "scheme", "sampler"),
+                         slow_but(TRIPLES, ("paper", "paper", "per-grain"),
+                                  ("weibull", "quenched", "per-class"), unpack=True))
+def test_sigkill_at_a_random_increment_then_resume_is_byte_identical(tmp_path, rule, scheme,
+                                                                      sampler):
+    args = [*MATRIX_SCENE, "--set", f"breakage.rule={rule}", "--set", f"loading.scheme={scheme}",
+            "--set", f"loading.sampler={sampler}"]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", "--out", str(ref), *args]) == 0
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3, "the scene must run a few increments to be killed in between"
-    kill_after = random.Random(f"{rule}/{scheme}").randint(1, n - 1)
+    kill_after = random.Random(f"{rule}/{scheme}/{sampler}").randint(1, n - 1)
     cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     proc = subprocess.run(cmd, env=env, timeout=300)
     assert proc.returncode == -signal.SIGKILL

@@ -22,7 +22,7 @@ the split's grain, the live grains holding the column's value before).
 A column an encoding does not know is written whole.
 
 * Triangles (:class:`_NodeColumns`): the node columns ``g_rx, g_ry, g_dirs,
-  g_level, g_parent, g_birth`` (34 bytes a node), the counts of each split
+  g_level, g_parent, g_birth`` (26 bytes a node), the counts of each split
   grain ``g_cnt_split`` (12 bytes a split) and the scheme's columns;
   ``child``, the live list in its draw order and the live grains' contact
   counts are rebuilt from the tree (:meth:`Grains.rebuild

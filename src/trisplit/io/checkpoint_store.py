@@ -2,27 +2,33 @@
 
 A checkpoint is a folder (``checkpoint/`` of a run directory) holding
 
-* ``<name>.bin`` for each *append-only* array (rows that never change once
-  written: the split tree's node columns, a split history): its rows back to
-  back, raw (little-endian, C order). Each checkpoint appends the rows made
-  since the one before, so it costs what changed, not what is there;
+* ``seg-<seq>.bin``: what checkpoint number ``seq`` added to the
+  *append-only* arrays (rows that never change once written: the split
+  tree's node columns, a split history, the records): for each array, its
+  new rows back to back, raw (little-endian, C order). Each checkpoint
+  writes one such file with the rows made since the one before, so it costs
+  what changed, not what is there;
 * ``whole-<seq>.bin``: the arrays written whole at every checkpoint (small
-  ones, or mutable ones), back to back;
+  or mutable ones), replacing the last one's;
 * ``manifest.json``, written last and atomically (temporary file, fsync,
-  rename): the checkpoint's ``meta``, and for every array its dtype, shape
-  and a SHA-256 digest of each *segment* (the rows one checkpoint added,
-  hashed as they are written), under a digest of the whole manifest.
+  rename): the checkpoint's ``meta`` and, for every array, its dtype, shape
+  and *segments* (rows, file, offset and SHA-256 digest of the rows one
+  checkpoint added, hashed as they are written), under a digest of it all.
 
-Crash safety: a checkpoint writes (and fsyncs) its new rows and its whole
-arrays first and its manifest last, so a process killed at any moment leaves
-the last complete checkpoint: rows beyond the manifest's count are ignored
-(and cut off by the next checkpoint of the resumed run), a ``whole-*.bin``
-the manifest does not name is never read. Every file is written in bounded
-chunks (:data:`CHUNK_BYTES`) straight to disk, never assembled in memory;
-:meth:`Store.buffer_bytes` says how much a write needs, for the memory guard.
+Crash safety: a checkpoint writes and fsyncs its two data files first and its
+manifest last (three fsyncs, whatever the number of arrays), so a process
+killed at any moment leaves the last complete checkpoint: a file the
+manifest does not name (a later ``seq``, rows a killed checkpoint wrote) is
+never read, and the next checkpoint of the resumed run replaces it. Every
+file is written in bounded chunks (:data:`CHUNK_BYTES`) straight to disk,
+never assembled in memory; :meth:`Store.buffer_bytes` says how much a write
+needs, for the memory guard. Once a checkpoint would span more than
+:data:`MAX_FILES` segment files, it writes every row into its own file
+instead (then the older files go): the files, and the manifest, stay few
+and small, at the cost of one whole write every :data:`MAX_FILES` checkpoints.
 
-Reading checks before it trusts: the manifest's size, keys, names, dtypes and
-shapes; each file a regular file inside the folder
+Reading checks before it trusts: the manifest's size, keys, names, dtypes,
+shapes and segments; each file a regular file inside the folder
 (:func:`trisplit.io.files.open_checked`) holding the rows named; each
 segment's digest and the manifest's. Errors are ``ValueError`` or
 ``OSError`` with a reason, which :mod:`trisplit.io.checkpoint` turns into one
@@ -61,6 +67,8 @@ MANIFEST = "manifest.json"
 FORMAT = 3
 #: Bytes written (and hashed) at a time: the buffer a checkpoint needs.
 CHUNK_BYTES = 32 << 20
+#: Segment files a checkpoint may span; the one that would make more writes every row again.
+MAX_FILES = 16
 _MAX_MANIFEST = 1 << 26
 _DTYPES = ("<i8", "<i4", "<i2", "|i1", "<u8", "<u4", "<u2", "|u1", "<f8", "<f4", "|b1")
 _NAME = re.compile(r"[a-z][a-z0-9_]{0,63}\Z")
@@ -106,8 +114,7 @@ def digest(meta: dict, arrays: dict) -> str:
 
 
 def _entry(rows: Rows, kind: str) -> dict:
-    return {"kind": kind, "dtype": rows.dtype.str, "shape": [rows.n, *rows.shape],
-            "offset": 0, "segments": []}
+    return {"kind": kind, "dtype": rows.dtype.str, "shape": [rows.n, *rows.shape], "segments": []}
 
 
 def _put(fd: int, rows: Rows, lo: int, hi: int) -> str:
@@ -126,6 +133,15 @@ def _put(fd: int, rows: Rows, lo: int, hi: int) -> str:
     return h.hexdigest()
 
 
+def _file(kind: str, seq: int) -> str:
+    return f"{'seg' if kind == 'append' else 'whole'}-{seq}.bin"
+
+
+def _open_new(path: Path) -> int:
+    return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_NOFOLLOW", 0)
+                   | getattr(os, "O_BINARY", 0), 0o644)
+
+
 class Store:
     """A checkpoint folder and what of it is on disk (module docstring).
 
@@ -140,6 +156,13 @@ class Store:
         self.seq = 0 if manifest is None else int(manifest["seq"])
         self.arrays = {} if manifest is None else {
             k: v for k, v in manifest["arrays"].items() if v["kind"] == "append"}
+        self._compact()
+
+    def _compact(self) -> None:
+        """Write every row again at the next checkpoint if it would span too many files."""
+        files = {s[1] for e in self.arrays.values() for s in e["segments"]}
+        if len(files) >= MAX_FILES:
+            self.arrays = {}  # nothing on disk to append to: the old files go once it is written
 
     def _on_disk(self, name: str, rows: Rows) -> int:
         """Rows of ``name`` the last checkpoint holds (0 if it holds another array by that name)."""
@@ -163,6 +186,23 @@ class Store:
                 p.unlink()
         self.fresh = False
 
+    def _data(self, kind: str, seq: int, parts: dict[str, Rows], arrays: dict) -> None:
+        """Write the new rows of ``parts`` into ``<kind>-<seq>.bin`` (fsync'd); their segments."""
+        fd = _open_new(self.path / _file(kind, seq))
+        try:
+            offset = 0
+            for name, rows in parts.items():  # (in the order given: a reader gets them so)
+                on = self._on_disk(name, rows) if kind == "append" else 0
+                e = _entry(rows, kind)
+                e["segments"] = list(self.arrays[name]["segments"]) if on else []
+                if rows.n > on:
+                    e["segments"].append([rows.n, seq, offset, _put(fd, rows, on, rows.n)])
+                    offset += (rows.n - on) * rows.row_bytes
+                arrays[name] = e
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
     def write(self, append: dict[str, Rows], whole: dict[str, Rows], meta: dict,
               redigest: bool = True) -> dict:
         """Write a checkpoint: new rows of ``append``, ``whole``, then the manifest; returns it.
@@ -174,48 +214,21 @@ class Store:
         for name in (*append, *whole):
             if not _NAME.match(name):
                 raise ValueError(f"checkpoint array name {name!r}")
-        arrays = {}
-        for name in append:  # (in the order given: a reader gets them so)
-            rows, on = append[name], self._on_disk(name, append[name])
-            e = _entry(rows, "append")
-            e["segments"] = list(self.arrays[name]["segments"]) if on else []
-            fd = os.open(self.path / f"{name}.bin", os.O_WRONLY | os.O_CREAT
-                         | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_BINARY", 0), 0o644)
-            try:
-                os.ftruncate(fd, on * rows.row_bytes)  # rows a killed checkpoint wrote beyond
-                os.lseek(fd, 0, os.SEEK_END)
-                if rows.n > on:
-                    e["segments"].append([rows.n, _put(fd, rows, on, rows.n)])
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            arrays[name] = e
-        seq = self.seq + 1
-        fd = os.open(self.path / f"whole-{seq}.bin", os.O_WRONLY | os.O_CREAT | os.O_TRUNC
-                     | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_BINARY", 0), 0o644)
-        try:
-            offset = 0
-            for name in whole:
-                rows = whole[name]
-                e = _entry(rows, "whole")
-                e["offset"] = offset
-                e["segments"] = [[rows.n, _put(fd, rows, 0, rows.n)]] if rows.n else []
-                offset += rows.n * rows.row_bytes
-                arrays[name] = e
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        arrays, seq = {}, self.seq + 1
+        self._data("append", seq, append, arrays)
+        self._data("whole", seq, whole, arrays)
         meta = {"format": FORMAT, **meta}
         if redigest or "digest" not in meta:
             meta["digest"] = digest(meta, arrays)
         manifest = {"format": FORMAT, "seq": seq, "meta": meta, "arrays": arrays}
         atomic_write(self.path / MANIFEST, json.dumps(manifest).encode())
-        for p in self.path.glob("whole-*.bin"):  # the last checkpoint's, now replaced
-            if p.name != f"whole-{seq}.bin":
+        used = {_file(e["kind"], s[1]) for e in arrays.values() for s in e["segments"]}
+        used.add(_file("whole", seq))
+        for p in self.path.glob("*.bin"):  # replaced, or written by a checkpoint killed part way
+            if p.name not in used:
                 p.unlink()
-        for name in set(self.arrays) - set(append):
-            (self.path / f"{name}.bin").unlink(missing_ok=True)
         self.seq, self.arrays = seq, {k: v for k, v in arrays.items() if v["kind"] == "append"}
+        self._compact()
         return manifest
 
 
@@ -242,26 +255,26 @@ def _bad(what: str) -> ValueError:
     return ValueError(what)
 
 
-def _check_entry(name, e) -> None:
+def _check_entry(name, e, seq: int) -> None:
     if not (isinstance(name, str) and _NAME.match(name) and isinstance(e, dict)):
         raise _bad(f"array {str(name)[:40]!r}: expected a name and an entry")
-    shape, segs, off = e.get("shape"), e.get("segments"), e.get("offset")
+    shape, segs = e.get("shape"), e.get("segments")
     if e.get("kind") not in ("append", "whole") or e.get("dtype") not in _DTYPES:
         raise _bad(f"array {name!r}: expected a kind and one of the dtypes {list(_DTYPES)}")
-    ints = [*shape, off] if isinstance(shape, list) else []
-    if not (isinstance(shape, list) and 1 <= len(shape) <= 3 and isinstance(off, int)
-            and all(type(v) is int and 0 <= v < 2**40 for v in ints)):
-        raise _bad(f"array {name!r}: expected a shape of 1 to 3 sizes and an offset >= 0")
+    if not (isinstance(shape, list) and 1 <= len(shape) <= 3
+            and all(type(v) is int and 0 <= v < 2**40 for v in shape)):
+        raise _bad(f"array {name!r}: expected a shape of 1 to 3 sizes")
     if not (isinstance(segs, list) and all(
-            isinstance(s, list) and len(s) == 2 and type(s[0]) is int
-            and isinstance(s[1], str) and _HEX.match(s[1]) for s in segs)):
-        raise _bad(f"array {name!r}: expected segments [rows, sha256]")
+            isinstance(s, list) and len(s) == 4 and all(type(v) is int for v in s[:3])
+            and 1 <= s[1] <= seq and 0 <= s[2] < 2**50
+            and isinstance(s[3], str) and _HEX.match(s[3]) for s in segs)):
+        raise _bad(f"array {name!r}: expected segments [rows, file, offset, sha256]")
     ends = [0] + [s[0] for s in segs]
     if any(b <= a for a, b in zip(ends, ends[1:])) or ends[-1] != shape[0]:
         raise _bad(f"array {name!r}: expected segments ending at increasing rows, the last at "
                    f"{shape[0]}")
-    if e["kind"] == "append" and off != 0:
-        raise _bad(f"array {name!r}: expected an append-only array at offset 0")
+    if e["kind"] == "whole" and any(s[1] != seq for s in segs):
+        raise _bad(f"array {name!r}: expected an array written whole in this checkpoint's file")
 
 
 def read_manifest(path) -> dict:
@@ -271,50 +284,55 @@ def read_manifest(path) -> dict:
         m = json.loads(fh.read())
     if not isinstance(m, dict) or not isinstance(m.get("meta"), dict):
         raise _bad("manifest: expected a JSON object with meta")
-    if m.get("format") != FORMAT or type(m.get("seq")) is not int or \
+    if m.get("format") != FORMAT or type(m.get("seq")) is not int or m["seq"] < 1 or \
             not isinstance(m.get("arrays"), dict):
         raise _bad(f"manifest: expected format {FORMAT}, a sequence number and arrays, got "
                    f"format {str(m.get('format'))[:20]!r}")
     for name, e in m["arrays"].items():
-        _check_entry(name, e)
+        _check_entry(name, e, m["seq"])
     if m["meta"].get("digest") != digest(m["meta"], m["arrays"]):
         raise DigestError("manifest")
     return m
 
 
 def read_arrays(path, manifest: dict, limit: int | None = None) -> dict[str, np.ndarray]:
-    """Every array of ``manifest``, read from its file and checked against its segments' digests.
+    """Every array of ``manifest``, read from its segments and checked against their digests.
 
-    ``limit`` bounds the bytes read (the memory guard's); files longer than
-    their rows (a checkpoint killed while appending) are read only as far
-    as the manifest says.
+    ``limit`` bounds the bytes read (the memory guard's); data beyond what
+    the manifest names (a checkpoint killed while writing) is never read.
     """
-    path, out = Path(path), {}
+    path, out, files = Path(path), {}, {}
     entries = list(manifest["arrays"].items())
     sizes = [np.dtype(e["dtype"]).itemsize * int(np.prod(e["shape"], dtype=np.int64))
              for _, e in entries]
     if limit is not None and sum(sizes) > limit:
         raise MemoryError(f"arrays of {sum(sizes)} bytes")
-    for (name, e), size in zip(entries, sizes):
-        file = f"{name}.bin" if e["kind"] == "append" else f"whole-{manifest['seq']}.bin"
-        fh, have = open_checked(path / file, inside=True)
-        with fh:
-            if have < e["offset"] + size:
-                raise _bad(f"{file}: expected {e['offset'] + size} bytes, got {have}")
+    try:
+        for (name, e), size in zip(entries, sizes):
             a = np.empty(e["shape"], np.dtype(e["dtype"]))
             flat = memoryview(a.reshape(-1).view(np.uint8))
             row = size // e["shape"][0] if e["shape"][0] else 0
-            fh.seek(e["offset"])
             start = 0
-            for end, want in e["segments"]:
-                h, seg = hashlib.sha256(), flat[start * row:end * row]
+            for end, seq, offset, want in e["segments"]:
+                file = _file(e["kind"], seq)
+                if file not in files:
+                    files[file] = open_checked(path / file, inside=True)
+                fh, have = files[file]
+                seg = flat[start * row:end * row]
+                if have < offset + seg.nbytes:
+                    raise _bad(f"{file}: expected {offset + seg.nbytes} bytes, got {have}")
+                fh.seek(offset)
+                h = hashlib.sha256()
                 for lo in range(0, seg.nbytes, CHUNK_BYTES):
                     part = seg[lo:lo + CHUNK_BYTES]
                     if fh.readinto(part) != part.nbytes:
-                        raise _bad(f"{file}: expected {size} bytes, got fewer")
+                        raise _bad(f"{file}: expected {offset + seg.nbytes} bytes, got fewer")
                     h.update(part)
                 if h.hexdigest() != want:
                     raise DigestError(f"{name}, rows {start}..{end}")
                 start = end
-        out[name] = a
+            out[name] = a
+    finally:
+        for fh, _ in files.values():
+            fh.close()
     return out
