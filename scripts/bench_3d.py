@@ -29,7 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, os, resource, sys, tempfile, time
 import numpy
-from trisplit.io import checkpoint
+from trisplit.io import checkpoint, checkpoint_store
+from trisplit.model.run import run_id
 from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.scene import load_scene
 from trisplit.model.run import simulate
@@ -48,16 +49,16 @@ t = time.perf_counter()
 r = simulate(scene)
 wall = time.perf_counter() - t
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-path = os.path.join(tempfile.mkdtemp(), "checkpoint.npz")
+path = os.path.join(tempfile.mkdtemp(), "checkpoint")
 t = time.perf_counter()
 checkpoint.save(path, r.state, numpy.random.default_rng(0), r.recorder,
-                r.summary["increments"] + 1)
+                r.summary["increments"] + 1, scene=scene.to_dict(), run_id=run_id(scene.to_dict()))
 save = time.perf_counter() - t
 t = time.perf_counter()
 cp = checkpoint.load(path, r.state.specimen)
 load = time.perf_counter() - t
 assert cp.state.n_leaves == r.state.n_leaves
-os.remove(path)
+checkpoint_store.remove(path)
 check = None
 if r.state.n_leaves <= vmax:
     t = time.perf_counter()

@@ -2,7 +2,7 @@
 
 While :func:`trisplit.io.runner.run_scene` steps a run (in the main thread),
 SIGINT and SIGTERM only ask its :class:`~trisplit.io.checkpoint.Checkpointer`
-to stop: at the end of the increment under way it writes ``checkpoint.npz``
+to stop: at the end of the increment under way it writes a checkpoint
 (a consistent state, the same file a scheduled checkpoint is) and raises
 :class:`RunInterrupted`, whose message says how to resume; ``trisplit run``
 prints it and exits ``128 + signal`` (130, 143). A second signal stops at

@@ -32,7 +32,7 @@ __all__ = ["LOCK", "RUN_FILES", "RUN_DIRS", "run_files", "clear_run", "lock"]
 
 LOCK = ".trisplit.lock"
 RUN_FILES = ("scene.toml", "summary.json", "series.csv", "levels.csv", "distributions.csv",
-             "fits.csv", "grains.npz", "timing.json", "checkpoint.npz", "stopped.json",
+             "fits.csv", "grains.npz", "timing.json", "checkpoint.npz", "stopped.json",  # (trisplit <= 0.4)
              "initial_grading.csv", "breakage.csv", "species.csv")
 RUN_DIRS = ("figures", "export", "checkpoint")  # checkpoint/: io.checkpoint_store
 
