@@ -45,9 +45,9 @@ except ImportError:  # pragma: no cover - Windows
 
 LOCK = ".trisplit.lock"
 RUN_FILES = ("scene.toml", "summary.json", "series.csv", "levels.csv", "distributions.csv",
-             "fits.csv", "grains.npz", "timing.json", "checkpoint.npz", "stopped.json",
+             "fits.csv", "grains.npz", "timing.json", "checkpoint.npz", "stopped.json",  # (trisplit <= 0.4)
              "initial_grading.csv", "breakage.csv", "species.csv")
-RUN_DIRS = ("figures", "export")
+RUN_DIRS = ("figures", "export", "checkpoint")  # checkpoint/: io.checkpoint_store
 
 
 def run_files(path: Path) -> list[str]:
