@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["orient_shift", "side_bounds", "side_keys", "side_parts", "polygons", "nvb_closure"]
+__all__ = ["orient_shift", "side_bounds", "side_keys", "side_parts", "polygons", "nvb_closure", "quality"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -141,15 +141,34 @@ def _mix(z):
 
 
 @_jit
-def _slot(table, vx, vy, x, y):
-    """``(index, slot)`` of point ``(x, y)`` in the open-addressing ``table`` (index -1: absent)."""
-    mask = table.size - 1
-    s = np.int64(_mix(np.uint64(x) ^ _mix(np.uint64(y))) & np.uint64(mask))
+def _find(table, vx, vy, x, y):
+    """``(index, slot)`` of point ``(x, y)`` in the open-addressing ``table`` (index -1: absent).
+
+    A slot holds ``fingerprint << 32 | index`` (-1 empty): the fingerprint, 31
+    high bits of the hash, turns away nearly every other point without reading
+    its coordinates, so a lookup is about one cache miss, not three.
+    """
+    mask = np.uint64(table.size - 1)
+    h = _mix(np.uint64(x) ^ _mix(np.uint64(y)))
+    fp = np.int64(h >> np.uint64(33))
+    s = np.int64(h & mask)
     while True:
-        i = table[s]
-        if i < 0 or (vx[i] == x and vy[i] == y):
-            return i, s
-        s = (s + 1) & mask
+        e = table[s]
+        if e < 0:
+            return -1, s
+        if (e >> 32) == fp:
+            i = e & 0xFFFFFFFF
+            if vx[i] == x and vy[i] == y:
+                return i, s
+        s = np.int64(np.uint64(s + 1) & mask)
+
+
+@_jit
+def _put(table, vx, vy, nv, x, y, s):
+    """Store point ``nv = (x, y)`` at the empty ``slot`` :func:`_find` gave."""
+    fp = np.int64(_mix(np.uint64(x) ^ _mix(np.uint64(y))) >> np.uint64(33))
+    vx[nv], vy[nv] = x, y
+    table[s] = (fp << 32) | nv
 
 
 @_jit
@@ -157,38 +176,82 @@ def _has(table, vx, vy, sx, sy):
     """Whether the midpoint ``(sx / 2, sy / 2)`` is a lattice point of the vertex set."""
     if (sx & 1) or (sy & 1):
         return False
-    return _slot(table, vx, vy, sx >> 1, sy >> 1)[0] >= 0
+    return _find(table, vx, vy, sx >> 1, sy >> 1)[0] >= 0
 
 
 @_jit
 def _rehash(vx, vy, nv, size):
     table = np.full(size, -1, np.int64)
     for i in range(nv):
-        table[_slot(table, vx, vy, vx[i], vy[i])[1]] = i
+        _put(table, vx, vy, i, vx[i], vy[i], _find(table, vx, vy, vx[i], vy[i])[1])
     return table
 
 
 @_jit
-def nvb_closure(tri, grain):
-    """The smallest conforming newest-vertex-bisection refinement of the counter-clockwise ``tri``.
+def _grow(a, cap):
+    b = np.empty((cap,) + a.shape[1:], a.dtype)
+    b[:a.shape[0]] = a
+    return b
 
-    ``tri`` is ``(n, 3, 2)`` int64 ``R, P, Q`` (``R`` the right angle), a
+
+@_jit
+def _bit(bits, x, y):
+    return np.int64((_mix(np.uint64(x) ^ _mix(np.uint64(y))) >> np.uint64(7)) & np.uint64(bits.size * 64 - 1))
+
+
+@_jit
+def _mark(bits, x, y):
+    b = _bit(bits, x, y)
+    bits[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
+
+
+@_jit
+def _maybe(bits, sx, sy):
+    """Whether the midpoint ``(sx / 2, sy / 2)`` may be in the bitmap (never False for one that is)."""
+    if (sx & 1) or (sy & 1):
+        return False
+    b = _bit(bits, sx >> 1, sy >> 1)
+    return (bits[b >> 6] >> np.uint64(b & 63)) & np.uint64(1) != 0
+
+
+@_jit
+def _recent(vx, vy, lo, hi):
+    """A bitmap of points ``lo..hi-1``: 2 MB or 32 bits a point (every piece probes it)."""
+    words = 1 << 18
+    while words * 64 < 32 * (hi - lo):
+        words *= 2
+    bits = np.zeros(words, np.uint64)
+    for i in range(lo, hi):
+        _mark(bits, vx[i], vy[i])
+    return bits
+
+
+@_jit
+def nvb_closure(lattice, tz):
+    """The smallest conforming newest-vertex-bisection refinement of the grains ``lattice``.
+
+    ``lattice`` is ``(n, 3, 2)`` int64 ``R, P, Q`` (``R`` the right angle), a
     leaf set of the bisection forest of the initial squares (each grain was
-    made by bisections ``R -> midpoint of PQ``). A piece is bisected the same
-    way while the midpoint of one of its sides is a vertex of the pieces: in
-    a bisection forest a vertex strictly inside a side implies one at its
-    midpoint, so at the fixed point no vertex hangs (the mesh conforms) and
-    every piece is still right-isosceles (angles 45, 45, 90 degrees).
+    made by bisections ``R -> midpoint of PQ``); each grain is made
+    counter-clockwise and its coordinates shifted right by ``tz`` (read, not
+    changed). A piece is bisected the same way while the midpoint of one of its
+    sides is a vertex of the pieces: in a bisection forest a vertex strictly
+    inside a side implies one at its midpoint, so at the fixed point no vertex
+    hangs (the mesh conforms) and every piece is still right-isosceles (angles
+    45, 45, 90 degrees).
 
-    Returns ``(pieces (t, 3) point indices, grain of each piece, points (p, 2))``.
+    Pieces are three int32 point indices (their coordinates are the points'),
+    12 bytes instead of 48, and the connectivity needs no lookup at the end.
+    Points are numbered in the order they are first met (the grains' vertices,
+    then the midpoints as they are made), pieces in the order they are made.
+
+    Returns ``(pieces (t, 3) int32 point indices, grain of each piece (t,) int32,
+    x (p,), y (p,))``, the shifted integer coordinates of the points.
     """
-    n = tri.shape[0]
+    n = lattice.shape[0]
     cap = 2 * n + 16
-    pc = np.empty((cap, 3, 2), np.int64)
-    pg = np.empty(cap, np.int64)
-    pc[:n] = tri
-    pg[:n] = grain
-    m = n
+    pv = np.empty((cap, 3), np.int32)
+    pg = np.empty(cap, np.int32)
     vcap = 2 * n + 16
     vx = np.empty(vcap, np.int64)
     vy = np.empty(vcap, np.int64)
@@ -198,58 +261,103 @@ def nvb_closure(tri, grain):
     table = np.full(size, -1, np.int64)
     nv = 0
     for t in range(n):
+        a0, a1 = lattice[t, 1, 0] - lattice[t, 0, 0], lattice[t, 1, 1] - lattice[t, 0, 1]
+        b0, b1 = lattice[t, 2, 0] - lattice[t, 0, 0], lattice[t, 2, 1] - lattice[t, 0, 1]
+        swap = np.float64(a0) * b1 - np.float64(a1) * b0 < 0  # counter-clockwise: P, Q swapped
         for j in range(3):
-            x, y = tri[t, j, 0], tri[t, j, 1]
-            i, s = _slot(table, vx, vy, x, y)
+            jj = 3 - j if swap and j > 0 else j
+            x, y = lattice[t, jj, 0] >> tz, lattice[t, jj, 1] >> tz
+            i, s = _find(table, vx, vy, x, y)
             if i < 0:
-                vx[nv], vy[nv] = x, y
-                table[s] = nv
+                if nv == vcap:  # up to 3 n points where grains share few vertices (a region)
+                    vcap += vcap // 2
+                    vx, vy = _grow(vx, vcap), _grow(vy, vcap)
+                _put(table, vx, vy, nv, x, y, s)
+                i = nv
                 nv += 1
+                if 2 * nv > table.size:
+                    table = _rehash(vx, vy, nv, 2 * table.size)
+            pv[t, j] = i
+        pg[t] = t
+    m = n
     changed = True
+    first = True
+    seen = 0  # points made before the previous pass began
     while changed:
         changed = False
+        # a piece found clean in the previous pass needs the full check only if a point
+        # made since that pass began is the midpoint of one of its sides: a bitmap of
+        # those points (no false negatives) skips the rest, the same pieces bisected
+        # in the same order (passes after the first made up 80% of the lookups)
+        fresh = m  # pieces from here on are new in this pass: always checked in full
+        bits = _recent(vx, vy, seen, nv)
+        seen = nv
         t = 0
+        full = first
         while t < m:
-            rx, ry = pc[t, 0, 0], pc[t, 0, 1]
-            px, py = pc[t, 1, 0], pc[t, 1, 1]
-            qx, qy = pc[t, 2, 0], pc[t, 2, 1]
+            iR, iP, iQ = pv[t, 0], pv[t, 1], pv[t, 2]
+            rx, ry, px, py, qx, qy = vx[iR], vy[iR], vx[iP], vy[iP], vx[iQ], vy[iQ]
+            if not (full or t >= fresh or _maybe(bits, px + qx, py + qy)
+                    or _maybe(bits, rx + px, ry + py) or _maybe(bits, rx + qx, ry + qy)):
+                t += 1
+                continue
             if not (_has(table, vx, vy, px + qx, py + qy) or _has(table, vx, vy, rx + px, ry + py)
                     or _has(table, vx, vy, rx + qx, ry + qy)):
                 t += 1
+                full = first
                 continue
             changed = True
+            full = True  # the child left at t is new
             mx, my = (px + qx) >> 1, (py + qy) >> 1
-            i, s = _slot(table, vx, vy, mx, my)
-            if i < 0:
+            iM, s = _find(table, vx, vy, mx, my)
+            if iM < 0:
                 if nv == vcap:
-                    vcap *= 2
-                    nx_, ny_ = np.empty(vcap, np.int64), np.empty(vcap, np.int64)
-                    nx_[:nv], ny_[:nv] = vx[:nv], vy[:nv]
-                    vx, vy = nx_, ny_
-                vx[nv], vy[nv] = mx, my
-                table[s] = nv
+                    vcap += vcap // 2
+                    vx, vy = _grow(vx, vcap), _grow(vy, vcap)
+                _put(table, vx, vy, nv, mx, my, s)
+                _mark(bits, mx, my)
+                iM = nv
                 nv += 1
                 if 2 * nv > table.size:
                     table = _rehash(vx, vy, nv, 2 * table.size)
             if m == cap:
-                cap *= 2
-                npc, npg = np.empty((cap, 3, 2), np.int64), np.empty(cap, np.int64)
-                npc[:m], npg[:m] = pc[:m], pg[:m]
-                pc, pg = npc, npg
+                cap += cap // 2
+                pv, pg = _grow(pv, cap), _grow(pg, cap)
             # children (M; R, P) in place and (M; Q, R) appended, counter-clockwise as the parent
-            pc[m, 0, 0], pc[m, 0, 1] = mx, my
-            pc[m, 1, 0], pc[m, 1, 1] = qx, qy
-            pc[m, 2, 0], pc[m, 2, 1] = rx, ry
+            pv[m, 0], pv[m, 1], pv[m, 2] = iM, iQ, iR
             pg[m] = pg[t]
             m += 1
-            pc[t, 0, 0], pc[t, 0, 1] = mx, my
-            pc[t, 1, 0], pc[t, 1, 1] = rx, ry
-            pc[t, 2, 0], pc[t, 2, 1] = px, py
-    conn = np.empty((m, 3), np.int64)
-    for t in range(m):
-        for j in range(3):
-            conn[t, j] = _slot(table, vx, vy, pc[t, j, 0], pc[t, j, 1])[0]
-    pts = np.empty((nv, 2), np.int64)
-    pts[:, 0] = vx[:nv]
-    pts[:, 1] = vy[:nv]
-    return conn, pg[:m].copy(), pts
+            pv[t, 0], pv[t, 1], pv[t, 2] = iM, iR, iP
+        first = False
+    return pv[:m], pg[:m], vx[:nv], vy[:nv]
+
+
+@_jit
+def quality(points, tri):
+    """``(min angle, max angle, min aspect, max aspect, triangles under 1 degree)`` of ``tri``.
+
+    The arithmetic of the numpy expressions it replaced, per triangle: side
+    lengths ``a, b, c`` opposite vertices 0, 1, 2, angles by the law of
+    cosines (clipped to [-1, 1]), aspect ``(abc / 4A) / (2A / s)`` with Heron's
+    area ``A`` and semi-perimeter ``s``.
+    """
+    lo, hi, amin, amax, below = 180.0, 0.0, np.inf, 0.0, 0
+    deg = 180.0 / np.pi
+    for t in range(tri.shape[0]):
+        i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
+        x0, y0, x1, y1, x2, y2 = points[i, 0], points[i, 1], points[j, 0], points[j, 1], points[k, 0], points[k, 1]
+        a = np.sqrt((x1 - x2) * (x1 - x2) + (y1 - y2) * (y1 - y2))
+        b = np.sqrt((x2 - x0) * (x2 - x0) + (y2 - y0) * (y2 - y0))
+        c = np.sqrt((x0 - x1) * (x0 - x1) + (y0 - y1) * (y0 - y1))
+        smallest = 180.0
+        for cos in ((b * b + c * c - a * a) / (2 * b * c), (c * c + a * a - b * b) / (2 * c * a),
+                    (a * a + b * b - c * c) / (2 * a * b)):
+            ang = np.arccos(min(max(cos, -1.0), 1.0)) * deg
+            lo, hi, smallest = min(lo, ang), max(hi, ang), min(smallest, ang)
+        s = (a + b + c) / 2
+        area = np.sqrt(max(s * (s - a) * (s - b) * (s - c), 0.0))
+        aspect = (a * b * c / (4 * area)) / (2 * area / s)
+        amin, amax = min(amin, aspect), max(amax, aspect)
+        if smallest < 1.0:
+            below += 1
+    return lo, hi, amin, amax, below

@@ -142,6 +142,27 @@ def write_conforming_vtu(frame: Frame, out: str | Path) -> Path:
                               field_values(frame), comment)
 
 
+def _closure(frame: Frame):
+    """:func:`~trisplit.io.export._conform_nb.nvb_closure` of the frame: pieces, grains, x, y, tz."""
+    from trisplit.io.export import _conform_nb as _k
+
+    if 4 * frame.n + 64 >= 2**31:  # int32 piece and point indices (and 32-bit slots)
+        raise CapacityError(f"msh: frame {frame.label!r} has {frame.n} grains, more than the "
+                            f"{(2**31 - 64) // 4} the closure indexes; export a region (--roi)")
+    lat = np.ascontiguousarray(frame.lattice, dtype=np.int64)
+    common = int(np.bitwise_or.reduce(lat.ravel())) if lat.size else 1
+    tz = max((common & -common).bit_length() - 1, 0) if common else 0
+    return (*_k.nvb_closure(lat, np.int64(tz)), tz)
+
+
+def _points_mm(x: np.ndarray, y: np.ndarray, tz: int, frame: Frame, a: int = 0, b: int | None = None):
+    """``(b - a, 2)`` float64 mm of the closure's points ``a..b-1`` (as ``to_float`` of all)."""
+    from trisplit.engine.lattice import to_float
+
+    b = x.size if b is None else b
+    return to_float(np.stack([x[a:b], y[a:b]], axis=1) << tz, frame.S, frame.d0)
+
+
 def quality_triangles(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(points_mm (p, 2), triangles (t, 3), grain of each)``: the conforming quality triangulation.
 
@@ -151,7 +172,7 @@ def quality_triangles(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     side of its pieces. Every triangle is right-isosceles (angles 45, 45 and
     90 degrees, whatever the grain's neighbours), every hanging node of the
     tiling is a vertex of the triangles on both sides, and the triangles of
-    a grain tile it exactly. Counter-clockwise.
+    a grain tile it exactly. Counter-clockwise. Indices are int32.
 
     Examples
     --------
@@ -161,16 +182,8 @@ def quality_triangles(frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     >>> grain.tolist()   # the big grain is halved at its hanging node (4, 4)
     [0, 1, 2, 0]
     """
-    from trisplit.engine.lattice import to_float
-    from trisplit.io.export import _conform_nb as _k
-
-    tri = np.array(frame.lattice, dtype=np.int64, order="C")
-    common = int(np.bitwise_or.reduce(tri.ravel())) if tri.size else 1
-    tz = max((common & -common).bit_length() - 1, 0) if common else 0
-    _k.orient_shift(tri, np.int64(tz))
-    conn, grain, pts = _k.nvb_closure(tri, np.arange(tri.shape[0], dtype=np.int64))
-    del tri
-    return to_float(pts << tz, frame.S, frame.d0), conn, grain
+    tri, grain, x, y, tz = _closure(frame)
+    return _points_mm(x, y, tz, frame), tri, grain
 
 
 def mesh_quality(points: np.ndarray, tri: np.ndarray) -> dict[str, float]:
@@ -178,7 +191,8 @@ def mesh_quality(points: np.ndarray, tri: np.ndarray) -> dict[str, float]:
 
     The aspect ratio is the circumradius over twice the inradius, ``R / 2r``:
     1 for an equilateral triangle, ``1 / (2 sqrt 2 - 2) = 1.2071`` for a
-    right-isosceles one, unbounded for a sliver.
+    right-isosceles one, unbounded for a sliver. One compiled pass
+    (:func:`trisplit.io.export._conform_nb.quality`), no temporaries.
 
     Examples
     --------
@@ -186,23 +200,12 @@ def mesh_quality(points: np.ndarray, tri: np.ndarray) -> dict[str, float]:
     >>> round(q["min_angle_deg"], 9), round(q["max_angle_deg"], 9), round(q["max_aspect"], 4)
     (45.0, 90.0, 1.2071)
     """
-    lo, hi, amin, amax, below = 180.0, 0.0, np.inf, 0.0, 0
-    for start in range(0, tri.shape[0], 1 << 20):
-        p = points[tri[start:start + (1 << 20)]]
-        a = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
-        b = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
-        c = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
-        cos = np.stack([(b * b + c * c - a * a) / (2 * b * c), (c * c + a * a - b * b) / (2 * c * a),
-                        (a * a + b * b - c * c) / (2 * a * b)], axis=1)
-        ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-        s = (a + b + c) / 2
-        area = np.sqrt(np.maximum(s * (s - a) * (s - b) * (s - c), 0.0))
-        aspect = (a * b * c / (4 * area)) / (2 * area / s)
-        lo, hi = min(lo, float(ang.min())), max(hi, float(ang.max()))
-        amin, amax = min(amin, float(aspect.min())), max(amax, float(aspect.max()))
-        below += int(np.count_nonzero(ang.min(axis=1) < 1.0))
-    return {"triangles": int(tri.shape[0]), "min_angle_deg": lo, "max_angle_deg": hi,
-            "min_aspect": amin, "max_aspect": amax, "under_1_deg": below}
+    from trisplit.io.export import _conform_nb as _k
+
+    lo, hi, amin, amax, below = _k.quality(np.ascontiguousarray(points, dtype=np.float64),
+                                           np.ascontiguousarray(tri))
+    return {"triangles": int(tri.shape[0]), "min_angle_deg": float(lo), "max_angle_deg": float(hi),
+            "min_aspect": float(amin), "max_aspect": float(amax), "under_1_deg": int(below)}
 
 
 # Gmsh 2.2: version, file type 1 (binary), sizeof(double), then the int 1 (its byte order)
@@ -218,15 +221,23 @@ def write_msh(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
     ``level K``; every field of :data:`~trisplit.io.export.CELL_FIELDS` is an
     ``$ElementData`` block (meshio reads them as cell data). Points in mm.
     ``options.report`` (a dict), when given, gets :func:`mesh_quality`.
+
+    Nodes, elements and data go out in blocks of :data:`_CHUNK`: besides the
+    closure (16 bytes a piece, 16 a point) only the point coordinates in mm
+    and one cell array at a time are whole arrays.
     """
     from trisplit.io.export._stream import atomic_stream
-    from trisplit.io.export.vtu import cell_arrays
+    from trisplit.io.export.vtu import _StreamedCells
 
     check_memory(frame, "msh")
-    pts, tri, grain = quality_triangles(frame)
+    tri, grain, x, y, tz = _closure(frame)
+    t, p = tri.shape[0], x.size
+    pts = np.empty((p, 2), np.float64)
+    for a in range(0, p, _CHUNK):
+        pts[a:a + _CHUNK] = _points_mm(x, y, tz, frame, a, min(a + _CHUNK, p))
+    del x, y
     if options.report is not None:
         options.report["mesh quality"] = mesh_quality(pts, tri)
-    t, p = tri.shape[0], pts.shape[0]
     level = np.asarray(frame.cells["level"], dtype=np.int64)
     groups = np.unique(level)
     with atomic_stream(out) as fh:
@@ -236,31 +247,40 @@ def write_msh(frame: Frame, out: str | Path, options: ExportOptions) -> list[Pat
             fh.write(f'2 {k + 1} "level {k}"\n'.encode())
         fh.write(f"$EndPhysicalNames\n$Nodes\n{p}\n".encode())
         node = np.dtype([("id", "<i4"), ("xyz", "<f8", 3)])
+        block = np.zeros(min(_CHUNK, p), node)
         for a in range(0, p, _CHUNK):
-            block = np.zeros(min(_CHUNK, p - a), node)
-            block["id"] = np.arange(a + 1, a + 1 + block.size)
-            block["xyz"][:, :2] = pts[a:a + block.size]
-            fh.write(block.tobytes())
+            b = min(a + _CHUNK, p)
+            part = block[:b - a]
+            part["id"] = np.arange(a + 1, b + 1)
+            part["xyz"][:, :2] = pts[a:b]
+            fh.write(part)
+        del pts, block
         # one header (type 2, t elements, 2 tags), then id, physical, elementary, 3 nodes each
         fh.write(f"\n$EndNodes\n$Elements\n{t}\n".encode())
         fh.write(np.array([2, t, 2], "<i4").tobytes())
+        block = np.empty((min(_CHUNK, t), 6), "<i4")
         for a in range(0, t, _CHUNK):
             b = min(a + _CHUNK, t)
-            block = np.empty((b - a, 6), "<i4")
-            block[:, 0] = np.arange(a + 1, b + 1)
-            block[:, 1] = block[:, 2] = level[grain[a:b]] + 1
-            block[:, 3:] = tri[a:b] + 1
-            fh.write(block.tobytes())
+            part = block[:b - a]
+            part[:, 0] = np.arange(a + 1, b + 1)
+            part[:, 1] = part[:, 2] = level[grain[a:b]] + 1
+            np.add(tri[a:b], 1, out=part[:, 3:])
+            fh.write(part)
         fh.write(b"\n$EndElements\n")
+        del level, block
         data = np.dtype([("id", "<i4"), ("value", "<f8")])
-        for name, values in cell_arrays(frame).items():
+        block = np.empty(min(_CHUNK, t), data)
+        cells = _StreamedCells(frame)
+        for name in cells:
+            values = cells[name]
             fh.write(f'$ElementData\n1\n"{name}"\n1\n0.0\n3\n0\n1\n{t}\n'.encode())
             for a in range(0, t, _CHUNK):
                 b = min(a + _CHUNK, t)
-                block = np.empty(b - a, data)
-                block["id"] = np.arange(a + 1, b + 1)
-                block["value"] = values[grain[a:b]]
-                fh.write(block.tobytes())
+                part = block[:b - a]
+                part["id"] = np.arange(a + 1, b + 1)
+                part["value"] = values[grain[a:b]]
+                fh.write(part)
+            del values
             fh.write(b"\n$EndElementData\n")
     return [Path(out)]
 
