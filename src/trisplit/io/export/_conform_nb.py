@@ -337,27 +337,34 @@ def quality(points, tri):
     """``(min angle, max angle, min aspect, max aspect, triangles under 1 degree)`` of ``tri``.
 
     The arithmetic of the numpy expressions it replaced, per triangle: side
-    lengths ``a, b, c`` opposite vertices 0, 1, 2, angles by the law of
+    lengths ``a, b, c`` opposite vertices 0, 1, 2, cosines by the law of
     cosines (clipped to [-1, 1]), aspect ``(abc / 4A) / (2A / s)`` with Heron's
-    area ``A`` and semi-perimeter ``s``.
+    area ``A`` and semi-perimeter ``s``. ``arccos`` is decreasing, so the
+    extreme angles are those of the extreme cosines: two ``arccos`` in all,
+    and one more only for a triangle whose smallest angle may be under a degree.
     """
-    lo, hi, amin, amax, below = 180.0, 0.0, np.inf, 0.0, 0
+    cmin, cmax, amin, amax, below = 1.0, -1.0, np.inf, 0.0, 0
     deg = 180.0 / np.pi
+    near = np.cos(1.1 / deg)  # a cosine below this is an angle over 1.1 degrees
     for t in range(tri.shape[0]):
         i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
-        x0, y0, x1, y1, x2, y2 = points[i, 0], points[i, 1], points[j, 0], points[j, 1], points[k, 0], points[k, 1]
+        x0, y0, x1, y1 = points[i, 0], points[i, 1], points[j, 0], points[j, 1]
+        x2, y2 = points[k, 0], points[k, 1]
         a = np.sqrt((x1 - x2) * (x1 - x2) + (y1 - y2) * (y1 - y2))
         b = np.sqrt((x2 - x0) * (x2 - x0) + (y2 - y0) * (y2 - y0))
         c = np.sqrt((x0 - x1) * (x0 - x1) + (y0 - y1) * (y0 - y1))
-        smallest = 180.0
+        lo, hi = 1.0, -1.0
         for cos in ((b * b + c * c - a * a) / (2 * b * c), (c * c + a * a - b * b) / (2 * c * a),
                     (a * a + b * b - c * c) / (2 * a * b)):
-            ang = np.arccos(min(max(cos, -1.0), 1.0)) * deg
-            lo, hi, smallest = min(lo, ang), max(hi, ang), min(smallest, ang)
+            cos = min(max(cos, -1.0), 1.0)
+            lo, hi = min(lo, cos), max(hi, cos)
+        cmin, cmax = min(cmin, lo), max(cmax, hi)
+        if hi >= near and np.arccos(hi) * deg < 1.0:
+            below += 1
         s = (a + b + c) / 2
         area = np.sqrt(max(s * (s - a) * (s - b) * (s - c), 0.0))
         aspect = (a * b * c / (4 * area)) / (2 * area / s)
         amin, amax = min(amin, aspect), max(amax, aspect)
-        if smallest < 1.0:
-            below += 1
-    return lo, hi, amin, amax, below
+    if tri.shape[0] == 0:
+        return 180.0, 0.0, amin, amax, below
+    return np.arccos(cmax) * deg, np.arccos(cmin) * deg, amin, amax, below

@@ -38,9 +38,10 @@ __all__ = ["PEAK_BYTES_PER_GRAIN", "check_memory", "conforming_polygons", "quali
 
 
 # peak bytes a grain of the step, reading the run included (scripts/bench_export.py at 10^6
-# grains: 400 for the VTU, 591 for the streamed .msh of the closure, was 1271 through meshio),
-# with a margin; the memory guard stops an export that cannot fit
-PEAK_BYTES_PER_GRAIN = {"vtu": 450, "msh": 700}
+# grains: 400 for the VTU; the .msh's closure and streamed writer add 245 a grain from 10^6 to
+# 3 x 10^6, 302 at 3 x 10^6 with start-up, was 558), with a margin; the memory guard stops an
+# export that cannot fit
+PEAK_BYTES_PER_GRAIN = {"vtu": 450, "msh": 300}
 
 
 _KEY_BITS = 63  # one packed side key: family (2 bits) | offset | position
