@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 
-__all__ = ["Report", "shapely_contacts", "check_grains", "check_state",
+__all__ = ["Report", "Pairs", "shapely_contacts", "check_grains", "check_state",
            "exact_contacts", "check_state_exact"]
 
 _WALL_IDS = (-1, -2, -3, -4)
@@ -72,7 +72,42 @@ def _polygons(verts: np.ndarray):
     return shapely.polygons(np.asarray(verts, dtype=np.float64))
 
 
-def shapely_contacts(verts: np.ndarray, nx: int, ny: int, periodic: bool = False) -> np.ndarray:
+@dataclass
+class Pairs:
+    """Grains ``i < j`` whose bounding boxes meet, with their DE-9IM relation.
+
+    One ``STRtree`` query by bounding box and one :func:`shapely.relate` per
+    unordered pair give both verdicts the checks need: ``overlap``
+    (:data:`_OVERLAP`, interiors meet) and ``edge`` (:data:`_SHARED_EDGE`,
+    boundaries share a segment). Either implies the pair intersects, so the
+    ``intersects`` query the checks once made first, and the second query and
+    ``relate_pattern`` of each pair in both directions for the contacts (the
+    relation is symmetric), changed no verdict and cost three times as much.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    overlap: np.ndarray
+    edge: np.ndarray
+    tree: shapely.STRtree
+
+    @classmethod
+    def of(cls, polys, tree=None) -> Pairs:
+        tree = shapely.STRtree(polys) if tree is None else tree
+        qi, qj = tree.query(polys)
+        keep = qi < qj
+        qi, qj = qi[keep], qj[keep]
+        m = shapely.relate(polys[qi], polys[qj]).astype("U9").view("U1").reshape(-1, 9)
+        return cls(qi, qj, m[:, 0] != "F", m[:, 4] == "1", tree)
+
+    def contacts(self) -> np.ndarray:
+        """``(k, 2)`` grain pairs sharing a segment, both directions."""
+        i, j = self.i[self.edge], self.j[self.edge]
+        return np.concatenate([np.stack([i, j], axis=1), np.stack([j, i], axis=1)])
+
+
+def shapely_contacts(verts: np.ndarray, nx: int, ny: int, periodic: bool = False,
+                     related: Pairs | None = None) -> np.ndarray:
     """Contact pairs recomputed from polygons through ``shapely.STRtree``.
 
     Parameters
@@ -81,6 +116,8 @@ def shapely_contacts(verts: np.ndarray, nx: int, ny: int, periodic: bool = False
         Grain vertices in units of ``d0``; the specimen is ``[0, nx] x [0, ny]``.
     periodic : bool
         Contacts across the specimen's edges (no walls).
+    related : Pairs, optional
+        The grains' :class:`Pairs`, when the caller has them already (not periodic).
 
     Returns
     -------
@@ -106,12 +143,9 @@ def shapely_contacts(verts: np.ndarray, nx: int, ny: int, periodic: bool = False
         shared = shapely.relate_pattern(polys[qi], _polygons(images[qj]), _SHARED_EDGE)
         pairs.append(np.stack([qi, oj], axis=1)[shared])
     else:
-        tree = shapely.STRtree(polys)
-        qi, qj = tree.query(polys, predicate="intersects")
-        keep = qi != qj
-        qi, qj = qi[keep], qj[keep]
-        shared = shapely.relate_pattern(polys[qi], polys[qj], _SHARED_EDGE)
-        pairs.append(np.stack([qi, qj], axis=1)[shared])
+        related = related or Pairs.of(polys)
+        tree = related.tree
+        pairs.append(related.contacts())
         walls = shapely.linestrings([
             [(0, 0), (0, ny)], [(nx, 0), (nx, ny)], [(0, 0), (nx, 0)], [(0, ny), (nx, ny)],
         ])
@@ -171,16 +205,13 @@ def check_grains(
     union = shapely.union_all(polys)
     gap = shapely.area(shapely.symmetric_difference(union, box))
     report.add("union is the specimen", None if gap == 0 else f"union differs by area {gap:.3g}")
-    tree = shapely.STRtree(polys)
-    qi, qj = tree.query(polys, predicate="intersects")
-    keep = qi < qj
-    qi, qj = qi[keep], qj[keep]
-    over = shapely.relate_pattern(polys[qi], polys[qj], _OVERLAP)
+    related = Pairs.of(polys)
+    over, qi, qj = related.overlap, related.i, related.j
     report.add("no overlaps", None if not over.any() else
                f"{int(over.sum())} overlapping pair(s), first #{int(qi[over][0])} & #{int(qj[over][0])}")
     report.add("right-isosceles of their level", _shape_failures(verts, levels))
     if coordination is not None or contacts is not None:
-        ref = shapely_contacts(verts, nx, ny, periodic)
+        ref = shapely_contacts(verts, nx, ny, periodic, None if periodic else related)
         ref_c = np.bincount(ref[:, 0], minlength=n)
         if coordination is not None:
             c = np.asarray(coordination)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from trisplit.io.validate.geometry import Report, shapely_contacts
+from trisplit.io.validate.geometry import Pairs, Report, shapely_contacts
 
 __all__ = ["DEFAULT_SAMPLE", "sample_mask", "sample_mask_lattice", "check_sample"]
 
@@ -124,10 +124,8 @@ def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: i
                         f"{len(shapely.get_parts(region))} patch(es); --full checks every grain")
     gap = shapely.area(shapely.difference(shapely.intersection(region, shapely.box(0, 0, nx, ny)),
                                           shapely.union_all(polys)))
-    tree = shapely.STRtree(polys)
-    qi, qj = tree.query(polys, predicate="intersects")
-    keep = qi < qj
-    over = shapely.relate_pattern(polys[qi[keep]], polys[qj[keep]], "T********")
+    related = Pairs.of(polys)
+    over = related.overlap
     problems = []
     # float64 unions of many grains leave roundoff slivers (7e-17 d0^2 at m = 1000, 2e5 grains);
     # a grain missing or misplaced on the lattice leaves at least the area of the smallest
@@ -136,11 +134,11 @@ def check_sample(report: Report, verts: np.ndarray, coordination, nx: int, ny: i
     if gap > tol:
         problems.append(f"sampled cells not covered by area {gap:.3g} d0^2")
     if over.any():
-        problems.append(f"{int(over.sum())} overlapping pair(s), first #{int(idx[qi[keep][over][0]])}")
+        problems.append(f"{int(over.sum())} overlapping pair(s), first #{int(idx[related.i[over][0]])}")
     report.add("shapely sample: no gap or overlap", "; ".join(problems) or None)
     if coordination is None:
         return
-    ref = shapely_contacts(v, nx, ny, False)
+    ref = shapely_contacts(v, nx, ny, False, related)
     c_ref = np.bincount(ref[:, 0], minlength=idx.size)
     if periodic:  # neighbours across the edges are images not in the sample: judge inner grains
         lo, hi = v.min(axis=1), v.max(axis=1)
