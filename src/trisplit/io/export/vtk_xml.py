@@ -6,7 +6,8 @@ level and builds the whole file in memory. This one writes the same format
 which ParaView, VTK's ``vtkXMLUnstructuredGridReader`` and meshio read, but:
 
 * compresses 1 MiB blocks at :data:`ZLIB_LEVEL` (1: about 4x faster than 6,
-  files about 10% larger) on a thread pool (zlib drops the GIL);
+  files about 10% larger) on a thread pool (zlib drops the GIL), the next
+  array's blocks while one is written;
 * streams each array to the file as it is encoded (:func:`atomic_stream`);
 * writes connectivity and offsets as Int32 when they fit, types as UInt8.
 
@@ -41,16 +42,51 @@ _TYPES = {np.dtype(np.float64): "Float64", np.dtype(np.float32): "Float32",
           np.dtype(np.uint64): "UInt64"}
 
 
-def _encode(data: np.ndarray, pool: ThreadPoolExecutor) -> list[bytes]:
-    """Base64 pieces of one compressed binary DataArray (header, then blocks)."""
-    raw = memoryview(np.ascontiguousarray(data).view(np.uint8).reshape(-1))
-    n = len(raw)
-    starts = range(0, n, _BLOCK) if n else [0]
-    blocks = list(pool.map(lambda s: zlib.compress(raw[s:s + _BLOCK], ZLIB_LEVEL), starts))
-    last = n - (len(blocks) - 1) * _BLOCK if n else 0
-    header = np.array([len(blocks), _BLOCK, last] + [len(b) for b in blocks], dtype="<u8")
-    # header and data are base64-encoded separately, as VTK expects
-    return [base64.b64encode(header.tobytes()), base64.b64encode(b"".join(blocks))]
+class _Encoder:
+    """Compressed binary DataArrays written in order, the next array compressing while one is written.
+
+    Each array's 1 MiB blocks go to the thread pool as soon as it is given;
+    what came before it is then written (base64) while the pool compresses,
+    and the caller makes the next array meanwhile. At most two arrays are held
+    at once; the bytes are those of compressing and writing one at a time.
+    """
+
+    def __init__(self, fh, pool: ThreadPoolExecutor):
+        self.fh, self.pool = fh, pool
+        self.pending = None  # (head, size, block futures, data) of the array being compressed
+        self.after: list[bytes] = []  # text that follows it
+
+    def array(self, head: bytes, data: np.ndarray) -> None:
+        raw = memoryview(np.ascontiguousarray(data).view(np.uint8).reshape(-1))
+        n = len(raw)
+        starts = range(0, n, _BLOCK) if n else [0]
+        blocks = [self.pool.submit(zlib.compress, raw[s:s + _BLOCK], ZLIB_LEVEL) for s in starts]
+        self.flush()
+        self.pending = (head, n, blocks, raw)
+
+    def write(self, text: bytes) -> None:
+        """Plain XML, after every array given so far."""
+        if self.pending is None:
+            self.fh.write(text)
+        else:
+            self.after.append(text)
+
+    def flush(self) -> None:
+        """Write the array being compressed (when done) and the text after it."""
+        if self.pending is not None:
+            head, n, futures, _ = self.pending
+            self.pending = None
+            blocks = [f.result() for f in futures]
+            last = n - (len(blocks) - 1) * _BLOCK if n else 0
+            header = np.array([len(blocks), _BLOCK, last] + [len(b) for b in blocks], dtype="<u8")
+            # header and data are base64-encoded separately, as VTK expects
+            self.fh.write(head)
+            self.fh.write(base64.b64encode(header.tobytes()))
+            self.fh.write(base64.b64encode(b"".join(blocks)))
+            self.fh.write(b"\n</DataArray>\n")
+        for text in self.after:
+            self.fh.write(text)
+        self.after = []
 
 
 def field_xml(values: dict, comment: str = "") -> bytes:
@@ -64,16 +100,13 @@ def field_xml(values: dict, comment: str = "") -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
-def _array(fh, name: str, data: np.ndarray, pool, components: int | None = None) -> None:
+def _array(enc: _Encoder, name: str, data: np.ndarray, components: int | None = None) -> None:
     data = np.asarray(data)
     if data.dtype.byteorder == ">":
         data = data.astype(data.dtype.newbyteorder("<"))
     kind = _TYPES[np.dtype(data.dtype.str.replace("<", "="))]
     comp = f' NumberOfComponents="{components}"' if components else ""
-    fh.write(f'<DataArray type="{kind}" Name={quoteattr(name)}{comp} format="binary">\n'.encode())
-    for piece in _encode(data, pool):
-        fh.write(piece)
-    fh.write(b"\n</DataArray>\n")
+    enc.array(f'<DataArray type="{kind}" Name={quoteattr(name)}{comp} format="binary">\n'.encode(), data)
 
 
 def _index_dtype(top: int):
@@ -104,19 +137,21 @@ def write_unstructured(out: str | Path, points: np.ndarray, cell_type: int, conn
     types = np.full(n, cell_type, dtype=np.uint8)
     threads = threads or min(4, os.cpu_count() or 1)
     with ThreadPoolExecutor(threads) as pool, atomic_stream(out) as fh:
-        fh.write(b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0" '
-                 b'byte_order="LittleEndian" header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
-                 b"<UnstructuredGrid>\n")
+        enc = _Encoder(fh, pool)
+        enc.write(b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0" '
+                  b'byte_order="LittleEndian" header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
+                  b"<UnstructuredGrid>\n")
         if fields:
-            fh.write(field_xml(fields, comment))
-        fh.write(f'<Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{n}">\n<Points>\n'.encode())
-        _array(fh, "Points", points, pool, 3)
-        fh.write(b"</Points>\n<Cells>\n")
-        _array(fh, "connectivity", conn, pool)
-        _array(fh, "offsets", offs, pool)
-        _array(fh, "types", types, pool)
-        fh.write(b"</Cells>\n<CellData>\n")
+            enc.write(field_xml(fields, comment))
+        enc.write(f'<Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{n}">\n<Points>\n'.encode())
+        _array(enc, "Points", points, 3)
+        enc.write(b"</Points>\n<Cells>\n")
+        _array(enc, "connectivity", conn)
+        _array(enc, "offsets", offs)
+        _array(enc, "types", types)
+        enc.write(b"</Cells>\n<CellData>\n")
         for name, values in cell_data.items():
-            _array(fh, name, values, pool)
-        fh.write(b"</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
+            _array(enc, name, values)
+        enc.write(b"</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
+        enc.flush()
     return Path(out)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -92,17 +93,24 @@ def write_mesh_vtu(mesh: meshio.Mesh, fields: dict, out: str | Path, comment: st
                               fields, comment)
 
 
-def write_vtu(frame: Frame, out: str | Path) -> Path:
-    """Write one frame as a ``.vtu`` (see :func:`write_mesh_vtu`)."""
-    comment = (f"trisplit frame {frame.label}: points in {LENGTH_UNIT} (d0 = {frame.d0!r} "
-               f"{LENGTH_UNIT}), stresses as sigma/sigma0 (sigma0 = {frame.sigma0!r} MPa)")
+def _shared(frame: Frame):
+    """``(points (p, 3), flat connectivity, offsets)`` of a frame's VTU, points shared on the lattice."""
     small = 3 * frame.n < 2**31 - 1  # Int32 connectivity and offsets, as the writer stores them
     pts2, tri = frame.shared_points(np.int32 if small else np.int64)
     pts = np.zeros((pts2.shape[0], 3), dtype=np.float64)
     pts[:, :2] = pts2
     del pts2
     offsets = 3 * np.arange(1, tri.shape[0] + 1, dtype=np.int32 if small else np.int64)
-    return write_unstructured(out, pts, VTK_TRIANGLE, tri.reshape(-1), offsets, _StreamedCells(frame),
+    return pts, tri.reshape(-1), offsets
+
+
+def write_vtu(frame: Frame, out: str | Path, shared=None) -> Path:
+    """Write one frame as a ``.vtu`` (see :func:`write_mesh_vtu`); ``shared``: its :func:`_shared`."""
+    comment = (f"trisplit frame {frame.label}: points in {LENGTH_UNIT} (d0 = {frame.d0!r} "
+               f"{LENGTH_UNIT}), stresses as sigma/sigma0 (sigma0 = {frame.sigma0!r} MPa)")
+    pts, conn, offsets = _shared(frame) if shared is None else shared
+    del shared
+    return write_unstructured(out, pts, VTK_TRIANGLE, conn, offsets, _StreamedCells(frame),
                               field_values(frame), comment)
 
 
@@ -156,7 +164,15 @@ def write_frames(frames: list[Frame], out: str | Path, options: ExportOptions | 
         return [write_vtu(frames[0], out)]
     pvd = out.with_suffix(".pvd")
     written = []
-    for frame in frames:
-        written.append(write_vtu(frame, pvd.with_name(f"{pvd.stem}_{frame.label}.vtu")))
+    # the next frame's shared points are found (compiled, sorting: the GIL released) while
+    # this one is compressed and written
+    with ThreadPoolExecutor(1) as ahead:
+        nxt = ahead.submit(_shared, frames[0])
+        for k, frame in enumerate(frames):
+            shared = nxt.result()
+            if k + 1 < len(frames):
+                nxt = ahead.submit(_shared, frames[k + 1])
+            written.append(write_vtu(frame, pvd.with_name(f"{pvd.stem}_{frame.label}.vtu"), shared))
+            del shared
     written.append(write_pvd([(f.sigma, p.name) for f, p in zip(frames, written)], pvd))
     return written

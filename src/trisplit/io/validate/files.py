@@ -20,6 +20,9 @@ parents, birth stress).
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from trisplit.errors import RunDirError
@@ -198,8 +201,14 @@ def validate_run(run, at: str = "all", full: bool = False,
 
         scene = Scene.from_dict(summary["scene"])
         rule = geometry_of(scene).rule(scene)
-    for f in load_frames(run, at):
-        rep = _FRAME_CHECKS[f.geometry.name](f, full, sample, rule)
+    frames = load_frames(run, at)
+    # frames are checked on two threads (the compiled kernels and shapely release the GIL),
+    # the largest first so the rest share the other thread; reports in the frames' order
+    with ThreadPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
+        futures = {id(f): pool.submit(_FRAME_CHECKS[f.geometry.name], f, full, sample, rule)
+                   for f in sorted(frames, key=lambda f: -f.n)}
+        reports = [futures[id(f)].result() for f in frames]
+    for f, rep in zip(frames, reports):
         if f.label == "last":
             want = summary.get("level_counts")
             have = np.bincount(np.asarray(f.cells["level"], dtype=np.int64)).tolist() if f.n else []
