@@ -67,14 +67,54 @@ def _unpack(packed, members, starts, shift, L, flat, index_dtype_probe):
     return pts, inverse
 
 
+@_jit
+def _keys_indexed(flat, tz, xmin, ymin, by, L):
+    n = flat.shape[0]
+    packed = np.empty(n, np.int64)
+    for i in range(n):
+        packed[i] = (((((flat[i, 0] >> tz) - xmin) << by) | ((flat[i, 1] >> tz) - ymin)) << L) | i
+    return packed
+
+
+@_jit
+def _unpack_indexed(packed, L, flat, index_dtype_probe):
+    """:func:`_unpack` of keys sorted with their row index in the low ``L`` bits."""
+    n = packed.size
+    mask = (np.int64(1) << L) - 1
+    inverse = np.empty(n, index_dtype_probe.dtype)
+    firsts = np.empty(n, np.int64)
+    u = -1
+    prev = np.int64(-1)
+    for j in range(n):
+        k = packed[j] >> L
+        i = packed[j] & mask
+        if j == 0 or k != prev:
+            u += 1
+            firsts[u] = i
+            prev = k
+        inverse[i] = u
+    pts = np.empty((u + 1, 2), np.int64)
+    for q in range(u + 1):
+        pts[q, 0], pts[q, 1] = flat[firsts[q], 0], flat[firsts[q], 1]
+    return pts, inverse
+
+
 def unique_packed(flat: np.ndarray, tz: int, xmin: int, ymin: int, by: int, bits: int,
                   index_dtype=np.int64):
     """``(points, inverse)`` of :func:`unique_points`, or ``None``.
 
     ``None`` when key and rank do not pack into 63 bits (the caller then
     argsorts). ``index_dtype`` int32 halves the inverse (VTU connectivity).
+    Where key and row index pack into 63 bits, one sort of the packed pairs
+    (no buckets: about 3x faster, the same stable order).
     """
     flat = np.ascontiguousarray(flat, dtype=np.int64)
+    L = max(flat.shape[0] - 1, 1).bit_length()
+    if bits + L <= 63:  # key and row index in one int64: one sort gives the stable order
+        packed = _keys_indexed(flat, np.int64(tz), np.int64(xmin), np.int64(ymin), np.int64(by),
+                               np.int64(L))
+        packed.sort()
+        return _unpack_indexed(packed, np.int64(L), flat, np.zeros(1, index_dtype))
     B = min(bits, 22)
     shift = bits - B
     key, counts = _keys(flat, np.int64(tz), np.int64(xmin), np.int64(ymin), np.int64(by),
