@@ -180,6 +180,11 @@ def _check_triangles(f, full: bool, sample: int, rule=None) -> Report:
 _FRAME_CHECKS = {"triangles": _check_triangles, "tetrahedra": _check_tetrahedra}
 
 
+def _cost(n: int, full: bool, sample: int) -> float:
+    """Seconds a frame's checks take, roughly (10^6 grains: ~1 us a grain exact, 80 us shapely)."""
+    return 1e-6 * n + 8e-5 * (n if full or n <= FULL_BELOW else sample)
+
+
 def validate_run(run, at: str = "all", full: bool = False,
                  sample: int = DEFAULT_SAMPLE) -> dict[str, Report]:
     """Check every frame of a run (``at`` as in ``trisplit export``), in either dimension.
@@ -203,10 +208,10 @@ def validate_run(run, at: str = "all", full: bool = False,
         rule = geometry_of(scene).rule(scene)
     frames = load_frames(run, at)
     # frames are checked on two threads (the compiled kernels and shapely release the GIL),
-    # the largest first so the rest share the other thread; reports in the frames' order
+    # the costliest first so the rest share the other thread; reports in the frames' order
     with ThreadPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
         futures = {id(f): pool.submit(_FRAME_CHECKS[f.geometry.name], f, full, sample, rule)
-                   for f in sorted(frames, key=lambda f: -f.n)}
+                   for f in sorted(frames, key=lambda f: -_cost(f.n, full, sample))}
         reports = [futures[id(f)].result() for f in frames]
     for f, rep in zip(frames, reports):
         if f.label == "last":
