@@ -98,10 +98,11 @@ class Rows:
 
     @classmethod
     def at(cls, column: np.ndarray, ids: np.ndarray) -> Rows:
-        """``column[ids]``, gathered a chunk at a time (e.g. a column at each split's grain)."""
-        rows = cls(ids.shape[0], column.dtype, column.shape[1:], lambda lo, hi: column[ids[lo:hi]])
-        rows.cost += 8  # the index, as numpy takes it
-        return rows
+        """``column[ids]``, gathered a chunk at a time on all cores (e.g. a column at each split's grain)."""
+        from trisplit.engine.gather import gather  # numba: only when a checkpoint is written
+
+        return cls(ids.shape[0], column.dtype, column.shape[1:],
+                   lambda lo, hi: gather(column, ids[lo:hi]))
 
     def chunk_rows(self) -> int:
         return max(1, CHUNK_BYTES // max(1, self.row_bytes, self.cost))
