@@ -141,7 +141,7 @@ def _mix(z):
 
 
 @_jit
-def _find(table, vx, vy, x, y):
+def _find(table, v, x, y):
     """``(index, slot)`` of point ``(x, y)`` in the open-addressing ``table`` (index -1: absent).
 
     A slot holds ``fingerprint << 32 | index`` (-1 empty): the fingerprint, 31
@@ -158,32 +158,32 @@ def _find(table, vx, vy, x, y):
             return -1, s
         if (e >> 32) == fp:
             i = e & 0xFFFFFFFF
-            if vx[i] == x and vy[i] == y:
+            if v[i, 0] == x and v[i, 1] == y:
                 return i, s
         s = np.int64(np.uint64(s + 1) & mask)
 
 
 @_jit
-def _put(table, vx, vy, nv, x, y, s):
+def _put(table, v, nv, x, y, s):
     """Store point ``nv = (x, y)`` at the empty ``slot`` :func:`_find` gave."""
     fp = np.int64(_mix(np.uint64(x) ^ _mix(np.uint64(y))) >> np.uint64(33))
-    vx[nv], vy[nv] = x, y
+    v[nv, 0], v[nv, 1] = x, y
     table[s] = (fp << 32) | nv
 
 
 @_jit
-def _has(table, vx, vy, sx, sy):
+def _has(table, v, sx, sy):
     """Whether the midpoint ``(sx / 2, sy / 2)`` is a lattice point of the vertex set."""
     if (sx & 1) or (sy & 1):
         return False
-    return _find(table, vx, vy, sx >> 1, sy >> 1)[0] >= 0
+    return _find(table, v, sx >> 1, sy >> 1)[0] >= 0
 
 
 @_jit
-def _rehash(vx, vy, nv, size):
+def _rehash(v, nv, size):
     table = np.full(size, -1, np.int64)
     for i in range(nv):
-        _put(table, vx, vy, i, vx[i], vy[i], _find(table, vx, vy, vx[i], vy[i])[1])
+        _put(table, v, i, v[i, 0], v[i, 1], _find(table, v, v[i, 0], v[i, 1])[1])
     return table
 
 
@@ -194,35 +194,53 @@ def _grow(a, cap):
     return b
 
 
+_ODD = np.uint32(0xFFFFFFFF)  # the side hash of a midpoint off the lattice (never a point)
+
+
+@_jit
+def _h32(x, y):
+    """32 bits of a point's hash for the bitmaps (never :data:`_ODD`)."""
+    h = np.uint32(_mix(np.uint64(x) ^ _mix(np.uint64(y))) >> np.uint64(32))
+    return h ^ np.uint32(1) if h == _ODD else h
+
+
+@_jit
+def _side_hash(sx, sy):
+    """The side hash of the midpoint ``(sx / 2, sy / 2)``."""
+    if (sx & 1) or (sy & 1):
+        return _ODD
+    return _h32(sx >> 1, sy >> 1)
+
+
 @_jit
 def _bit(bits, x, y):
     return np.int64((_mix(np.uint64(x) ^ _mix(np.uint64(y))) >> np.uint64(7)) & np.uint64(bits.size * 64 - 1))
 
 
 @_jit
-def _mark(bits, x, y):
-    b = _bit(bits, x, y)
+def _mark(bits, h):
+    b = np.int64(h) & (bits.size * 64 - 1)
     bits[b >> 6] |= np.uint64(1) << np.uint64(b & 63)
 
 
 @_jit
-def _maybe(bits, sx, sy):
-    """Whether the midpoint ``(sx / 2, sy / 2)`` may be in the bitmap (never False for one that is)."""
-    if (sx & 1) or (sy & 1):
+def _maybe(bits, h):
+    """Whether a side's midpoint (its hash ``h``) may be in the bitmap (never False for one that is)."""
+    if h == _ODD:
         return False
-    b = _bit(bits, sx >> 1, sy >> 1)
+    b = np.int64(h) & (bits.size * 64 - 1)
     return (bits[b >> 6] >> np.uint64(b & 63)) & np.uint64(1) != 0
 
 
 @_jit
-def _recent(vx, vy, lo, hi):
-    """A bitmap of points ``lo..hi-1``: 2 MB or 32 bits a point (every piece probes it)."""
-    words = 1 << 18
-    while words * 64 < 32 * (hi - lo):
+def _recent(v, lo, hi):
+    """A bitmap of points ``lo..hi-1``, 64 bits a point (1.5% false positives), 32 kB or more."""
+    words = 1 << 12
+    while words * 64 < 64 * (hi - lo):
         words *= 2
     bits = np.zeros(words, np.uint64)
     for i in range(lo, hi):
-        _mark(bits, vx[i], vy[i])
+        _mark(bits, _h32(v[i, 0], v[i, 1]))
     return bits
 
 
@@ -241,7 +259,10 @@ def nvb_closure(lattice, tz):
     45, 45, 90 degrees).
 
     Pieces are three int32 point indices (their coordinates are the points'),
-    12 bytes instead of 48, and the connectivity needs no lookup at the end.
+    12 bytes instead of 48, and the connectivity needs no lookup at the end;
+    beside them the 32-bit hashes of their sides' midpoints, so the passes
+    after the first test a piece against the bitmap of recent points without
+    reading its points.
     Points are numbered in the order they are first met (the grains' vertices,
     then the midpoints as they are made), pieces in the order they are made.
 
@@ -249,12 +270,12 @@ def nvb_closure(lattice, tz):
     x (p,), y (p,))``, the shifted integer coordinates of the points.
     """
     n = lattice.shape[0]
-    cap = 2 * n + 16
+    cap = 4 * n + 16  # about 3.9 pieces a grain in the paper's scene: no growth (a copy at peak)
     pv = np.empty((cap, 3), np.int32)
     pg = np.empty(cap, np.int32)
+    ph = np.empty((cap, 3), np.uint32)  # hashes of the midpoints of each piece's PQ, RP, RQ
     vcap = 2 * n + 16
-    vx = np.empty(vcap, np.int64)
-    vy = np.empty(vcap, np.int64)
+    v = np.empty((vcap, 2), np.int64)
     size = 16
     while size < 4 * n:
         size *= 2
@@ -267,18 +288,22 @@ def nvb_closure(lattice, tz):
         for j in range(3):
             jj = 3 - j if swap and j > 0 else j
             x, y = lattice[t, jj, 0] >> tz, lattice[t, jj, 1] >> tz
-            i, s = _find(table, vx, vy, x, y)
+            i, s = _find(table, v, x, y)
             if i < 0:
                 if nv == vcap:  # up to 3 n points where grains share few vertices (a region)
                     vcap += vcap // 2
-                    vx, vy = _grow(vx, vcap), _grow(vy, vcap)
-                _put(table, vx, vy, nv, x, y, s)
+                    v = _grow(v, vcap)
+                _put(table, v, nv, x, y, s)
                 i = nv
                 nv += 1
                 if 2 * nv > table.size:
-                    table = _rehash(vx, vy, nv, 2 * table.size)
+                    table = _rehash(v, nv, 2 * table.size)
             pv[t, j] = i
         pg[t] = t
+        r, p, q = pv[t, 0], pv[t, 1], pv[t, 2]
+        ph[t, 0] = _side_hash(v[p, 0] + v[q, 0], v[p, 1] + v[q, 1])
+        ph[t, 1] = _side_hash(v[r, 0] + v[p, 0], v[r, 1] + v[p, 1])
+        ph[t, 2] = _side_hash(v[r, 0] + v[q, 0], v[r, 1] + v[q, 1])
     m = n
     changed = True
     first = True
@@ -287,49 +312,55 @@ def nvb_closure(lattice, tz):
         changed = False
         # a piece found clean in the previous pass needs the full check only if a point
         # made since that pass began is the midpoint of one of its sides: a bitmap of
-        # those points (no false negatives) skips the rest, the same pieces bisected
-        # in the same order (passes after the first made up 80% of the lookups)
+        # those points (no false negatives), probed with the sides' stored hashes,
+        # skips the rest, the same pieces bisected in the same order (passes after the
+        # first made up 80% of the lookups)
         fresh = m  # pieces from here on are new in this pass: always checked in full
-        bits = _recent(vx, vy, seen, nv)
+        bits = _recent(v, seen, nv)
         seen = nv
         t = 0
         full = first
         while t < m:
-            iR, iP, iQ = pv[t, 0], pv[t, 1], pv[t, 2]
-            rx, ry, px, py, qx, qy = vx[iR], vy[iR], vx[iP], vy[iP], vx[iQ], vy[iQ]
-            if not (full or t >= fresh or _maybe(bits, px + qx, py + qy)
-                    or _maybe(bits, rx + px, ry + py) or _maybe(bits, rx + qx, ry + qy)):
+            if not (full or t >= fresh or _maybe(bits, ph[t, 0]) or _maybe(bits, ph[t, 1])
+                    or _maybe(bits, ph[t, 2])):
                 t += 1
                 continue
-            if not (_has(table, vx, vy, px + qx, py + qy) or _has(table, vx, vy, rx + px, ry + py)
-                    or _has(table, vx, vy, rx + qx, ry + qy)):
+            iR, iP, iQ = pv[t, 0], pv[t, 1], pv[t, 2]
+            rx, ry, px, py, qx, qy = v[iR, 0], v[iR, 1], v[iP, 0], v[iP, 1], v[iQ, 0], v[iQ, 1]
+            if not (_has(table, v, px + qx, py + qy) or _has(table, v, rx + px, ry + py)
+                    or _has(table, v, rx + qx, ry + qy)):
                 t += 1
                 full = first
                 continue
             changed = True
             full = True  # the child left at t is new
             mx, my = (px + qx) >> 1, (py + qy) >> 1
-            iM, s = _find(table, vx, vy, mx, my)
+            iM, s = _find(table, v, mx, my)
             if iM < 0:
                 if nv == vcap:
                     vcap += vcap // 2
-                    vx, vy = _grow(vx, vcap), _grow(vy, vcap)
-                _put(table, vx, vy, nv, mx, my, s)
-                _mark(bits, mx, my)
+                    v = _grow(v, vcap)
+                _put(table, v, nv, mx, my, s)
+                _mark(bits, _h32(mx, my))
                 iM = nv
                 nv += 1
                 if 2 * nv > table.size:
-                    table = _rehash(vx, vy, nv, 2 * table.size)
+                    table = _rehash(v, nv, 2 * table.size)
             if m == cap:
                 cap += cap // 2
-                pv, pg = _grow(pv, cap), _grow(pg, cap)
+                pv = _grow(pv, cap)  # one at a time: one old array and its copy at once
+                pg = _grow(pg, cap)
+                ph = _grow(ph, cap)
             # children (M; R, P) in place and (M; Q, R) appended, counter-clockwise as the parent
+            hmr = _side_hash(mx + rx, my + ry)
             pv[m, 0], pv[m, 1], pv[m, 2] = iM, iQ, iR
+            ph[m, 0], ph[m, 1], ph[m, 2] = ph[t, 2], _side_hash(mx + qx, my + qy), hmr
             pg[m] = pg[t]
             m += 1
             pv[t, 0], pv[t, 1], pv[t, 2] = iM, iR, iP
+            ph[t, 0], ph[t, 1], ph[t, 2] = ph[t, 1], hmr, _side_hash(mx + px, my + py)
         first = False
-    return pv[:m], pg[:m], vx[:nv], vy[:nv]
+    return pv[:m], pg[:m], v[:nv, 0], v[:nv, 1]
 
 
 @_jit

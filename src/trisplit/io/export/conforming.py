@@ -38,9 +38,9 @@ __all__ = ["PEAK_BYTES_PER_GRAIN", "check_memory", "conforming_polygons", "quali
 
 
 # peak bytes a grain of the step, reading the run included (scripts/bench_export.py at 10^6
-# grains: 400 for the VTU; the .msh's closure and streamed writer add 245 a grain from 10^6 to
-# 3 x 10^6, 302 at 3 x 10^6 with start-up, was 558), with a margin; the memory guard stops an
-# export that cannot fit
+# grains: 400 for the VTU; the .msh's closure and streamed writer add 267 a grain from 10^6 to
+# 3 x 10^6 grains, 315 at 3 x 10^6 with start-up, was 558), with a margin; the memory guard
+# stops an export that cannot fit
 PEAK_BYTES_PER_GRAIN = {"vtu": 450, "msh": 300}
 
 
