@@ -22,7 +22,7 @@ import numpy as np
 from trisplit.io.export._colors import color_table
 from trisplit.io.export._load import LENGTH_UNIT, Frame
 from trisplit.io.export._registry import ExportOptions
-from trisplit.io.export.raster import rasterize
+from trisplit.io.export.raster import blit, rasterize
 from trisplit.io.files import atomic_write
 
 __all__ = ["SVG_VECTOR_MAX", "render", "write_png", "write_svg"]
@@ -112,10 +112,7 @@ def render(frame: Frame, options: ExportOptions, fmt: str = "png") -> bytes:
     canvas.draw()
     page = np.asarray(canvas.buffer_rgba()).copy()
     if img is not None:
-        top, left = _MARGIN["top"], _MARGIN["left"]
-        window = page[top:top + ax_h, left:left + ax_w]
-        has = img[..., 3] > 0
-        window[has] = (img[has] * 255.0).round().astype(np.uint8)
+        blit(img, page, _MARGIN["top"], _MARGIN["left"])
     Image.fromarray(page, "RGBA").save(buf, format="PNG", compress_level=6)
     return buf.getvalue()
 

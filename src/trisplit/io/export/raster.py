@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["SPLAT_BELOW", "OUTLINE_ABOVE", "rasterize"]
+__all__ = ["SPLAT_BELOW", "OUTLINE_ABOVE", "rasterize", "blit"]
 
 SPLAT_BELOW = 1.5     # grains narrower than this many pixels are splatted by centroid
 OUTLINE_ABOVE = 6.0   # grains wider than this many pixels get an outline
@@ -179,3 +179,19 @@ def rasterize(verts: np.ndarray, rgb: np.ndarray, box: tuple[float, float, float
     cy = y0 + (height - np.arange(height) - 0.5) * px
     inside = ((cy >= 0) & (cy <= specimen[1]))[:, None] & ((cx >= 0) & (cx <= specimen[0]))[None, :]
     return _fill(img, inside, 3)
+
+
+@_jit
+def blit(img, page, top, left):
+    """In place: ``page[top + j, left + i] = round(255 img[j, i])`` (uint8) where ``img``'s alpha > 0.
+
+    The numpy ``window[has] = (img[has] * 255.0).round().astype(np.uint8)`` it
+    replaced made four copies of the picture; rounding is half to even as
+    there.
+    """
+    for j in range(img.shape[0]):
+        for i in range(img.shape[1]):
+            if img[j, i, 3] > 0:
+                for c in range(4):
+                    page[top + j, left + i, c] = np.uint8(np.rint(img[j, i, c] * 255.0))
+    return page
