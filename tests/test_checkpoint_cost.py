@@ -99,10 +99,8 @@ def test_a_kill_inside_a_checkpoint_resumes_from_the_one_before(tmp_path, dim, w
 
 
 def _scene(cap_gb: float | None, every: int) -> Scene:
-    # no grains.npz: its members deflate on threads, and what is in flight at the traced peak
-    # depends on their timing; the checkpoints are what is measured here
     out = {"checkpoint_every": every, "checkpoint_seconds": 0, "geometry": False,
-           "figures": False, "state": False}
+           "figures": False}
     if cap_gb is not None:
         out["max_memory_gb"] = cap_gb
     return Scene.from_dict({"seed": 7, "loading": {"sigma_max": 1e9, "max_grains": 60_000},
