@@ -118,6 +118,17 @@ def test_unique_points_fast_path_equals_the_argsort(last):
     assert unique_points(flat, np.int32)[1].dtype == np.int32
 
 
+@pytest.mark.parametrize("span", [1 << 10, 1 << 31])
+def test_unique_points_packed_pairs_and_buckets_equal_numpy(span):
+    """Small coordinates pack key and row into one int64 (one sort); 62-bit keys take the buckets."""
+    rng = np.random.default_rng(3)
+    flat = rng.integers(0, span, (3000, 2)) | 1
+    flat = np.concatenate([flat, flat[::7]])  # repeated points
+    want, inv = np.unique(flat, axis=0, return_inverse=True)
+    pts, got = unique_points(flat)
+    assert np.array_equal(pts, want) and np.array_equal(got, inv.reshape(-1))
+
+
 def test_lean_vtu_reader_equals_meshio_and_declines_other_files(run, tmp_path):
     (path,) = export(run, "vtu", at="last", out=tmp_path / "g.vtu")
     mine, ref = read_trisplit_vtu(path), meshio.vtu.read(str(path))

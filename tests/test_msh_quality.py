@@ -127,3 +127,78 @@ def test_cli_prints_the_mesh_quality(run, tmp_path, capsys):
     assert main(["export", str(run), "--format", "msh", "--out", str(tmp_path / "c.msh")]) == 0
     out = capsys.readouterr().out
     assert "mesh quality:" in out and "angles 45 to 90 degrees" in out
+
+
+def _closure_reference(lattice):
+    """The closure as first written: passes over every piece, a dict of points, coordinates kept."""
+    pieces, grain, index, pts = [], [], {}, []
+    for t, tri in enumerate(np.asarray(lattice).tolist()):
+        r, p, q = tri
+        if (p[0] - r[0]) * (q[1] - r[1]) - (p[1] - r[1]) * (q[0] - r[0]) < 0:
+            p, q = q, p
+        for v in (r, p, q):
+            if tuple(v) not in index:
+                index[tuple(v)] = len(pts)
+                pts.append(tuple(v))
+        pieces.append([tuple(r), tuple(p), tuple(q)])
+        grain.append(t)
+
+    def has(a, b):
+        sx, sy = a[0] + b[0], a[1] + b[1]
+        return sx % 2 == 0 and sy % 2 == 0 and (sx // 2, sy // 2) in index
+
+    changed = True
+    while changed:
+        changed, t = False, 0
+        while t < len(pieces):
+            r, p, q = pieces[t]
+            if not (has(p, q) or has(r, p) or has(r, q)):
+                t += 1
+                continue
+            changed = True
+            m = ((p[0] + q[0]) >> 1, (p[1] + q[1]) >> 1)
+            if m not in index:
+                index[m] = len(pts)
+                pts.append(m)
+            pieces.append([m, q, r])
+            grain.append(grain[t])
+            pieces[t] = [m, r, p]
+    return [[index[v] for v in pc] for pc in pieces], grain, pts
+
+
+@pytest.mark.parametrize("every", [1, 3])
+def test_the_closure_equals_the_sequential_reference_piece_for_piece(last, every):
+    """Same pieces, points and order as the plain passes (the bitmap only skips clean pieces).
+
+    Every third grain: grains that share few vertices (more than 2 n points), as a region can be.
+    """
+    from trisplit.io.export import _conform_nb
+
+    lattice = np.ascontiguousarray(last.lattice[::every])
+    tri, grain, x, y = _conform_nb.nvb_closure(lattice, np.int64(0))
+    want_tri, want_grain, want_pts = _closure_reference(lattice)
+    assert tri.tolist() == want_tri and grain.tolist() == want_grain
+    assert np.stack([x, y], axis=1).tolist() == [list(p) for p in want_pts]
+    if every > 1:
+        assert len(want_pts) > 2 * lattice.shape[0] + 16  # past the first allocation
+
+
+def test_mesh_quality_equals_the_numpy_formulas_on_any_triangles():
+    rng = np.random.default_rng(7)
+    pts = rng.random((500, 2))
+    tri = rng.integers(0, 500, (20_000, 3))
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    p = pts[tri]
+    a = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
+    b = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+    c = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
+    cos = np.stack([(b * b + c * c - a * a) / (2 * b * c), (c * c + a * a - b * b) / (2 * c * a),
+                    (a * a + b * b - c * c) / (2 * a * b)], axis=1)
+    ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    s = (a + b + c) / 2
+    area = np.sqrt(np.maximum(s * (s - a) * (s - b) * (s - c), 0.0))
+    aspect = (a * b * c / (4 * area)) / (2 * area / s)
+    q = mesh_quality(pts, tri)
+    assert q["triangles"] == len(tri) and q["under_1_deg"] == int(np.count_nonzero(ang.min(axis=1) < 1.0)) > 0
+    assert np.isclose(q["min_angle_deg"], ang.min(), rtol=1e-12) and np.isclose(q["max_angle_deg"], ang.max(), rtol=1e-12)
+    assert q["min_aspect"] == aspect.min() and q["max_aspect"] == aspect.max()

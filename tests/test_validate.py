@@ -257,3 +257,29 @@ def test_fuzzed_vtu_and_pvd_give_a_verdict_or_one_line(last, tmp_path, data):
     assert reports and all(isinstance(r.ok, bool) for r in reports.values())
     if kind in ("field", "index", "level"):
         assert not all(r.ok for r in reports.values()) or kind == "field"
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.25])
+def test_one_relate_per_pair_gives_the_relate_pattern_verdicts_both_ways(last, shift):
+    """Pairs: the overlap and shared-edge verdicts of one DE-9IM matrix per pair i < j are those of
+    the intersects query and relate_pattern in either direction (a moved grain overlaps some)."""
+    import shapely
+
+    from trisplit.io.validate.geometry import Pairs
+
+    v = right_angle_first(last.verts_d0())
+    v[::50] += shift  # every 50th grain slid along x: overlaps and lost contacts
+    polys = shapely.polygons(v)
+    got = Pairs.of(polys)
+    qi, qj = shapely.STRtree(polys).query(polys, predicate="intersects")
+    keep = qi < qj
+    qi, qj = qi[keep], qj[keep]
+    over = shapely.relate_pattern(polys[qi], polys[qj], "T********")
+    edge = shapely.relate_pattern(polys[qi], polys[qj], "****1****")
+    assert np.array_equal(shapely.relate_pattern(polys[qj], polys[qi], "****1****"), edge)
+    mine = got.overlap | got.edge
+    assert {(i, j) for i, j, o in zip(qi.tolist(), qj.tolist(), over) if o} == \
+        {(i, j) for i, j, o in zip(got.i.tolist(), got.j.tolist(), got.overlap) if o}
+    assert {(i, j) for i, j, e in zip(qi.tolist(), qj.tolist(), edge) if e} == \
+        {(i, j) for i, j, e in zip(got.i.tolist(), got.j.tolist(), got.edge) if e}
+    assert mine.any() and (got.overlap.any() == bool(shift))
