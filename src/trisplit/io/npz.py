@@ -271,6 +271,8 @@ def write_members(fh, arrays: dict, compress: bool = True, level: int = LEVEL,
     """
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
     items = list(arrays.items())
+    if threads is None and sum(np.asarray(a).nbytes for _, a in items) < _PAR_MIN:
+        threads = 1  # a small file: deflated in less time than a pool takes to start
     threads = max(1, min(threads or os.cpu_count() or 1, len(items)))
     entries, offset = [], 0
 
