@@ -37,6 +37,7 @@ __all__ = ["touch", "build_contacts", "split_batch", "contact_pairs", "entries_n
            "neighbour_pairs"]
 
 _jit = nb.njit(cache=True, nogil=True)
+_inline = nb.njit(cache=True, nogil=True, inline="always")
 
 
 @_jit
@@ -271,78 +272,97 @@ def build_contacts(state) -> None:
            sp.periodic)
 
 
+@_inline
+def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head, nxt,
+               oth, twin, ptr, free, box, level_counts, level_splits, periodic, P, Q, raised):
+    """Split grain ``g`` into nodes ``a, a + 1``, its contact lists handed down exactly.
+
+    Writes to ``raised`` (if it has room) the former neighbours that touch
+    both children (their count rose by one); returns how many there are.
+    """
+    b = a + 1
+    lev = level[g]
+    t = 3 - lev % 3
+    for c in range(3):
+        z = (V[g, 0, c] + V[g, t, c]) // 2
+        for i in range(4):
+            V[a, i, c] = V[g, i, c]
+            V[b, i, c] = V[g, i, c]
+        # a = (x0, .., x_{t-1}, z, x_{t+1}, ..); b = (x1, .., x_t, z, x_{t+1}, ..)
+        V[a, t, c] = z
+        for i in range(t):
+            V[b, i, c] = V[g, i + 1, c]
+        V[b, t, c] = z
+    for x in (a, b):
+        level[x] = lev + 1
+        child[x] = -1
+        parent[x] = g
+        birth[x] = increment
+        head[x] = -1
+        cnt[x, 2] = 0
+        _set_planes(V, x, pcode, poff)
+    child[g] = a
+    _link(head, nxt, oth, twin, ptr, free, a, b)
+    na = 1
+    nb_ = 1
+    n_raised = 0
+    e = head[g]
+    while e >= 0:
+        h = oth[e]
+        r = twin[e]  # h's entry for g
+        ta = _touch(V, pcode, poff, a, h, P, Q, box, periodic)
+        tb = _touch(V, pcode, poff, b, h, P, Q, box, periodic)
+        if ta:
+            oth[r] = a
+            f = _push(head, nxt, oth, ptr, free, a, h)
+            twin[f] = r
+            twin[r] = f
+            na += 1
+            if tb:
+                _link(head, nxt, oth, twin, ptr, free, b, h)
+                cnt[h, 0] += 1
+                nb_ += 1
+                if n_raised < raised.shape[0]:
+                    raised[n_raised] = h
+                n_raised += 1
+        else:
+            oth[r] = b
+            f = _push(head, nxt, oth, ptr, free, b, h)
+            twin[f] = r
+            twin[r] = f
+            nb_ += 1
+        nxt_e = nxt[e]
+        free[ptr[1]] = e
+        ptr[1] += 1
+        e = nxt_e
+    head[g] = -1
+    cnt[a, 0] = na
+    cnt[b, 0] = nb_
+    cnt[a, 1] = _walls(pcode, poff, a, box, periodic)
+    cnt[b, 1] = _walls(pcode, poff, b, box, periodic)
+    level_counts[lev] -= 1
+    level_counts[lev + 1] += 2
+    level_splits[lev] += 1
+    return n_raised
+
+
 @_jit
 def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
                  cnt, pcode, poff, head, nxt, oth, twin, ptr, free, box, level_counts,
                  level_splits, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
+    none = np.empty(0, np.int64)
     for s in range(pos.shape[0]):
         g = leaves[pos[s]]
         a = n_nodes
-        b = n_nodes + 1
         n_nodes += 2
-        lev = level[g]
-        t = 3 - lev % 3
-        for c in range(3):
-            z = (V[g, 0, c] + V[g, t, c]) // 2
-            for i in range(4):
-                V[a, i, c] = V[g, i, c]
-                V[b, i, c] = V[g, i, c]
-            # a = (x0, .., x_{t-1}, z, x_{t+1}, ..); b = (x1, .., x_t, z, x_{t+1}, ..)
-            V[a, t, c] = z
-            for i in range(t):
-                V[b, i, c] = V[g, i + 1, c]
-            V[b, t, c] = z
-        for x in (a, b):
-            level[x] = lev + 1
-            child[x] = -1
-            parent[x] = g
-            birth[x] = increment
-            head[x] = -1
-            cnt[x, 2] = 0
-            _set_planes(V, x, pcode, poff)
-        child[g] = a
-        _link(head, nxt, oth, twin, ptr, free, a, b)
-        na = 1
-        nb_ = 1
-        e = head[g]
-        while e >= 0:
-            h = oth[e]
-            r = twin[e]  # h's entry for g
-            ta = _touch(V, pcode, poff, a, h, P, Q, box, periodic)
-            tb = _touch(V, pcode, poff, b, h, P, Q, box, periodic)
-            if ta:
-                oth[r] = a
-                f = _push(head, nxt, oth, ptr, free, a, h)
-                twin[f] = r
-                twin[r] = f
-                na += 1
-                if tb:
-                    _link(head, nxt, oth, twin, ptr, free, b, h)
-                    cnt[h, 0] += 1
-                    nb_ += 1
-            else:
-                oth[r] = b
-                f = _push(head, nxt, oth, ptr, free, b, h)
-                twin[f] = r
-                twin[r] = f
-                nb_ += 1
-            nxt_e = nxt[e]
-            free[ptr[1]] = e
-            ptr[1] += 1
-            e = nxt_e
-        head[g] = -1
-        cnt[a, 0] = na
-        cnt[b, 0] = nb_
-        cnt[a, 1] = _walls(pcode, poff, a, box, periodic)
-        cnt[b, 1] = _walls(pcode, poff, b, box, periodic)
+        _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head,
+                   nxt, oth, twin, ptr, free, box, level_counts, level_splits, periodic, P, Q,
+                   none)
         leaves[pos[s]] = a
-        leaves[n_leaves] = b
+        leaves[n_leaves] = a + 1
         n_leaves += 1
-        level_counts[lev] -= 1
-        level_counts[lev + 1] += 2
-        level_splits[lev] += 1
     return n_leaves, n_nodes
 
 
