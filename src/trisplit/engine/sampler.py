@@ -115,6 +115,32 @@ def _from_tree(state):
         state.child[: state.n_nodes] == -1).astype(np.int32))
 
 
+def _chunks2(state, sel, increment, sizes, buffer):
+    """Split the 2D grains ``sel`` chunk by chunk; yields each chunk's ``(ops, n_ops)``.
+
+    A chunk grown and walked on both cores, then counted in order on this
+    thread; its class moves are made on the worker, in order, while the
+    next chunks are split and the next round draws (the moves touch only
+    the class lists and ``slot``; the splits never read them). Chunks of
+    2^15 measured fastest for this (docs/speed.md: smaller chunks' moves
+    write the records the splitting core has just written).
+    """
+    parts, walks_out = split.chunks(sel.size)
+    for lo, hi in parts:
+        ops = buffer(_MOVES * (hi - lo))
+        first = state.n_nodes
+        try:
+            walks = split.grow(state, sel, _NO_LEAVES, lo, hi, increment, walks_out)
+            state.n_nodes, n_ops = _count_tree(
+                sel, lo, hi, walks, state.n_nodes, state.rx, state.level, state.cnt,
+                state.level_counts, state.level_splits, W, ops, sizes)
+            state.n_leaves += hi - lo
+        finally:
+            if state.n_nodes == first:  # stopped between the passes: not made
+                split.ungrow(state, sel, _NO_LEAVES, lo, hi)
+        yield ops, n_ops
+
+
 class PerClassFresh:
     """The paper's scheme drawn per (level, C) class (module docstring).
 
@@ -232,33 +258,21 @@ class PerClassFresh:
         return int(state.level[sel].max())
 
     def split(self, state, sel, increment):
-        """Split the selected grains, keeping the class lists."""
+        """Split the selected grains, keeping the class lists.
+
+        The chunks and their class moves are the geometry's: 2D's
+        (:func:`_chunks2`) or the state's own (``class_chunks``, 3D).
+        """
         if not sel.size:
             return
-        sel = split.space_order(state, sel)
+        own = getattr(state, "class_chunks", None)
+        sel = state.split_order(sel) if own else split.space_order(state, sel)
         state.reserve(sel.size)
         self._before_split(state, sel.size)
-        # a chunk grown and walked on both cores, then counted in order on this
-        # thread; its class moves are made on the worker, in order, while the
-        # next chunks are split and the next round draws (the moves touch only
-        # the class lists and ``slot``; the splits never read them)
-        # (chunks of 2^15 measured fastest for this, docs/speed.md: smaller chunks'
-        # moves write the records the splitting core has just written)
-        parts, walks_out = split.chunks(sel.size)
+        chunks = own or (lambda *args: _chunks2(state, *args))
         try:
-            for lo, hi in parts:
-                ops = self._buffer(state, _MOVES * (hi - lo))
-                first = state.n_nodes
-                try:
-                    walks = split.grow(state, sel, _NO_LEAVES, lo, hi, increment, walks_out)
-                    state.n_nodes, n_ops = _count_tree(
-                        sel, lo, hi, walks, state.n_nodes, state.rx, state.level, state.cnt,
-                        state.level_counts, state.level_splits, W, ops, self._sizes)
-                    state.n_leaves += hi - lo
-                finally:
-                    if state.n_nodes == first:  # stopped between the passes: not made
-                        split.ungrow(state, sel, _NO_LEAVES, lo, hi)
-                        self._buffers.append(ops)
+            for ops, n_ops in chunks(sel, increment, self._sizes,
+                                     lambda rows: self._buffer(state, rows)):
                 self._moving.append((worker().submit(self._move, state, ops, n_ops), ops))
         except BaseException:
             self._abandon(state)

@@ -55,6 +55,9 @@ class Grains3(GrainState):
         self.aux: dict[str, np.ndarray] = {}       # always empty (KEEPS_CLASS_CACHE)
         self.leaf_aux: dict[str, np.ndarray] = {}
         self.memo: dict = {}  # small derived facts a rule caches between rounds (never saved)
+        self.side_bytes = 0  # bytes held outside the columns (the per-class sampler's lists)
+        self._leaf_source = None
+        self._slot = None
         self.increment, self.round = 1, 0
         n0 = specimen.n_grains
         cap = max(n0, min(int(capacity or 0), _MAX_NODES // 2))
@@ -97,8 +100,9 @@ class Grains3(GrainState):
         return self.V.shape[0]
 
     def _check(self, nodes: int, entries: int) -> None:
-        need = nodes * (BYTES_PER_NODE3 + sum(a.dtype.itemsize for a in self.extra.values())) \
-            + entries * _BYTES_PER_ENTRY + nodes * 2
+        per_node = BYTES_PER_NODE3 + sum(a.dtype.itemsize for a in self.extra.values())
+        per_node += 0 if self._slot is None else 4
+        need = nodes * per_node + entries * _BYTES_PER_ENTRY + nodes * 2 + self.side_bytes
         if not self.budget.fits(need):
             limit, why = self.budget.limit()
             raise CapacityError(
@@ -106,7 +110,7 @@ class Grains3(GrainState):
                 f"got a projected {need / 1e9:.3g} GB for {nodes} tree nodes; stop earlier "
                 f"([loading] max_grains or sigma_max) or allow more ({self.budget.more})")
 
-    def reserve(self, n_splits: int, n_entries: int) -> None:
+    def reserve(self, n_splits: int, n_entries: int = 0) -> None:
         """Room for ``n_splits`` more splits taking up to ``n_entries`` new list entries."""
         need_nodes = self.n_nodes + 2 * n_splits
         if need_nodes > _MAX_NODES:
@@ -126,7 +130,13 @@ class Grains3(GrainState):
                 grown = np.empty(new, old.dtype)
                 grown[:n] = old[:n]
                 self.extra[name] = grown
-        if self.n_leaves + n_splits > self.leaves.shape[0]:
+            if self._slot is not None:
+                grown = np.empty(new, np.int32)
+                grown[:n] = self._slot[:n]
+                self._slot = grown
+        if self._leaf_source is not None:
+            self._leaves = None  # detached: rebuilt from the sampler on demand
+        elif self.n_leaves + n_splits > self.leaves.shape[0]:
             grown = np.empty(max(self.n_leaves + n_splits, int(self.leaves.shape[0] * 1.5)),
                              np.int32)
             grown[: self.n_leaves] = self.leaves[: self.n_leaves]
@@ -149,8 +159,60 @@ class Grains3(GrainState):
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        names = ("V", "cnt", "pcode", "poff", *_NODE, "leaves", "nxt", "oth", "twin", "free")
-        return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
+        names = ("V", "cnt", "pcode", "poff", *_NODE, "nxt", "oth", "twin", "free")
+        held = sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
+        held += 0 if self._leaves is None else self._leaves.nbytes
+        return held + (0 if self._slot is None else self._slot.nbytes) + self.side_bytes
+
+    # -- the live-grain list (as :class:`~trisplit.engine.grains.Grains`) --
+    @property
+    def leaves(self) -> np.ndarray:
+        """Node ids of the live grains in draw order (``[:n_leaves]``); rebuilt if detached."""
+        if self._leaves is None:
+            self._leaves = self._leaf_source()
+        return self._leaves
+
+    @leaves.setter
+    def leaves(self, value: np.ndarray) -> None:
+        self._leaves = value
+
+    def detach_leaves(self, source) -> None:
+        """Stop keeping :attr:`leaves`; ``source()`` rebuilds it (the per-class sampler's lists)."""
+        self._leaf_source = source
+        self._leaves = None
+
+    def leaves_changed(self) -> None:
+        """Forget a rebuilt detached :attr:`leaves` (the sampler's lists changed)."""
+        if self._leaf_source is not None:
+            self._leaves = None
+
+    @property
+    def slot(self) -> np.ndarray:
+        """Each live grain's place in its class block: the per-class sampler's field (never saved).
+
+        Allocated on first use (the per-grain sampler has none), then grown with the columns.
+        """
+        if self._slot is None:
+            self._slot = np.empty(0, np.int32)  # counted in the projection
+            try:
+                self._check(self.node_capacity, self.nxt.shape[0])
+            except CapacityError:
+                self._slot = None
+                raise
+            self._slot = np.empty(self.node_capacity, np.int32)
+        return self._slot
+
+    def split_order(self, sel: np.ndarray) -> np.ndarray:
+        """The per-class sampler's split order (:func:`~.classes3.split_order`)."""
+        from trisplit.engine3d.classes3 import split_order
+
+        return split_order(self, sel)
+
+    def class_chunks(self, sel, increment, sizes, buffer):
+        """The per-class sampler's splits and class moves (:func:`~.classes3.class_chunks`)."""
+        from trisplit.engine3d.classes3 import class_chunks
+
+        return class_chunks(self, sel, increment, sizes, buffer)
 
     # -- views of the live grains ---------------------------------------
     def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:

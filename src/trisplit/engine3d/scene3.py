@@ -26,7 +26,7 @@ def check_scene3(scene) -> None:
     ...
     trisplit.errors.SceneError: specimen.pattern: expected 'alike' when dim = 3 (every ...
     """
-    sp, lo = scene.specimen, scene.loading
+    sp = scene.specimen
     check_periodic3(sp.nx, sp.ny, sp.nz, sp.boundary)
     if sp.pattern != "alike":
         raise SceneError(f"specimen.pattern: expected 'alike' when dim = 3 (every cube is cut "
@@ -36,6 +36,3 @@ def check_scene3(scene) -> None:
     if rule not in runs:
         raise SceneError(f"breakage.rule: expected one of {runs} when dim = 3 (a rule registered "
                          f"with dims=(2, 3)), got {rule!r}")
-    if getattr(lo, "sampler", "per-grain") != "per-grain":
-        raise SceneError(f"loading.sampler: expected 'per-grain' when dim = 3 (the per-class "
-                         f"sampler splits 2D grains), got {lo.sampler!r}")

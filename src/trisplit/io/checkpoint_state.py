@@ -91,7 +91,9 @@ class _SplitHistory:
         from trisplit.engine3d.replay3 import split_history
 
         parents, births = split_history(state)
-        arrays = {"t_parent": parents, "t_birth": births}
+        # the live-grain order: the per-class sampler's class blocks (the replay gives the
+        # per-grain order, which the per-grain sampler keeps)
+        arrays = {"t_parent": parents, "t_birth": births, "t_leaves": state.leaf_ids()}
         arrays.update({f"x_{k}": v[: state.n_nodes] for k, v in state.extra.items()})
         return arrays
 
@@ -128,6 +130,7 @@ class _SplitHistory:
             replay(state, parents, births)
         except ReplayError as exc:
             raise _bad(path, f"a split history no run makes ({exc})") from None
+        cls._order(path, state, z.get("t_leaves"))
         for k, v in z.items():
             if k.startswith("x_"):
                 if _EXTRA.get(k[2:]) != v.dtype or v.ndim != 1 or v.size != state.n_nodes \
@@ -136,6 +139,18 @@ class _SplitHistory:
                                      f"{state.n_nodes} nodes (all finite)")
                 state.add_column(k[2:], v.dtype)[: state.n_nodes] = v
         return state
+
+    @staticmethod
+    def _order(path: Path, state, leaves) -> None:
+        """Put the live grains in the saved order (the same grains as the history's)."""
+        if leaves is None:
+            return  # a checkpoint from before the order was kept: the per-grain order
+        live = state.leaf_ids()
+        if leaves.ndim != 1 or leaves.dtype.kind not in "iu" or leaves.size != live.size \
+                or not np.array_equal(np.sort(leaves), np.sort(live)):
+            raise _bad(path, f"a live-grain order of {leaves.size} entries that is not the "
+                             f"{live.size} live grains of the split history")
+        state.leaves[: live.size] = leaves
 
     @staticmethod
     def check_rows(path: Path, state, z: dict, meta: dict) -> None:
