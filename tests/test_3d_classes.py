@@ -96,7 +96,7 @@ def test_per_class_draws_the_per_grain_law(dim):
     runs = {s: np.array([_counts(dim, s, seed) for seed in range(40)])
             for s in ("per-class", "per-grain")}
     c, g = runs["per-class"], runs["per-grain"]
-    assert c.sum(axis=1).mean() > 3 * c[0].sum() / 2  # the stress broke a good part
+    assert c.sum(axis=1).mean() > 10 * 50  # the stress broke a good part (50 or 48 grains at first)
     for x, y in [(c.sum(axis=1), g.sum(axis=1)), *zip(c.T, g.T)]:
         se = np.sqrt(x.var(ddof=1) / x.size + y.var(ddof=1) / y.size)
         assert abs(x.mean() - y.mean()) <= 4.5 * se + 0.05, (x.mean(), y.mean(), se)

@@ -62,8 +62,6 @@ def test_3d_scene_checks_of_the_selecting_rules():
         _scene("sammis", scheme="quenched")
     with pytest.raises(SceneError, match="grows without bound"):
         Scene.from_dict({"specimen": {"dim": 3}, "breakage": {"rule": "epstein"}})
-    with pytest.raises(SceneError, match="loading.sampler: expected 'per-grain' when dim = 3"):
-        _scene("paper", sampler="per-class")
     # min_size as in 2D: the deepest level still at least that size
     assert min_size_level(0.5, 3) == 3 and min_size_level(0.4, 3) == 3
     assert make_rule(_scene("paper", min_size=0.4)).max_level == 3
