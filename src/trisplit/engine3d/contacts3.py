@@ -46,12 +46,12 @@ def _plane(V, g, f):
     i0 = 1 if f == 0 else 0
     i1 = 2 if f <= 1 else 1
     i2 = 3 if f <= 2 else 2
-    ax = V[g, i1, 0] - V[g, i0, 0]
-    ay = V[g, i1, 1] - V[g, i0, 1]
-    az = V[g, i1, 2] - V[g, i0, 2]
-    bx = V[g, i2, 0] - V[g, i0, 0]
-    by = V[g, i2, 1] - V[g, i0, 1]
-    bz = V[g, i2, 2] - V[g, i0, 2]
+    ax = np.int64(V[g, i1, 0]) - V[g, i0, 0]
+    ay = np.int64(V[g, i1, 1]) - V[g, i0, 1]
+    az = np.int64(V[g, i1, 2]) - V[g, i0, 2]
+    bx = np.int64(V[g, i2, 0]) - V[g, i0, 0]
+    by = np.int64(V[g, i2, 1]) - V[g, i0, 1]
+    bz = np.int64(V[g, i2, 2]) - V[g, i0, 2]
     nx = ay * bz - az * by
     ny = az * bx - ax * bz
     nz = ax * by - ay * bx
@@ -62,7 +62,7 @@ def _plane(V, g, f):
     if nx < 0 or (nx == 0 and (ny < 0 or (ny == 0 and nz < 0))):
         nx, ny, nz = -nx, -ny, -nz
     code = (nx + 1) * 9 + (ny + 1) * 3 + (nz + 1)
-    off = nx * V[g, i0, 0] + ny * V[g, i0, 1] + nz * V[g, i0, 2]
+    off = nx * np.int64(V[g, i0, 0]) + ny * np.int64(V[g, i0, 1]) + nz * np.int64(V[g, i0, 2])
     drop = 0 if nx != 0 else (1 if ny != 0 else 2)
     return code, off, drop
 
@@ -194,11 +194,11 @@ def _walls(pcode, poff, g, box, periodic):
 
 
 @_jit
-def _push(head, nxt, oth, ptr, free, g, h):
+def _push(head, nxt, oth, ptr, g, h):
     """Add ``h`` to ``g``'s list; the new entry."""
-    if ptr[1] > 0:
-        ptr[1] -= 1
-        e = free[ptr[1]]
+    if ptr[1] >= 0:  # the last entry freed
+        e = ptr[1]
+        ptr[1] = nxt[e]
     else:
         e = ptr[0]
         ptr[0] += 1
@@ -209,10 +209,10 @@ def _push(head, nxt, oth, ptr, free, g, h):
 
 
 @_jit
-def _link(head, nxt, oth, twin, ptr, free, g, h):
+def _link(head, nxt, oth, twin, ptr, g, h):
     """Add the contact ``g - h`` to both lists, each entry the other's twin."""
-    e = _push(head, nxt, oth, ptr, free, g, h)
-    f = _push(head, nxt, oth, ptr, free, h, g)
+    e = _push(head, nxt, oth, ptr, g, h)
+    f = _push(head, nxt, oth, ptr, h, g)
     twin[e] = f
     twin[f] = e
 
@@ -237,7 +237,7 @@ def _near(i, n, periodic, out):
 
 
 @_jit
-def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff, box, periodic):
+def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, cnt, pcode, poff, box, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     xi = np.empty(3, np.int64)
@@ -256,7 +256,7 @@ def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, free, cnt, pcode, poff,
                     c2 = (zk[rk] * ny + yj[rj]) * nx + xi[ri]
                     for h in range(6 * c2, 6 * c2 + 6):
                         if h > g and _touch(V, pcode, poff, g, h, P, Q, box, periodic):
-                            _link(head, nxt, oth, twin, ptr, free, g, h)
+                            _link(head, nxt, oth, twin, ptr, g, h)
                             cnt[g, 0] += 1
                             cnt[h, 0] += 1
         cnt[g, 1] = _walls(pcode, poff, g, box, periodic)
@@ -268,13 +268,13 @@ def build_contacts(state) -> None:
     sp = state.specimen
     state.cnt[: sp.n_grains] = 0
     _build(state.V, sp.n_grains, sp.nx, sp.ny, sp.nz, state.head, state.nxt, state.oth,
-           state.twin, state.ptr, state.free, state.cnt, state.pcode, state.poff, sp.box,
+           state.twin, state.ptr, state.cnt, state.pcode, state.poff, sp.box,
            sp.periodic)
 
 
 @_inline
 def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head, nxt,
-               oth, twin, ptr, free, box, level_counts, level_splits, periodic, P, Q, raised):
+               oth, twin, ptr, box, level_counts, level_splits, periodic, P, Q, raised):
     """Split grain ``g`` into nodes ``a, a + 1``, its contact lists handed down exactly.
 
     Writes to ``raised`` (if it has room) the former neighbours that touch
@@ -284,7 +284,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
     lev = level[g]
     t = 3 - lev % 3
     for c in range(3):
-        z = (V[g, 0, c] + V[g, t, c]) // 2
+        z = (np.int64(V[g, 0, c]) + V[g, t, c]) // 2
         for i in range(4):
             V[a, i, c] = V[g, i, c]
             V[b, i, c] = V[g, i, c]
@@ -302,7 +302,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
         cnt[x, 2] = 0
         _set_planes(V, x, pcode, poff)
     child[g] = a
-    _link(head, nxt, oth, twin, ptr, free, a, b)
+    _link(head, nxt, oth, twin, ptr, a, b)
     na = 1
     nb_ = 1
     n_raised = 0
@@ -314,12 +314,12 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
         tb = _touch(V, pcode, poff, b, h, P, Q, box, periodic)
         if ta:
             oth[r] = a
-            f = _push(head, nxt, oth, ptr, free, a, h)
+            f = _push(head, nxt, oth, ptr, a, h)
             twin[f] = r
             twin[r] = f
             na += 1
             if tb:
-                _link(head, nxt, oth, twin, ptr, free, b, h)
+                _link(head, nxt, oth, twin, ptr, b, h)
                 cnt[h, 0] += 1
                 nb_ += 1
                 if n_raised < raised.shape[0]:
@@ -327,13 +327,13 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
                 n_raised += 1
         else:
             oth[r] = b
-            f = _push(head, nxt, oth, ptr, free, b, h)
+            f = _push(head, nxt, oth, ptr, b, h)
             twin[f] = r
             twin[r] = f
             nb_ += 1
         nxt_e = nxt[e]
-        free[ptr[1]] = e
-        ptr[1] += 1
+        nxt[e] = ptr[1]  # freed: on the free list
+        ptr[1] = e
         e = nxt_e
     head[g] = -1
     cnt[a, 0] = na
@@ -348,7 +348,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
 
 @_jit
 def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
-                 cnt, pcode, poff, head, nxt, oth, twin, ptr, free, box, level_counts,
+                 cnt, pcode, poff, head, nxt, oth, twin, ptr, box, level_counts,
                  level_splits, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
@@ -358,7 +358,7 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
         a = n_nodes
         n_nodes += 2
         _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head,
-                   nxt, oth, twin, ptr, free, box, level_counts, level_splits, periodic, P, Q,
+                   nxt, oth, twin, ptr, box, level_counts, level_splits, periodic, P, Q,
                    none)
         leaves[pos[s]] = a
         leaves[n_leaves] = a + 1
@@ -381,7 +381,7 @@ def split_batch(state, pos: np.ndarray, increment: int) -> None:
     state.n_leaves, state.n_nodes = _split_batch(
         pos, state.leaves, state.n_leaves, state.n_nodes, increment, state.V, state.level,
         state.child, state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
-        state.nxt, state.oth, state.twin, state.ptr, state.free, state.specimen.box,
+        state.nxt, state.oth, state.twin, state.ptr, state.specimen.box,
         state.level_counts, state.level_splits, state.specimen.periodic)
 
 

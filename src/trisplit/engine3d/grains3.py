@@ -8,11 +8,13 @@ slot and appends the second), as in the 2D :class:`~trisplit.engine.grains.Grain
 whose interface the loop and the selection kernels use (``leaves``,
 ``level``, ``cnt``, ``level_counts``, ``extra``, ``add_column``).
 
-Columns (bytes per node): ``V`` 4 x 3 int64 vertices (96), ``level`` int8,
-``child, parent, birth`` int32, ``cnt`` 3 x int32, ``head`` int64, the
-cached face planes ``pcode`` 4 x int8 and ``poff`` 4 x int64: 165 bytes per
-node; the contact pool holds two entries (``nxt, oth, twin, free``, 32
-bytes each) per contact.
+Columns (bytes per node): ``V`` 4 x 3 int32 vertices (48: every coordinate
+is below ``2**29``, :mod:`~trisplit.engine3d.lattice3`; the kernels compute
+in int64), ``level`` int8, ``child, parent, birth`` int32, ``cnt`` 3 x int32,
+``head`` int32, the cached face planes ``pcode`` 4 x int8 and ``poff`` 4 x
+int32 (an offset is below ``3 * 2**29``): 97 bytes per node; the contact
+pool holds two entries (``nxt, oth, twin``, int32, 12 bytes each) per
+contact, the freed ones linked through ``nxt``.
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ from trisplit.errors import CapacityError
 __all__ = ["Grains3", "BYTES_PER_NODE3"]
 
 _NODE = {"level": np.int8, "child": np.int32, "parent": np.int32, "birth": np.int32,
-         "head": np.int64}
-BYTES_PER_NODE3 = 96 + 12 + 36 + sum(np.dtype(t).itemsize for t in _NODE.values())
-_BYTES_PER_ENTRY = 32
+         "head": np.int32}
+BYTES_PER_NODE3 = 48 + 12 + 20 + sum(np.dtype(t).itemsize for t in _NODE.values())
+_BYTES_PER_ENTRY = 12
+# list entries are int32 too
+_MAX_ENTRIES = np.iinfo(np.int32).max
 _MAX_NODES = np.iinfo(np.int32).max - 2
 
 
@@ -80,19 +84,18 @@ class Grains3(GrainState):
 
     # -- storage ---------------------------------------------------------
     def _alloc(self, n: int) -> None:
-        self.V = np.empty((n, 4, 3), np.int64)
+        self.V = np.empty((n, 4, 3), np.int32)
         self.cnt = np.zeros((n, 3), np.int32)
         self.pcode = np.empty((n, 4), np.int8)   # face planes, cached (contacts3)
-        self.poff = np.empty((n, 4), np.int64)
+        self.poff = np.empty((n, 4), np.int32)
         for name, dtype in _NODE.items():
             setattr(self, name, np.empty(n, dtype))
 
     def _alloc_pool(self, n: int) -> None:
-        self.nxt = np.empty(n, np.int64)
-        self.oth = np.empty(n, np.int64)
-        self.twin = np.empty(n, np.int64)
-        self.free = np.empty(n, np.int64)
-        self.ptr = np.zeros(2, np.int64)  # next unused entry, entries on the free stack
+        self.nxt = np.empty(n, np.int32)
+        self.oth = np.empty(n, np.int32)
+        self.twin = np.empty(n, np.int32)
+        self.ptr = np.array([0, -1], np.int64)  # next unused entry, last entry freed (-1: none)
 
     @property
     def node_capacity(self) -> int:
@@ -116,7 +119,10 @@ class Grains3(GrainState):
         if need_nodes > _MAX_NODES:
             raise CapacityError(f"a run can hold at most {_MAX_NODES // 2} grains (int32 "
                                 f"node ids); this round would make {self.n_leaves + n_splits}")
-        need_entries = int(self.ptr[0]) + n_entries  # ignoring the free stack: an upper bound
+        need_entries = int(self.ptr[0]) + n_entries  # ignoring the free list: an upper bound
+        if need_entries > _MAX_ENTRIES:
+            raise CapacityError(f"a 3D run can hold at most {_MAX_ENTRIES} contact list entries "
+                                f"(int32); this round could need {need_entries}")
         if need_nodes > self.node_capacity:
             new = max(need_nodes, int(self.node_capacity * 1.5))
             self._check(new, max(need_entries, self.nxt.shape[0]))
@@ -142,10 +148,10 @@ class Grains3(GrainState):
             grown[: self.n_leaves] = self.leaves[: self.n_leaves]
             self.leaves = grown
         if need_entries > self.nxt.shape[0]:
-            new = max(need_entries, int(self.nxt.shape[0] * 1.5))
+            new = min(max(need_entries, int(self.nxt.shape[0] * 1.5)), _MAX_ENTRIES)
             self._check(self.node_capacity, new)
             used = int(self.ptr[0])
-            for name in ("nxt", "oth", "twin", "free"):
+            for name in ("nxt", "oth", "twin"):
                 old = getattr(self, name)
                 grown = np.empty(new, old.dtype)
                 grown[:used] = old[:used]
@@ -159,7 +165,7 @@ class Grains3(GrainState):
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        names = ("V", "cnt", "pcode", "poff", *_NODE, "nxt", "oth", "twin", "free")
+        names = ("V", "cnt", "pcode", "poff", *_NODE, "nxt", "oth", "twin")
         held = sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
         held += 0 if self._leaves is None else self._leaves.nbytes
         return held + (0 if self._slot is None else self._slot.nbytes) + self.side_bytes
@@ -218,7 +224,7 @@ class Grains3(GrainState):
     def vertices(self, ids: np.ndarray | None = None) -> np.ndarray:
         """Exact lattice vertices of grains ``ids`` (default: live), ``(n, 4, 3)`` int64."""
         ids = self.leaf_ids() if ids is None else np.asarray(ids)
-        return self.V[ids]
+        return self.V[ids].astype(np.int64)
 
     def vertices_float(self, d0: float = 1.0, ids: np.ndarray | None = None) -> np.ndarray:
         """Vertices in length units (``d0`` per cube side)."""
@@ -257,6 +263,6 @@ class Grains3(GrainState):
     def grain_columns(self) -> dict[str, np.ndarray]:
         """The live grains' columns (what snapshots keep)."""
         ids = self.leaf_ids()
-        return {"node": ids.copy(), "vertices": self.V[ids], "level": self.level[ids],
+        return {"node": ids.copy(), "vertices": self.vertices(ids), "level": self.level[ids],
                 "coordination": self.coordination().astype(np.int32),
                 "parent": self.parent[ids], "birth": self.birth[ids]}
