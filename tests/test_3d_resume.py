@@ -15,6 +15,7 @@ from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine3d.contacts3 import contact_pairs, split_batch
 from trisplit.engine3d.grains3 import Grains3
+from trisplit.engine3d.rebuild3 import RebuildError, rebuild, saved
 from trisplit.engine3d.replay3 import ReplayError, replay, split_history
 from trisplit.engine3d.specimen3 import Specimen3
 from trisplit.errors import RunDirError
@@ -75,6 +76,63 @@ def test_replay_rebuilds_the_state_entry_for_entry():
         replay(Grains3(Specimen3(2, 1, 1)), np.array([10**6]), np.array([1]))
 
 
+def _split_some(g, n=30, p=0.1):
+    rng = np.random.default_rng(0)
+    for inc in range(1, n):
+        split_batch(g, np.flatnonzero(rng.random(g.n_leaves) < p), inc)
+    return g
+
+
+@pytest.mark.parametrize("boundary", ["walls", "periodic"])
+def test_rebuild_gives_the_tree_and_the_same_lists_in_the_same_order(boundary):
+    g = _split_some(Grains3(Specimen3(2, 1, 1, boundary)))
+    parts = saved(g)
+    h = rebuild(Grains3(Specimen3(2, 1, 1, boundary)), *parts)
+    n = g.n_nodes
+    assert h.n_nodes == n and h.n_leaves == g.n_leaves
+    for name in ("V", "level", "child", "parent", "birth"):
+        assert np.array_equal(getattr(h, name)[:n], getattr(g, name)[:n]), name
+    live = g.leaf_ids()
+    assert np.array_equal(h.leaf_ids(), live)
+    for name in ("cnt", "pcode", "poff"):
+        assert np.array_equal(getattr(h, name)[live], getattr(g, name)[live]), name
+    assert all(np.array_equal(a, b) for a, b in zip(saved(h), parts))  # lists in their order
+    assert np.array_equal(contact_pairs(h), contact_pairs(g))
+    assert np.array_equal(h.level_counts, g.level_counts)
+    assert np.array_equal(h.level_splits, g.level_splits)
+    # and the next splits are the same
+    for x in (g, h):
+        split_batch(x, np.arange(0, x.n_leaves, 3), 40)
+    assert all(np.array_equal(a, b) for a, b in zip(saved(h), saved(g)))
+    assert np.array_equal(h.V[: g.n_nodes], g.V[: g.n_nodes])
+
+
+def test_rebuild_refuses_lists_no_run_makes():
+    g = _split_some(Grains3(Specimen3(2, 1, 1)))
+    parents, births, leaves, degree, contacts = saved(g)
+
+    def refused(match, **change):
+        parts = dict(parents=parents, births=births, leaves=leaves, degree=degree,
+                     contacts=contacts)
+        parts.update(change)
+        with pytest.raises(RebuildError, match=match):
+            rebuild(Grains3(Specimen3(2, 1, 1)), **parts)
+
+    refused("listed by one grain only", degree=np.r_[degree[:-1], degree[-1] - 1],
+            contacts=contacts[:-1])
+    far = int(np.argmax(np.abs(g.V[leaves].sum(axis=(1, 2)) - g.V[leaves[0]].sum())))
+    refused("share no face", degree=np.r_[degree[0] + 1, degree[1:far], degree[far] + 1,
+                                          degree[far + 1:]],
+            contacts=np.r_[leaves[far], contacts[: degree[:far].sum()], leaves[0],
+                           contacts[degree[:far].sum():]])
+    bad = contacts.copy()
+    bad[0] = parents[0]  # a split node
+    refused("not another live grain", contacts=bad)
+    refused("not the .* live grains", leaves=leaves[::-1][1:])
+    refused("split 3: its parent had already split",
+            parents=np.r_[parents[:3], parents[2], parents[4:]])
+
+
 @pytest.mark.parametrize(("rule", "scheme"), slow_but(PAIRS3, ("paper", "quenched"), unpack=True))
 def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme):
     args = _args(rule, scheme)
@@ -131,8 +189,8 @@ def test_a_crafted_3d_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     meta["digest"] = checkpoint.checkpoint_check.digest(z, meta)  # a consistent digest: crafted
     z["meta"] = np.array(json.dumps(meta, sort_keys=True))
     np.savez(cut / CHECKPOINT, **z)
-    with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a split "
-                                          "history no run makes"):
+    with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a state "
+                                          "no run makes"):
         resume_run(cut)
     assert main(["run", "--resume", str(cut), "--quiet"]) == 2
     err = capsys.readouterr().err

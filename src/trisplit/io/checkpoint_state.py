@@ -10,16 +10,19 @@ state to the encoding of its dimension, chosen by ``specimen.dim``:
   as ``g_<name>``; every array is checked before a kernel sees it
   (:mod:`trisplit.io.checkpoint_check`), and the state is rebuilt from them;
 * tetrahedra (:class:`_SplitHistory`): the split history, ``t_parent`` and
-  ``t_birth`` (int32, one per split, in order) and the scheme's per-node
-  columns as ``x_<name>``, with ``meta["dim"] = 3``. Loading replays the
-  splits through the engine's own split kernel
-  (:mod:`trisplit.engine3d.replay3`), so the vertices, contact lists,
-  live-grain order and counts are those of the state that was saved (the
-  replay refuses a history no run can make), and checks the result against
-  the records' last row. The history is 8 bytes per split (plus 8 per node
-  for the quenched scheme) instead of the state's 165 bytes per node and its
-  contact pool; loading costs about what the run's splits cost
-  (``scripts/bench_3d.py``).
+  ``t_birth`` (int32, one per split, in order; it only grows), the live
+  grains in the state's order ``t_leaves`` and their contact lists
+  ``t_degree``/``t_contacts`` (:func:`trisplit.engine3d.rebuild3.saved`), and
+  the scheme's per-node columns as ``x_<name>``, with ``meta["dim"] = 3``.
+  Loading rebuilds the tree by bisection and the lists from the saved ones
+  (:mod:`trisplit.engine3d.rebuild3`: no split is replayed, and every saved
+  array is checked, each contact by the exact face test), so the vertices,
+  lists, live-grain order and counts are those of the state that was saved,
+  and checks the result against the records' last row. That is 8 bytes per
+  split, 8 per live grain and 4 per list entry (plus 8 per node for the
+  quenched scheme) instead of the state's 97 bytes per node and its 12-byte
+  entries. A checkpoint holding the history alone (before the lists were
+  kept) is replayed through the split kernel (:mod:`trisplit.engine3d.replay3`).
 
 A run continued from either draws the same numbers on the same grains as
 the uninterrupted one: its files are byte-identical (``timing.json`` apart).
@@ -88,12 +91,11 @@ class _SplitHistory:
 
     @staticmethod
     def arrays(state) -> dict:
-        from trisplit.engine3d.replay3 import split_history
+        from trisplit.engine3d.rebuild3 import saved
 
-        parents, births = split_history(state)
-        # the live-grain order: the per-class sampler's class blocks (the replay gives the
-        # per-grain order, which the per-grain sampler keeps)
-        arrays = {"t_parent": parents, "t_birth": births, "t_leaves": state.leaf_ids()}
+        parents, births, leaves, degree, contacts = saved(state)
+        arrays = {"t_parent": parents, "t_birth": births, "t_leaves": leaves,
+                  "t_degree": degree, "t_contacts": contacts}
         arrays.update({f"x_{k}": v[: state.n_nodes] for k, v in state.extra.items()})
         return arrays
 
@@ -114,6 +116,7 @@ class _SplitHistory:
     @classmethod
     def state(cls, path: Path, z: dict, meta: dict, specimen, budget, capacity):
         from trisplit.engine3d.grains3 import Grains3
+        from trisplit.engine3d.rebuild3 import RebuildError, rebuild
         from trisplit.engine3d.replay3 import ReplayError, replay
 
         parents, births = cls._history(path, z)
@@ -127,10 +130,13 @@ class _SplitHistory:
                              f"out of order")
         state = Grains3(specimen, budget=budget)
         try:
-            replay(state, parents, births)
-        except ReplayError as exc:
-            raise _bad(path, f"a split history no run makes ({exc})") from None
-        cls._order(path, state, z.get("t_leaves"))
+            if "t_contacts" in z:
+                rebuild(state, parents, births, z.get("t_leaves"), z.get("t_degree"),
+                        z["t_contacts"])
+            else:  # a checkpoint of the split history alone (before the lists were kept)
+                replay(state, parents, births)
+        except (ReplayError, RebuildError) as exc:
+            raise _bad(path, f"a state no run makes ({exc})") from None
         for k, v in z.items():
             if k.startswith("x_"):
                 if _EXTRA.get(k[2:]) != v.dtype or v.ndim != 1 or v.size != state.n_nodes \
@@ -139,18 +145,6 @@ class _SplitHistory:
                                      f"{state.n_nodes} nodes (all finite)")
                 state.add_column(k[2:], v.dtype)[: state.n_nodes] = v
         return state
-
-    @staticmethod
-    def _order(path: Path, state, leaves) -> None:
-        """Put the live grains in the saved order (the same grains as the history's)."""
-        if leaves is None:
-            return  # a checkpoint from before the order was kept: the per-grain order
-        live = state.leaf_ids()
-        if leaves.ndim != 1 or leaves.dtype.kind not in "iu" or leaves.size != live.size \
-                or not np.array_equal(np.sort(leaves), np.sort(live)):
-            raise _bad(path, f"a live-grain order of {leaves.size} entries that is not the "
-                             f"{live.size} live grains of the split history")
-        state.leaves[: live.size] = leaves
 
     @staticmethod
     def check_rows(path: Path, state, z: dict, meta: dict) -> None:
