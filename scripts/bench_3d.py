@@ -32,7 +32,7 @@ import numpy
 from trisplit.io import checkpoint
 from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.scene import load_scene
-from trisplit.model.run import simulate
+from trisplit.model.run import run_id, simulate
 def rss():
     with open("/proc/self/status") as fh:
         for line in fh:
@@ -51,7 +51,7 @@ peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 path = os.path.join(tempfile.mkdtemp(), "checkpoint.npz")
 t = time.perf_counter()
 checkpoint.save(path, r.state, numpy.random.default_rng(0), r.recorder,
-                r.summary["increments"] + 1)
+                r.summary["increments"] + 1, scene=scene.to_dict(), run_id=run_id(scene.to_dict()))
 save = time.perf_counter() - t
 t = time.perf_counter()
 cp = checkpoint.load(path, r.state.specimen)

@@ -132,55 +132,58 @@ def _tree(parents, births, n_nodes, max_level, V, level, child, parent, birth, p
 
 
 @_jit
-def _contacts(ids, degree, contacts, n_nodes, child, head, nxt, oth, twin, cnt, pcode, poff,
-              box, periodic, at):
-    """The live grains' lists from the saved ones; 0, or the failed check (negative)."""
+def _lists_in(ids, degree, contacts, head, nxt, oth, cnt, pcode, poff, box, periodic, span):
+    """The live grains' lists from the saved ones, in place; ``span[g]`` = where ``g``'s starts, ends."""
     e = 0
     for i in range(ids.shape[0]):
         g = ids[i]
-        at[g] = e
         d = degree[i]
+        span[g, 0] = e
+        span[g, 1] = e + d
         head[g] = e if d > 0 else -1
         for j in range(d):
-            h = contacts[e]
-            if h < 0 or h >= n_nodes or child[h] != -1 or h == g:
-                return -1
-            oth[e] = h
+            oth[e] = contacts[e]
             nxt[e] = e + 1 if j + 1 < d else -1
             e += 1
         cnt[g, 0] = d
         cnt[g, 1] = _walls(pcode, poff, g, box, periodic)
         cnt[g, 2] = 0
-    for i in range(ids.shape[0]):
-        g = ids[i]
-        for e in range(at[g], at[g] + degree[i]):
-            h = oth[e]
-            f = at[h]
-            stop = f + cnt[h, 0]
-            while f < stop and oth[f] != g:
-                f += 1
-            if f == stop:
-                return -2
-            twin[e] = f
-    for e in range(contacts.shape[0]):
-        if twin[twin[e]] != e:  # a neighbour listed twice
-            return -3
-    return 0
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def _all_touch(ids, degree, at, oth, V, pcode, poff, box, periodic):
-    """How many saved contacts ``g - h`` (``g < h``) are not face contacts."""
-    bad = 0
+def _twins(ids, n_nodes, span, oth, twin, V, pcode, poff, box, periodic):
+    """Each entry's twin, on all cores; the number of entries failing a check (per check).
+
+    ``bad[0]``: a neighbour that is not another live grain; ``bad[1]``: a contact
+    listed by one grain only; ``bad[2]``: a neighbour listed twice; ``bad[3]``: two
+    grains that share no face (each pair tested once, exactly).
+    """
+    bad = np.zeros((ids.shape[0], 4), np.int64)
     for i in nb.prange(ids.shape[0]):
         P = np.empty((3, 2), np.int64)
         Q = np.empty((3, 2), np.int64)
         g = ids[i]
-        for e in range(at[g], at[g] + degree[i]):
+        lo = span[g, 0]
+        hi = span[g, 1]
+        for e in range(lo, hi):
             h = oth[e]
+            if h < 0 or h >= n_nodes or h == g or span[h, 0] < 0:
+                bad[i, 0] += 1
+                continue
+            for x in range(lo, e):
+                if oth[x] == h:
+                    bad[i, 2] += 1
+            f = span[h, 0]
+            stop = span[h, 1]
+            while f < stop and oth[f] != g:
+                f += 1
+            if f == stop:
+                bad[i, 1] += 1
+                continue
+            twin[e] = f
             if h > g and not _touch(V, pcode, poff, g, h, P, Q, box, periodic):
-                bad += 1
-    return bad
+                bad[i, 3] += 1
+    return bad.sum(axis=0)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
@@ -192,8 +195,9 @@ def _planes(ids, V, pcode, poff):
 _WHY = {-1: "its parent is not a node made before it", -2: "its parent had already split",
         -3: "its parent is at the lattice's depth limit",
         -4: "its increment is < 0 or before the previous split's"}
-_WHY_LISTS = {-1: "a contact with a node that is not another live grain",
-              -2: "a contact listed by one grain only", -3: "a neighbour listed twice"}
+_WHY_LISTS = ("a contact with a node that is not another live grain",
+              "a contact listed by one grain only", "a neighbour listed twice",
+              "contacts between grains that share no face")
 
 
 def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
@@ -241,19 +245,17 @@ def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
                            f"degrees for {ids.size} live grains")
     state.reserve(0, contacts.size + 2)
     _planes(ids, state.V, state.pcode, state.poff)
-    at = np.empty(state.n_nodes, np.int32)  # where each live grain's list starts
-    why = _contacts(ids, degree, contacts, state.n_nodes, state.child, state.head, state.nxt,
-                    state.oth, state.twin, state.cnt, state.pcode, state.poff, sp.box,
-                    sp.periodic, at)
-    if why < 0:
-        raise RebuildError(_WHY_LISTS[why])
+    span = np.full((state.n_nodes, 2), -1, np.int32)  # where each live grain's list starts, ends
+    _lists_in(ids, degree, contacts, state.head, state.nxt, state.oth, state.cnt, state.pcode,
+              state.poff, sp.box, sp.periodic, span)
+    bad = _twins(ids, state.n_nodes, span, state.oth, state.twin, state.V, state.pcode,
+                 state.poff, sp.box, sp.periodic)
+    for n, why in zip(bad.tolist(), _WHY_LISTS):
+        if n:
+            raise RebuildError(f"{n} saved list entries: {why}")
     split = np.flatnonzero(state.child[: state.n_nodes] != -1)
     state.head[split] = -1
     state.cnt[split] = 0
-    bad = _all_touch(ids, degree, at, state.oth, state.V, state.pcode, state.poff, sp.box,
-                     sp.periodic)
-    if bad:
-        raise RebuildError(f"{bad} contacts between grains that share no face")
     state.ptr[:] = (contacts.size, -1)
     size = state.level_counts.size
     state.level_counts[:] = np.bincount(state.level[ids], minlength=size)[:size]
