@@ -94,7 +94,7 @@ def test_rebuild_gives_the_tree_and_the_same_lists_in_the_same_order(boundary):
         assert np.array_equal(getattr(h, name)[:n], getattr(g, name)[:n]), name
     live = g.leaf_ids()
     assert np.array_equal(h.leaf_ids(), live)
-    for name in ("cnt", "pcode", "poff"):
+    for name in ("cnt", "pcode"):
         assert np.array_equal(getattr(h, name)[live], getattr(g, name)[live]), name
     assert all(np.array_equal(a, b) for a, b in zip(saved(h), parts))  # lists in their order
     assert np.array_equal(contact_pairs(h), contact_pairs(g))

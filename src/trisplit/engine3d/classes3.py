@@ -33,7 +33,7 @@ CHUNK = 1 << 15
 
 
 @nb.njit(cache=True, nogil=True)
-def _chunk(sel, i, hi, n_nodes, increment, V, level, child, parent, birth, cnt, pcode, poff,
+def _chunk(sel, i, hi, n_nodes, increment, V, level, child, parent, birth, cnt, pcode,
            head, nxt, oth, twin, ptr, box, level_counts, level_splits, periodic, w, ops,
            sizes):
     """Split ``sel[i:hi]`` (node ids) in order, writing the class moves to ``ops``.
@@ -60,7 +60,7 @@ def _chunk(sel, i, hi, n_nodes, increment, V, level, child, parent, birth, cnt, 
         a = n_nodes
         n_nodes += 2
         n_raised = _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode,
-                              poff, head, nxt, oth, twin, ptr, box, level_counts,
+                              head, nxt, oth, twin, ptr, box, level_counts,
                               level_splits, periodic, P, Q, raised)
         for x in (a, a + 1):
             c = _cls(x, level, cnt, w)
@@ -110,7 +110,7 @@ def class_chunks(state, sel: np.ndarray, increment: int, sizes: np.ndarray, buff
         first = i
         i, state.n_nodes, n_ops = _chunk(
             sel, i, hi, state.n_nodes, increment, state.V, state.level, state.child,
-            state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
+            state.parent, state.birth, state.cnt, state.pcode, state.head,
             state.nxt, state.oth, state.twin, state.ptr, sp.box,
             state.level_counts, state.level_splits, sp.periodic, W, ops, sizes)
         state.n_leaves += i - first

@@ -68,12 +68,21 @@ def _plane(V, g, f):
 
 
 @_jit
-def _set_planes(V, g, pcode, poff):
+def _set_planes(V, g, pcode):
     """Cache the planes of ``g``'s four faces."""
     for f in range(4):
         code, off, drop = _plane(V, g, f)
         pcode[g, f] = code
-        poff[g, f] = off
+
+
+@_jit
+def _offset(V, g, f, code):
+    """The offset ``n . p`` of face ``f`` of ``g`` whose normal ``n`` has ``code`` (:func:`_plane`)."""
+    i0 = 1 if f == 0 else 0
+    nx = code // 9 - 1
+    ny = (code // 3) % 3 - 1
+    nz = code % 3 - 1
+    return nx * np.int64(V[g, i0, 0]) + ny * np.int64(V[g, i0, 1]) + nz * np.int64(V[g, i0, 2])
 
 
 @_jit
@@ -135,12 +144,12 @@ def _same_plane(code, oa, ob, box, periodic):
 
 
 @_jit
-def _touch(V, pcode, poff, a, b, P, Q, box, periodic):
+def _touch(V, pcode, a, b, P, Q, box, periodic):
     for fa in range(4):
         ca = pcode[a, fa]
-        oa = poff[a, fa]
+        oa = _offset(V, a, fa, ca)
         for fb in range(4):
-            if ca != pcode[b, fb] or not _same_plane(ca, oa, poff[b, fb], box, periodic):
+            if ca != pcode[b, fb] or not _same_plane(ca, oa, _offset(V, b, fb, ca), box, periodic):
                 continue
             da = _drop_of(ca)
             _tri2(V, a, fa, da, P)
@@ -165,17 +174,16 @@ def _touch_pair(V, a, b, box, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     pcode = np.empty((2, 4), np.int8)
-    poff = np.empty((2, 4), np.int64)
     W = np.empty((2, 4, 3), np.int64)
     W[0] = V[a]
     W[1] = V[b]
-    _set_planes(W, 0, pcode, poff)
-    _set_planes(W, 1, pcode, poff)
-    return _touch(W, pcode, poff, 0, 1, P, Q, box, periodic)
+    _set_planes(W, 0, pcode)
+    _set_planes(W, 1, pcode)
+    return _touch(W, pcode, 0, 1, P, Q, box, periodic)
 
 
 @_jit
-def _walls(pcode, poff, g, box, periodic):
+def _walls(V, pcode, g, box, periodic):
     """Walls touched by ``g``: faces in the planes ``x = 0, x = X, ...`` (ids -1 .. -6).
 
     None in a periodic specimen (no walls).
@@ -187,7 +195,7 @@ def _walls(pcode, poff, g, box, periodic):
         code = pcode[g, f]
         # axis normals: (1,0,0) -> 22, (0,1,0) -> 16, (0,0,1) -> 14
         if code == 22 or code == 16 or code == 14:
-            off = poff[g, f]
+            off = _offset(V, g, f, code)
             if off == 0 or off == box[_drop_of(code)]:
                 n += 1
     return n
@@ -237,14 +245,14 @@ def _near(i, n, periodic, out):
 
 
 @_jit
-def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, cnt, pcode, poff, box, periodic):
+def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, cnt, pcode, box, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
     xi = np.empty(3, np.int64)
     yj = np.empty(3, np.int64)
     zk = np.empty(3, np.int64)
     for g in range(n0):
-        _set_planes(V, g, pcode, poff)
+        _set_planes(V, g, pcode)
     for g in range(n0):
         c = g // 6
         mi = _near(c % nx, nx, periodic, xi)
@@ -255,11 +263,11 @@ def _build(V, n0, nx, ny, nz, head, nxt, oth, twin, ptr, cnt, pcode, poff, box, 
                 for ri in range(mi):
                     c2 = (zk[rk] * ny + yj[rj]) * nx + xi[ri]
                     for h in range(6 * c2, 6 * c2 + 6):
-                        if h > g and _touch(V, pcode, poff, g, h, P, Q, box, periodic):
+                        if h > g and _touch(V, pcode, g, h, P, Q, box, periodic):
                             _link(head, nxt, oth, twin, ptr, g, h)
                             cnt[g, 0] += 1
                             cnt[h, 0] += 1
-        cnt[g, 1] = _walls(pcode, poff, g, box, periodic)
+        cnt[g, 1] = _walls(V, pcode, g, box, periodic)
         cnt[g, 2] = 0
 
 
@@ -268,12 +276,62 @@ def build_contacts(state) -> None:
     sp = state.specimen
     state.cnt[: sp.n_grains] = 0
     _build(state.V, sp.n_grains, sp.nx, sp.ny, sp.nz, state.head, state.nxt, state.oth,
-           state.twin, state.ptr, state.cnt, state.pcode, state.poff, sp.box,
+           state.twin, state.ptr, state.cnt, state.pcode, sp.box,
            sp.periodic)
 
 
+@_jit
+def _overlap(V, x, fx, h, fh, code, P, Q):
+    """Whether face ``fx`` of ``x`` and face ``fh`` of ``h`` (both in one plane) overlap."""
+    drop = _drop_of(code)
+    _tri2(V, x, fx, drop, P)
+    _tri2(V, h, fh, drop, Q)
+    return not _separated(P, Q, P) and not _separated(P, Q, Q)
+
+
+@_jit
+def _halves(V, pcode, g, t, a, b, h, P, Q, box, periodic):
+    """Whether neighbour ``h`` of ``g`` touches child ``a``, child ``b``: ``_touch`` of each, faster.
+
+    ``h`` touches ``g`` across one face ``f`` of ``g`` (two convex grains touch in one
+    plane), found among the coplanar face pairs (the one that overlaps, if
+    several). Face ``f`` opposite ``x0`` is ``b``'s, the one opposite ``x_t`` is ``a``'s;
+    the two others hold the refinement edge and are cut in halves, ``a``'s face
+    opposite its vertex ``f`` and ``b``'s opposite its vertex ``f - 1`` (``f < t``) or
+    ``f``: ``h`` touches a half iff their faces overlap, and the other half if it
+    misses the first (the halves make up ``f``).
+    """
+    f = -1
+    fh = -1
+    found = 0
+    for i in range(4):
+        ci = pcode[g, i]
+        oi = _offset(V, g, i, ci)
+        for j in range(4):
+            if ci == pcode[h, j] and _same_plane(ci, oi, _offset(V, h, j, ci), box, periodic):
+                if found == 0:
+                    f, fh = i, j
+                found += 1
+    if found > 1:  # coplanar faces that do not touch too (on a wall, say): the one that does
+        for i in range(4):
+            ci = pcode[g, i]
+            oi = _offset(V, g, i, ci)
+            for j in range(4):
+                if ci == pcode[h, j] and _same_plane(ci, oi, _offset(V, h, j, ci), box, periodic) \
+                        and _overlap(V, g, i, h, j, ci, P, Q):
+                    f, fh = i, j
+    if f == 0:
+        return False, True
+    if f == t:
+        return True, False
+    code = pcode[g, f]
+    if not _overlap(V, a, f, h, fh, code, P, Q):
+        return False, True
+    return True, _overlap(V, b, f - 1 if f < t else f, h, fh, code, P, Q)
+
+
 @_inline
-def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head, nxt,
+def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, head, nxt,
                oth, twin, ptr, box, level_counts, level_splits, periodic, P, Q, raised):
     """Split grain ``g`` into nodes ``a, a + 1``, its contact lists handed down exactly.
 
@@ -300,7 +358,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
         birth[x] = increment
         head[x] = -1
         cnt[x, 2] = 0
-        _set_planes(V, x, pcode, poff)
+        _set_planes(V, x, pcode)
     child[g] = a
     _link(head, nxt, oth, twin, ptr, a, b)
     na = 1
@@ -310,8 +368,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
     while e >= 0:
         h = oth[e]
         r = twin[e]  # h's entry for g
-        ta = _touch(V, pcode, poff, a, h, P, Q, box, periodic)
-        tb = _touch(V, pcode, poff, b, h, P, Q, box, periodic)
+        ta, tb = _halves(V, pcode, g, t, a, b, h, P, Q, box, periodic)
         if ta:
             oth[r] = a
             f = _push(head, nxt, oth, ptr, a, h)
@@ -338,8 +395,8 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
     head[g] = -1
     cnt[a, 0] = na
     cnt[b, 0] = nb_
-    cnt[a, 1] = _walls(pcode, poff, a, box, periodic)
-    cnt[b, 1] = _walls(pcode, poff, b, box, periodic)
+    cnt[a, 1] = _walls(V, pcode, a, box, periodic)
+    cnt[b, 1] = _walls(V, pcode, b, box, periodic)
     level_counts[lev] -= 1
     level_counts[lev + 1] += 2
     level_splits[lev] += 1
@@ -348,7 +405,7 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff
 
 @_jit
 def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, parent, birth,
-                 cnt, pcode, poff, head, nxt, oth, twin, ptr, box, level_counts,
+                 cnt, pcode, head, nxt, oth, twin, ptr, box, level_counts,
                  level_splits, periodic):
     P = np.empty((3, 2), np.int64)
     Q = np.empty((3, 2), np.int64)
@@ -357,7 +414,7 @@ def _split_batch(pos, leaves, n_leaves, n_nodes, increment, V, level, child, par
         g = leaves[pos[s]]
         a = n_nodes
         n_nodes += 2
-        _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, poff, head,
+        _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, head,
                    nxt, oth, twin, ptr, box, level_counts, level_splits, periodic, P, Q,
                    none)
         leaves[pos[s]] = a
@@ -380,7 +437,7 @@ def split_batch(state, pos: np.ndarray, increment: int) -> None:
     state.reserve(pos.size, entries_needed(state, pos))
     state.n_leaves, state.n_nodes = _split_batch(
         pos, state.leaves, state.n_leaves, state.n_nodes, increment, state.V, state.level,
-        state.child, state.parent, state.birth, state.cnt, state.pcode, state.poff, state.head,
+        state.child, state.parent, state.birth, state.cnt, state.pcode, state.head,
         state.nxt, state.oth, state.twin, state.ptr, state.specimen.box,
         state.level_counts, state.level_splits, state.specimen.periodic)
 

@@ -10,9 +10,9 @@ whose interface the loop and the selection kernels use (``leaves``,
 
 Columns (bytes per node): ``V`` 4 x 3 int32 vertices (48: every coordinate
 is below ``2**29``, :mod:`~trisplit.engine3d.lattice3`; the kernels compute
-in int64), ``level`` int8, ``child, parent, birth`` int32, ``cnt`` 3 x int32,
-``head`` int32, the cached face planes ``pcode`` 4 x int8 and ``poff`` 4 x
-int32 (an offset is below ``3 * 2**29``): 97 bytes per node; the contact
+in int64), the face normals ``pcode`` 4 x int8 (the offsets are computed),
+``child, parent`` int32 and ``level`` int8 in one 64-byte record (``_HOT``),
+``birth``, ``head`` int32, ``cnt`` 3 x int32: 84 bytes per node; the contact
 pool holds two entries (``nxt, oth, twin``, int32, 12 bytes each) per
 contact, the freed ones linked through ``nxt``.
 """
@@ -29,13 +29,25 @@ from trisplit.errors import CapacityError
 
 __all__ = ["Grains3", "BYTES_PER_NODE3"]
 
-_NODE = {"level": np.int8, "child": np.int32, "parent": np.int32, "birth": np.int32,
-         "head": np.int32}
-BYTES_PER_NODE3 = 48 + 12 + 20 + sum(np.dtype(t).itemsize for t in _NODE.values())
+# What a split reads of a neighbour (its vertices and face normals) and a walk up or down
+# the tree reads, side by side in one 64-byte record aligned to a cache line: a
+# neighbour costs one cache miss, not one per column. ``state.V`` etc. are views of it.
+_HOT = np.dtype({"names": ["V", "pcode", "child", "parent", "level"],
+                 "formats": [("<i4", (4, 3)), ("i1", (4,)), "<i4", "<i4", "i1"],
+                 "offsets": [0, 48, 52, 56, 60], "itemsize": 64})
+_NODE = {"birth": np.int32, "head": np.int32}
+BYTES_PER_NODE3 = _HOT.itemsize + 12 + sum(np.dtype(t).itemsize for t in _NODE.values())
 _BYTES_PER_ENTRY = 12
 # list entries are int32 too
 _MAX_ENTRIES = np.iinfo(np.int32).max
 _MAX_NODES = np.iinfo(np.int32).max - 2
+
+
+def _aligned(n: int) -> np.ndarray:
+    """``n`` empty records, the first at a 64-byte boundary (so each is one cache line)."""
+    raw = np.empty((n + 1) * _HOT.itemsize, np.uint8)
+    skip = -raw.ctypes.data % _HOT.itemsize
+    return raw[skip : skip + n * _HOT.itemsize].view(_HOT)
 
 
 class Grains3(GrainState):
@@ -84,12 +96,16 @@ class Grains3(GrainState):
 
     # -- storage ---------------------------------------------------------
     def _alloc(self, n: int) -> None:
-        self.V = np.empty((n, 4, 3), np.int32)
+        self._bind(_aligned(n))
         self.cnt = np.zeros((n, 3), np.int32)
-        self.pcode = np.empty((n, 4), np.int8)   # face planes, cached (contacts3)
-        self.poff = np.empty((n, 4), np.int32)
         for name, dtype in _NODE.items():
             setattr(self, name, np.empty(n, dtype))
+
+    def _bind(self, hot: np.ndarray) -> None:
+        """Hold the record array and expose its fields as columns."""
+        self._hot = hot
+        for name in _HOT.names:
+            setattr(self, name, hot[name])
 
     def _alloc_pool(self, n: int) -> None:
         self.nxt = np.empty(n, np.int32)
@@ -127,7 +143,10 @@ class Grains3(GrainState):
             new = max(need_nodes, int(self.node_capacity * 1.5))
             self._check(new, max(need_entries, self.nxt.shape[0]))
             n = self.n_nodes
-            for name in ("V", "cnt", "pcode", "poff", *_NODE):
+            hot = _aligned(new)
+            hot[:n] = self._hot[:n]
+            self._bind(hot)
+            for name in ("cnt", *_NODE):
                 old = getattr(self, name)
                 grown = np.empty((new, *old.shape[1:]), old.dtype)
                 grown[:n] = old[:n]
@@ -165,7 +184,7 @@ class Grains3(GrainState):
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""
-        names = ("V", "cnt", "pcode", "poff", *_NODE, "nxt", "oth", "twin")
+        names = ("_hot", "cnt", *_NODE, "nxt", "oth", "twin")
         held = sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.extra.values())
         held += 0 if self._leaves is None else self._leaves.nbytes
         return held + (0 if self._slot is None else self._slot.nbytes) + self.side_bytes

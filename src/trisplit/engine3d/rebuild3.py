@@ -132,7 +132,7 @@ def _tree(parents, births, n_nodes, max_level, V, level, child, parent, birth, p
 
 
 @_jit
-def _lists_in(ids, degree, contacts, head, nxt, oth, cnt, pcode, poff, box, periodic, span):
+def _lists_in(ids, degree, contacts, head, nxt, oth, cnt, V, pcode, box, periodic, span):
     """The live grains' lists from the saved ones, in place; ``span[g]`` = where ``g``'s starts, ends."""
     e = 0
     for i in range(ids.shape[0]):
@@ -146,12 +146,12 @@ def _lists_in(ids, degree, contacts, head, nxt, oth, cnt, pcode, poff, box, peri
             nxt[e] = e + 1 if j + 1 < d else -1
             e += 1
         cnt[g, 0] = d
-        cnt[g, 1] = _walls(pcode, poff, g, box, periodic)
+        cnt[g, 1] = _walls(V, pcode, g, box, periodic)
         cnt[g, 2] = 0
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def _twins(ids, n_nodes, span, oth, twin, V, pcode, poff, box, periodic):
+def _twins(ids, n_nodes, span, oth, twin, V, pcode, box, periodic):
     """Each entry's twin, on all cores; the number of entries failing a check (per check).
 
     ``bad[0]``: a neighbour that is not another live grain; ``bad[1]``: a contact
@@ -181,15 +181,15 @@ def _twins(ids, n_nodes, span, oth, twin, V, pcode, poff, box, periodic):
                 bad[i, 1] += 1
                 continue
             twin[e] = f
-            if h > g and not _touch(V, pcode, poff, g, h, P, Q, box, periodic):
+            if h > g and not _touch(V, pcode, g, h, P, Q, box, periodic):
                 bad[i, 3] += 1
     return bad.sum(axis=0)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def _planes(ids, V, pcode, poff):
+def _planes(ids, V, pcode):
     for i in nb.prange(ids.shape[0]):
-        _set_planes(V, ids[i], pcode, poff)
+        _set_planes(V, ids[i], pcode)
 
 
 _WHY = {-1: "its parent is not a node made before it", -2: "its parent had already split",
@@ -244,12 +244,12 @@ def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
         raise RebuildError(f"contact lists of {contacts.size} entries with {degree.size} "
                            f"degrees for {ids.size} live grains")
     state.reserve(0, contacts.size + 2)
-    _planes(ids, state.V, state.pcode, state.poff)
+    _planes(ids, state.V, state.pcode)
     span = np.full((state.n_nodes, 2), -1, np.int32)  # where each live grain's list starts, ends
-    _lists_in(ids, degree, contacts, state.head, state.nxt, state.oth, state.cnt, state.pcode,
-              state.poff, sp.box, sp.periodic, span)
+    _lists_in(ids, degree, contacts, state.head, state.nxt, state.oth, state.cnt, state.V, state.pcode,
+              sp.box, sp.periodic, span)
     bad = _twins(ids, state.n_nodes, span, state.oth, state.twin, state.V, state.pcode,
-                 state.poff, sp.box, sp.periodic)
+                 sp.box, sp.periodic)
     for n, why in zip(bad.tolist(), _WHY_LISTS):
         if n:
             raise RebuildError(f"{n} saved list entries: {why}")

@@ -48,7 +48,7 @@ def split_history(state) -> tuple[np.ndarray, np.ndarray]:
 
 @nb.njit(cache=True, nogil=True)
 def _replay(i, parents, births, pos_of, max_level, leaves, n_leaves, n_nodes, V, level, child,
-            parent, birth, cnt, pcode, poff, head, nxt, oth, twin, ptr, box, level_counts,
+            parent, birth, cnt, pcode, head, nxt, oth, twin, ptr, box, level_counts,
             level_splits, periodic):
     """Replay splits ``i ..``; ``(next split, n_leaves, n_nodes, status)``.
 
@@ -71,7 +71,7 @@ def _replay(i, parents, births, pos_of, max_level, leaves, n_leaves, n_nodes, V,
             return i, n_leaves, n_nodes, 0
         one[0] = pos_of[g]
         n_leaves, n_nodes = _split_batch(one, leaves, n_leaves, n_nodes, births[i], V, level,
-                                         child, parent, birth, cnt, pcode, poff, head, nxt,
+                                         child, parent, birth, cnt, pcode, head, nxt,
                                          oth, twin, ptr, box, level_counts, level_splits,
                                          periodic)
         pos_of[n_nodes - 2] = one[0]
@@ -105,7 +105,7 @@ def replay(state, parents, births):
         i, state.n_leaves, state.n_nodes, status = _replay(
             i, parents, births, pos_of, sp.max_level, state.leaves, state.n_leaves,
             state.n_nodes, state.V, state.level, state.child, state.parent, state.birth,
-            state.cnt, state.pcode, state.poff, state.head, state.nxt, state.oth, state.twin,
+            state.cnt, state.pcode, state.head, state.nxt, state.oth, state.twin,
             state.ptr, sp.box, state.level_counts, state.level_splits,
             sp.periodic)
         if status == 1:
