@@ -6,7 +6,7 @@ geometry snapshots, no state file), each size in a fresh subprocess so the
 peak resident memory is that run's. Bytes per grain are
 (peak RSS - RSS after imports) / grains, measured before the checkpoint
 steps. Then the final state is saved as a checkpoint (``save s``) and read
-back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint_state`),
+back (``load s``: the tree and contact lists rebuilt, :mod:`trisplit.io.checkpoint_state`),
 and, up to ``--validate-max`` grains, checked by the independent exact
 validator (``validate s``, :mod:`trisplit.io.validate.tetrahedra`). The load
 average is printed with the table: on a shared machine the times scale with it.
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, os, resource, sys, tempfile, time
 import numpy
-from trisplit.io import checkpoint
+from trisplit.io import checkpoint, checkpoint_store
 from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.scene import load_scene
 from trisplit.model.run import run_id, simulate
@@ -48,7 +48,7 @@ t = time.perf_counter()
 r = simulate(scene)
 wall = time.perf_counter() - t
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-path = os.path.join(tempfile.mkdtemp(), "checkpoint.npz")
+path = os.path.join(tempfile.mkdtemp(), "checkpoint")
 t = time.perf_counter()
 checkpoint.save(path, r.state, numpy.random.default_rng(0), r.recorder,
                 r.summary["increments"] + 1, scene=scene.to_dict(), run_id=run_id(scene.to_dict()))
@@ -57,7 +57,7 @@ t = time.perf_counter()
 cp = checkpoint.load(path, r.state.specimen)
 load = time.perf_counter() - t
 assert cp.state.n_leaves == r.state.n_leaves
-os.remove(path)
+checkpoint_store.remove(path)
 check = None
 if r.state.n_leaves <= vmax:
     t = time.perf_counter()

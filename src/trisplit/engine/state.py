@@ -36,6 +36,16 @@ class GrainState:
         """Node ids of the live grains, in draw order."""
         return self.leaves[: self.n_leaves]
 
+    @property
+    def leaves_kept(self) -> bool:
+        """Whether :attr:`leaves` is the split order's (not detached by a sampler's lists)."""
+        return self._leaf_source is None
+
+    @property
+    def leaves_pending_bytes(self) -> int:
+        """Bytes reading :attr:`leaves` allocates now (detached and not yet rebuilt: 4 a grain)."""
+        return 0 if self._leaves is not None else 4 * self.n_leaves
+
     def levels(self) -> np.ndarray:
         """Level ``k`` of each live grain, in draw order."""
         return self.level[self.leaf_ids()]

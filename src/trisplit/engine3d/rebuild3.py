@@ -46,8 +46,9 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine3d.contacts3 import _set_planes, _touch, _walls
+from trisplit.errors import CapacityError
 
-__all__ = ["saved", "rebuild", "RebuildError"]
+__all__ = ["saved", "lists", "n_entries", "rebuild", "RebuildError"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -71,16 +72,34 @@ def _lists(ids, head, nxt, oth, degree, out):
     return n
 
 
-def saved(state) -> tuple[np.ndarray, ...]:
-    """``(parents, births, leaves, degree, contacts)``: what :func:`rebuild` needs (int32)."""
-    n0 = state.specimen.n_grains
-    first = np.arange(n0, state.n_nodes, 2)
+@_jit
+def _n_entries(child, cnt, n_nodes):
+    n = 0
+    for g in range(n_nodes):
+        if child[g] == -1:
+            n += cnt[g, 0]
+    return n
+
+
+def n_entries(state) -> int:
+    """Entries in the live grains' contact lists (nothing allocated): the size of ``contacts``."""
+    return int(_n_entries(state.child, state.cnt, state.n_nodes))
+
+
+def lists(state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(leaves, degree, contacts)`` of :func:`saved` (``leaves`` a view of the state's): 4 bytes a live grain and an entry."""
     ids = state.leaf_ids()
     degree = np.empty(ids.size, np.int32)
-    contacts = np.empty(int(state.cnt[ids, 0].sum()), np.int32)
+    contacts = np.empty(n_entries(state), np.int32)
     n = _lists(ids, state.head, state.nxt, state.oth, degree, contacts)
-    return (state.parent[first].copy(), state.birth[first].copy(), ids.copy(), degree,
-            contacts[:n])
+    return ids, degree, contacts[:n]
+
+
+def saved(state) -> tuple[np.ndarray, ...]:
+    """``(parents, births, leaves, degree, contacts)``: what :func:`rebuild` needs (int32)."""
+    first = np.arange(state.specimen.n_grains, state.n_nodes, 2)
+    ids, degree, contacts = lists(state)
+    return state.parent[first].copy(), state.birth[first].copy(), ids.copy(), degree, contacts
 
 
 @_jit
@@ -200,6 +219,17 @@ _WHY_LISTS = ("a contact with a node that is not another live grain",
               "contacts between grains that share no face")
 
 
+def _ask(state, nbytes: int, what: str) -> None:
+    """Ask the memory guard for the rebuild's scratch array (``what``, ``nbytes``) beside the state."""
+    budget = state.budget
+    if not budget.fits_beside(state.nbytes, nbytes):
+        limit, why = budget.limit()
+        raise CapacityError(
+            f"memory: expected the 3D rebuild's {what} ({nbytes / 1e6:.3g} MB), beside the "
+            f"grain state ({state.nbytes / 1e9:.3g} GB), to fit in {limit / 1e9:.3g} GB "
+            f"({why}); allow more ({budget.more_on_resume})")
+
+
 def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
     """The state :func:`saved` saved, made on the fresh ``state``; ``state``.
 
@@ -211,12 +241,16 @@ def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
     ------
     RebuildError
         The arrays are not those of a state a run makes (which check failed).
+    CapacityError
+        The state or the scratch arrays (4 bytes a node, then 8) do not fit the memory guard.
     """
+    sp = state.specimen
+    n = np.size(parents)
+    state.reserve(n, 0)
+    wide = sum(8 * n for a in (parents, births) if np.asarray(a).dtype != np.int64)
+    _ask(state, 4 * (state.n_nodes + 2 * n) + wide, "place of each live grain")
     parents = np.ascontiguousarray(parents, np.int64)
     births = np.ascontiguousarray(births, np.int64)
-    sp = state.specimen
-    n = parents.size
-    state.reserve(n, 0)
     pos_of = np.empty(state.n_nodes + 2 * n, np.int32)
     pos_of[: state.n_nodes] = np.arange(state.n_nodes)
     done, n_leaves, status = _tree(parents, births, state.n_nodes, sp.max_level, state.V,
@@ -245,6 +279,8 @@ def rebuild(state, parents, births, leaves=None, degree=None, contacts=None):
                            f"degrees for {ids.size} live grains")
     state.reserve(0, contacts.size + 2)
     _planes(ids, state.V, state.pcode)
+    del pos_of
+    _ask(state, 8 * state.n_nodes, "list spans")
     span = np.full((state.n_nodes, 2), -1, np.int32)  # where each live grain's list starts, ends
     _lists_in(ids, degree, contacts, state.head, state.nxt, state.oth, state.cnt, state.V, state.pcode,
               sp.box, sp.periodic, span)
