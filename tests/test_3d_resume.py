@@ -158,7 +158,10 @@ def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme, sample
     assert main(["run", "--out", str(ref), *args]) == 0
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3
-    kill_after = random.Random(f"3d/{rule}/{scheme}/{sampler}").randint(1, n - 1)
+    inc, grains = np.loadtxt(ref / "series.csv", delimiter=",", skiprows=1, usecols=(0, 2),
+                             unpack=True)
+    split = [int(i) for i, g in zip(inc, grains) if g > 48 and i < n]  # a state with splits
+    kill_after = random.Random(f"3d/{rule}/{scheme}/{sampler}").choice(split)
     cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert not (cut / "summary.json").exists()
