@@ -1,4 +1,4 @@
-"""``python tests/kill_in_checkpoint.py N WHERE ARGS...``: the trisplit CLI, SIGKILLed inside its N-th checkpoint.
+"""``python tests/kill_in_checkpoint.py N WHERE ARGS...``: the CLI, SIGKILLed inside its N-th checkpoint.
 
 ``WHERE`` is ``segment`` (half way through appending the first array's new
 rows: a segment file longer than the last manifest says) or ``manifest``

@@ -13,8 +13,8 @@ import pytest
 
 from helpers import slow_but
 from trisplit.cli.main import main
-from trisplit.engine.grains import BYTES_PER_LEAF, BYTES_PER_NODE, Grains
 from trisplit.engine.constants import SAMPLERS
+from trisplit.engine.grains import BYTES_PER_LEAF, BYTES_PER_NODE, Grains
 from trisplit.engine.loading import SCHEMES
 from trisplit.engine.memory import ENV_MAX_MEMORY, Budget
 from trisplit.engine.records import Recorder

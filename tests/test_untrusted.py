@@ -5,8 +5,8 @@ file outside the run directory, or a silently wrong result).
 """
 
 import json
-import shutil
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path

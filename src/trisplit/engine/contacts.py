@@ -38,7 +38,7 @@ from trisplit.engine.prefetch import prefetch
 from trisplit.engine.split import _count, chunks, grow, ungrow
 
 __all__ = ["apply_splits", "check_counts", "contact_pairs", "locate_point", "rebuild_counts",
-           "tree_leaves"]
+           "rebuild_tree", "tree_leaves"]
 
 _jit = nb.njit(cache=True, nogil=True)
 
@@ -227,7 +227,7 @@ def rebuild_counts(state) -> None:
 
     The counts a run keeps are those walks' (the engine's own consistency,
     :func:`check_counts`), so a state rebuilt from its tree (a checkpoint,
-    :meth:`Grains.rebuild <trisplit.engine.grains.Grains.rebuild>`) gets them
+    :func:`rebuild_tree`) gets them
     exactly, without saving them; the tree must be sound (checked first).
     """
     leaf_ids = np.ascontiguousarray(state.leaf_ids())
@@ -266,6 +266,40 @@ def tree_leaves(state) -> None:
     n = _tree_leaves(state.parent, state.specimen.n_grains, state.n_nodes, where, state.leaves)
     if n != state.n_leaves:
         raise AssertionError(f"the tree leaves {n} grains, the state counts {state.n_leaves}")
+
+
+def rebuild_tree(state, split_cnt: np.ndarray, leaves: bool = True) -> None:
+    """Set the columns of a 2D state its tree determines (after ``Grains.from_columns`` without them).
+
+    ``child`` from ``parent`` (the children of the ``i``-th split are nodes
+    ``n0 + 2i`` and the next); ``leaves`` (if ``leaves``) in the order the
+    splits made it (:func:`tree_leaves`); ``cnt`` of every split grain from
+    ``split_cnt`` (its counts when it split, one row per split: a count
+    changes only while its grain lives) and of every live grain by walking
+    its sides (:func:`rebuild_counts`). The tree must be sound
+    (:func:`trisplit.io.checkpoint_check.check_arrays`).
+
+    Examples
+    --------
+    >>> from trisplit.engine.grains import Grains
+    >>> from trisplit.engine.specimen import Specimen
+    >>> g = Grains(Specimen(2, 1)); g.split(np.array([1, 2]), 1); g.split(np.array([0]), 2)
+    >>> cols, parents = g.columns(), g.parent[4 : g.n_nodes : 2]
+    >>> h = Grains.from_columns(g.specimen, {k: v for k, v in cols.items()
+    ...                         if k not in ("child", "cnt", "leaves")},
+    ...                         g.level_counts, g.level_splits, n_leaves=g.n_leaves)
+    >>> rebuild_tree(h, g.cnt[parents])
+    >>> all((h.columns()[k] == v).all() for k, v in cols.items())
+    True
+    """
+    n0, n = state.specimen.n_grains, state.n_nodes
+    parents = state.parent[n0:n:2]
+    state.child[:n] = -1
+    state.child[parents] = np.arange(n0, n, 2, dtype=np.int32)
+    state.cnt[parents] = split_cnt
+    if leaves:
+        tree_leaves(state)
+    rebuild_counts(state)
 
 
 def contact_pairs(state) -> np.ndarray:

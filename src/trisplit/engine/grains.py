@@ -364,7 +364,7 @@ class Grains(GrainState):
         every column, so a run continued from it draws and splits the same.
         The columns the tree determines (``child``, ``cnt``, ``leaves``) may
         be left out (with ``n_leaves`` given if ``leaves`` is): they are then
-        left for :meth:`rebuild`. ``capacity`` (live grains, a hint as in
+        left for :func:`~trisplit.engine.contacts.rebuild_tree`. ``capacity`` (live grains, a hint as in
         :class:`Grains`) reserves room up front, so a resumed run does not
         regrow, holding old and new columns at once, on its way there. With
         ``consume`` each column is removed from ``columns`` once copied, so
@@ -424,40 +424,6 @@ class Grains(GrainState):
         state.level_counts = np.array(level_counts, dtype=np.int64)
         state.level_splits = np.array(level_splits, dtype=np.int64)
         return state
-
-    def rebuild(self, split_cnt: np.ndarray, leaves: bool = True) -> None:
-        """Set the columns the tree determines, after :meth:`from_columns` without them.
-
-        ``child`` from ``parent`` (the children of the ``i``-th split are
-        nodes ``n0 + 2i`` and the next); ``leaves`` (if ``leaves``) in the
-        order the splits made it (:func:`~trisplit.engine.contacts.tree_leaves`);
-        ``cnt`` of every split grain from ``split_cnt`` (its counts when it
-        split, one row per split, never changed after) and of every live
-        grain by walking its sides (:func:`~trisplit.engine.contacts.rebuild_counts`).
-        The tree must be sound (:func:`trisplit.io.checkpoint_check.check_arrays`).
-
-        Examples
-        --------
-        >>> g = Grains(Specimen(2, 1)); g.split(np.array([1, 2]), 1); g.split(np.array([0]), 2)
-        >>> cols = g.columns(); n0 = g.specimen.n_grains
-        >>> split_cnt = g.cnt[g.parent[n0 : g.n_nodes : 2]]
-        >>> h = Grains.from_columns(g.specimen, {k: v for k, v in cols.items()
-        ...                         if k not in ("child", "cnt", "leaves")},
-        ...                         g.level_counts, g.level_splits, n_leaves=g.n_leaves)
-        >>> h.rebuild(split_cnt)
-        >>> all((h.columns()[k] == v).all() for k, v in cols.items())
-        True
-        """
-        from trisplit.engine import contacts
-
-        n0, n = self.specimen.n_grains, self.n_nodes
-        parents = self.parent[n0:n:2]
-        self.child[:n] = -1
-        self.child[parents] = np.arange(n0, n, 2, dtype=np.int32)
-        self.cnt[parents] = split_cnt
-        if leaves:
-            contacts.tree_leaves(self)
-        contacts.rebuild_counts(self)
 
     @property
     def leaves_kept(self) -> bool:

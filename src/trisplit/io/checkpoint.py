@@ -43,7 +43,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -169,7 +168,7 @@ def save(path, state, rng, recorder: Recorder, next_increment: int,
 
 
 def read_parts(path) -> tuple[dict, dict]:
-    """A checkpoint's arrays and ``meta`` as they are on disk (tests and tools; nothing checked but digests)."""
+    """A checkpoint's arrays and ``meta`` as on disk (tests, tools: only the digests are checked)."""
     m = checkpoint_store.read_manifest(path)
     return checkpoint_store.read_arrays(path, m), m["meta"]
 

@@ -15,7 +15,7 @@ naming the first thing wrong. The checks are linear in the number of nodes:
   no earlier, with the exact integer geometry of the split (``M = R + v``,
   directions turned by +3 and +5, :mod:`trisplit.engine.lattice`); ``child``,
   the live grains and their contact counts are rebuilt from it (exact walks
-  of the sides, :meth:`Grains.rebuild <trisplit.engine.grains.Grains.rebuild>`),
+  of the sides, :func:`~trisplit.engine.contacts.rebuild_tree`),
   so they are never read from the file, and the walks only run on a tree
   these checks passed;
 * a saved live-grain list (a sampler keeping its own order) holds exactly

@@ -25,8 +25,7 @@ A column an encoding does not know is written whole.
   g_level, g_parent, g_birth`` (26 bytes a node), the counts of each split
   grain ``g_cnt_split`` (12 bytes a split) and the scheme's columns;
   ``child``, the live list in its draw order and the live grains' contact
-  counts are rebuilt from the tree (:meth:`Grains.rebuild
-  <trisplit.engine.grains.Grains.rebuild>`, after
+  counts are rebuilt from the tree (:func:`~trisplit.engine.contacts.rebuild_tree`, after
   :func:`~trisplit.io.checkpoint_check.check_arrays`). A sampler that keeps
   its own lists (per-class) orders the live grains its own way: its list,
   ``g_leaves``, is written whole.
@@ -143,7 +142,9 @@ class _NodeColumns:
         state = Grains.from_columns(specimen, columns, counts, splits, budget, capacity,
                                     consume=True, n_leaves=n - (n - n0) // 2)
         _restore_extras(z, "g_", state, _split_parents(state))
-        state.rebuild(split_cnt, leaves=not saved_leaves)
+        from trisplit.engine.contacts import rebuild_tree  # numba kernels: when a state is rebuilt
+
+        rebuild_tree(state, split_cnt, leaves=not saved_leaves)
         return state
 
     @staticmethod

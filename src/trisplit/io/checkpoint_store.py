@@ -105,6 +105,7 @@ class Rows:
                    lambda lo, hi: gather(column, ids[lo:hi]))
 
     def chunk_rows(self) -> int:
+        """Rows written at a time (:data:`CHUNK_BYTES` of them, or of what ``get`` allocates)."""
         return max(1, CHUNK_BYTES // max(1, self.row_bytes, self.cost))
 
 
