@@ -87,7 +87,7 @@ def n_entries(state) -> int:
 
 
 def lists(state) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(leaves, degree, contacts)`` of :func:`saved` (``leaves`` a view of the state's): 4 bytes a live grain and an entry."""
+    """``(leaves, degree, contacts)`` of :func:`saved`, ``leaves`` a view: 4 bytes a grain and an entry."""
     ids = state.leaf_ids()
     degree = np.empty(ids.size, np.int32)
     contacts = np.empty(n_entries(state), np.int32)
