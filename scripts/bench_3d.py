@@ -6,7 +6,7 @@ geometry snapshots, no state file), each size in a fresh subprocess so the
 peak resident memory is that run's. Bytes per grain are
 (peak RSS - RSS after imports) / grains, measured before the checkpoint
 steps. Then the final state is saved as a checkpoint (``save s``) and read
-back (``load s``: the split history replayed, :mod:`trisplit.io.checkpoint_state`),
+back (``load s``: the tree and contact lists rebuilt, :mod:`trisplit.io.checkpoint_state`),
 and, up to ``--validate-max`` grains, checked by the independent exact
 validator (``validate s``, :mod:`trisplit.io.validate.tetrahedra`). The load
 average is printed with the table: on a shared machine the times scale with it.
@@ -30,10 +30,9 @@ CHILD = r"""
 import json, os, resource, sys, tempfile, time
 import numpy
 from trisplit.io import checkpoint, checkpoint_store
-from trisplit.model.run import run_id
 from trisplit.io.validate.tetrahedra import check_state3
 from trisplit.model.scene import load_scene
-from trisplit.model.run import simulate
+from trisplit.model.run import run_id, simulate
 def rss():
     with open("/proc/self/status") as fh:
         for line in fh:

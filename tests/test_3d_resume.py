@@ -13,11 +13,12 @@ import pytest
 
 from helpers import slow_but
 from trisplit.cli.main import main
+from trisplit.engine.constants import SAMPLERS
 from trisplit.engine3d.contacts3 import contact_pairs, split_batch
 from trisplit.engine3d.grains3 import Grains3
+from trisplit.engine3d.rebuild3 import RebuildError, rebuild, saved
 from trisplit.engine3d.replay3 import ReplayError, replay, split_history
 from trisplit.engine3d.specimen3 import Specimen3
-from trisplit.engine.constants import SAMPLERS
 from trisplit.errors import RunDirError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import CHECKPOINT
@@ -76,6 +77,63 @@ def test_replay_rebuilds_the_state_entry_for_entry():
         replay(Grains3(Specimen3(2, 1, 1)), np.array([10**6]), np.array([1]))
 
 
+def _split_some(g, n=30, p=0.1):
+    rng = np.random.default_rng(0)
+    for inc in range(1, n):
+        split_batch(g, np.flatnonzero(rng.random(g.n_leaves) < p), inc)
+    return g
+
+
+@pytest.mark.parametrize("boundary", ["walls", "periodic"])
+def test_rebuild_gives_the_tree_and_the_same_lists_in_the_same_order(boundary):
+    g = _split_some(Grains3(Specimen3(2, 1, 1, boundary)))
+    parts = saved(g)
+    h = rebuild(Grains3(Specimen3(2, 1, 1, boundary)), *parts)
+    n = g.n_nodes
+    assert h.n_nodes == n and h.n_leaves == g.n_leaves
+    for name in ("V", "level", "child", "parent", "birth"):
+        assert np.array_equal(getattr(h, name)[:n], getattr(g, name)[:n]), name
+    live = g.leaf_ids()
+    assert np.array_equal(h.leaf_ids(), live)
+    for name in ("cnt", "pcode"):
+        assert np.array_equal(getattr(h, name)[live], getattr(g, name)[live]), name
+    assert all(np.array_equal(a, b) for a, b in zip(saved(h), parts))  # lists in their order
+    assert np.array_equal(contact_pairs(h), contact_pairs(g))
+    assert np.array_equal(h.level_counts, g.level_counts)
+    assert np.array_equal(h.level_splits, g.level_splits)
+    # and the next splits are the same
+    for x in (g, h):
+        split_batch(x, np.arange(0, x.n_leaves, 3), 40)
+    assert all(np.array_equal(a, b) for a, b in zip(saved(h), saved(g)))
+    assert np.array_equal(h.V[: g.n_nodes], g.V[: g.n_nodes])
+
+
+def test_rebuild_refuses_lists_no_run_makes():
+    g = _split_some(Grains3(Specimen3(2, 1, 1)))
+    parents, births, leaves, degree, contacts = saved(g)
+
+    def refused(match, **change):
+        parts = dict(parents=parents, births=births, leaves=leaves, degree=degree,
+                     contacts=contacts)
+        parts.update(change)
+        with pytest.raises(RebuildError, match=match):
+            rebuild(Grains3(Specimen3(2, 1, 1)), **parts)
+
+    refused("listed by one grain only", degree=np.r_[degree[:-1], degree[-1] - 1],
+            contacts=contacts[:-1])
+    far = int(np.argmax(np.abs(g.V[leaves].sum(axis=(1, 2)) - g.V[leaves[0]].sum())))
+    refused("share no face", degree=np.r_[degree[0] + 1, degree[1:far], degree[far] + 1,
+                                          degree[far + 1:]],
+            contacts=np.r_[leaves[far], contacts[: degree[:far].sum()], leaves[0],
+                           contacts[degree[:far].sum():]])
+    bad = contacts.copy()
+    bad[0] = parents[0]  # a split node
+    refused("not another live grain", contacts=bad)
+    refused("not the .* live grains", leaves=leaves[::-1][1:])
+    refused("split 3: its parent had already split",
+            parents=np.r_[parents[:3], parents[2], parents[4:]])
+
+
 def _accepted(rule, scheme, sampler) -> bool:
     """Whether a 3D scene takes this sampler (the matrix grows with what 3D supports)."""
     from trisplit.errors import SceneError
@@ -100,7 +158,10 @@ def test_sigkill_then_resume_is_byte_identical_3d(tmp_path, rule, scheme, sample
     assert main(["run", "--out", str(ref), *args]) == 0
     n = json.loads((ref / "summary.json").read_text())["increments"]
     assert n >= 3
-    kill_after = random.Random(f"3d/{rule}/{scheme}/{sampler}").randint(1, n - 1)
+    inc, grains = np.loadtxt(ref / "series.csv", delimiter=",", skiprows=1, usecols=(0, 2),
+                             unpack=True)
+    split = [int(i) for i, g in zip(inc, grains) if g > 48 and i < n]  # a state with splits
+    kill_after = random.Random(f"3d/{rule}/{scheme}/{sampler}").choice(split)
     cmd, env = _cli("--out", str(cut), *args, kill_after=kill_after)
     assert subprocess.run(cmd, env=env, timeout=300).returncode == -signal.SIGKILL
     assert not (cut / "summary.json").exists()
@@ -146,8 +207,8 @@ def test_a_crafted_3d_checkpoint_is_refused_in_one_line(tmp_path, capsys):
     z["t_parent"] = z["t_parent"].copy()
     z["t_parent"][-1] = z["t_parent"][0]
     checkpoint.write_parts(cut / CHECKPOINT, z, meta)  # consistent digests: crafted
-    with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a split "
-                                          "history no run makes"):
+    with pytest.raises(RunDirError, match="expected a consistent 3D checkpoint, got a state "
+                                          "no run makes"):
         resume_run(cut)
     assert main(["run", "--resume", str(cut), "--quiet"]) == 2
     err = capsys.readouterr().err
@@ -167,3 +228,25 @@ def test_a_3d_checkpoint_with_a_foreign_column_is_refused(tmp_path):
     checkpoint.write_parts(cut / CHECKPOINT, z, meta)
     with pytest.raises(RunDirError, match="column 'x_ln_strength' of .* float32 entries"):
         resume_run(cut)
+
+
+def test_3d_lists_are_written_whole_and_a_history_only_checkpoint_is_replayed(tmp_path):
+    scene = Scene.from_dict({"seed": 2, "specimen": {"dim": 3, "nx": 2, "ny": 1, "nz": 1},
+                             "loading": {"sigma_max": 1.5, "scheme": "quenched"},
+                             "output": {"checkpoint_every": 5, "checkpoint_seconds": 0}})
+    cut = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene, cut, (_CrashAt(30),))
+    kinds = {k: e["kind"] for k, e in
+             checkpoint.checkpoint_store.read_manifest(cut / CHECKPOINT)["arrays"].items()}
+    assert [kinds[k] for k in ("t_parent", "t_birth", "x_ln_strength")] == ["append"] * 3
+    assert [kinds[k] for k in ("t_leaves", "t_degree", "t_contacts")] == ["whole"] * 3
+    full = checkpoint.load(cut / CHECKPOINT, Specimen3(2, 1, 1)).state
+    z, meta = checkpoint.read_parts(cut / CHECKPOINT)
+    for k in ("t_leaves", "t_degree", "t_contacts"):
+        del z[k]
+    checkpoint.write_parts(cut / CHECKPOINT, z, meta)
+    old = checkpoint.load(cut / CHECKPOINT, Specimen3(2, 1, 1)).state  # replayed
+    assert all(np.array_equal(a, b) for a, b in zip(saved(old), saved(full)))
+    assert np.array_equal(old.extra["ln_strength"][: old.n_nodes],
+                          full.extra["ln_strength"][: full.n_nodes])

@@ -7,8 +7,10 @@ checkpoint, it writes the folder ``checkpoint/``
 whole, a manifest written last and atomically), holding
 
 * the grain state, in its dimension's encoding (:mod:`trisplit.io.checkpoint_state`:
-  a 2D state's node columns, a 3D state's split history), of which each
-  checkpoint appends only what was made since the last one;
+  a 2D state's node columns, a 3D state's split history and live grains'
+  contact lists), of which each checkpoint appends only what was made since
+  the last one (the small or mutable arrays, such as the 3D lists, are
+  written whole);
 * the recorder's increment rows and snapshots so far (a snapshot's grains
   written once);
 * the random generator's ``bit_generator.state``, the next increment, the
@@ -43,7 +45,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -169,7 +170,7 @@ def save(path, state, rng, recorder: Recorder, next_increment: int,
 
 
 def read_parts(path) -> tuple[dict, dict]:
-    """A checkpoint's arrays and ``meta`` as they are on disk (tests and tools; nothing checked but digests)."""
+    """A checkpoint's arrays and ``meta`` as on disk (tests, tools: only the digests are checked)."""
     m = checkpoint_store.read_manifest(path)
     return checkpoint_store.read_arrays(path, m), m["meta"]
 
@@ -240,9 +241,11 @@ def load(path, specimen, recorder: Recorder | None = None,
     Every array is checked before it is used (a 2D state's by
     :func:`trisplit.io.checkpoint_check.check_arrays`: dtypes, shapes,
     ranges, the split tree, rows, snapshot labels; then ``child``, the live
-    grains and their contact counts are rebuilt from the tree; a 3D history
-    by replaying it through the split kernel), and every segment against its
-    digest (:mod:`trisplit.io.checkpoint_store`).
+    grains and their contact counts are rebuilt from the tree; a 3D state
+    by bisecting its split history and rebuilding the saved contact lists,
+    each contact face-tested, :mod:`trisplit.engine3d.rebuild3`, or a history
+    alone by replaying it through the split kernel), and every segment
+    against its digest (:mod:`trisplit.io.checkpoint_store`).
 
     Raises
     ------

@@ -25,18 +25,25 @@ A column an encoding does not know is written whole.
   g_level, g_parent, g_birth`` (26 bytes a node), the counts of each split
   grain ``g_cnt_split`` (12 bytes a split) and the scheme's columns;
   ``child``, the live list in its draw order and the live grains' contact
-  counts are rebuilt from the tree (:meth:`Grains.rebuild
-  <trisplit.engine.grains.Grains.rebuild>`, after
+  counts are rebuilt from the tree (:func:`~trisplit.engine.contacts.rebuild_tree`, after
   :func:`~trisplit.io.checkpoint_check.check_arrays`). A sampler that keeps
   its own lists (per-class) orders the live grains its own way: its list,
   ``g_leaves``, is written whole.
-* Tetrahedra (:class:`_SplitHistory`): the split history, ``t_parent`` and
-  ``t_birth`` (int32, one per split, in order) and the scheme's columns as
-  ``x_<name>``, with ``meta["dim"] = 3``. Loading replays the splits through
-  the engine's own split kernel (:mod:`trisplit.engine3d.replay3`), so the
-  vertices, contact lists, live-grain order and counts are those of the
-  state that was saved (the replay refuses a history no run can make), and
-  checks the result against the records' last row.
+* Tetrahedra (:class:`_SplitHistory`): appended, the split history,
+  ``t_parent`` and ``t_birth`` (int32, one per split, in order), and the
+  scheme's columns as ``x_<name>``; written whole, the live grains in the
+  state's order ``t_leaves`` and their contact lists in list order,
+  ``t_degree``/``t_contacts`` (:func:`trisplit.engine3d.rebuild3.lists`,
+  made only as they are written: :meth:`pending_bytes`); ``meta["dim"] = 3``.
+  Loading bisects the tree in one pass and rebuilds the lists from the saved
+  ones (:func:`trisplit.engine3d.rebuild3.rebuild`: no split is made again,
+  every array is checked, each contact by the exact face test), so the
+  vertices, lists, live-grain order and counts are those of the state that
+  was saved, and checks the result against the records' last row. That is
+  8 bytes per split, 8 per live grain and 4 per list entry (plus the
+  scheme's columns) instead of the state's 97 bytes per node and its
+  12-byte entries. A checkpoint holding the history alone (no ``t_contacts``)
+  is replayed through the split kernel (:mod:`trisplit.engine3d.replay3`).
 
 A new encoding is a class with these four methods (a few declarations and
 its rebuild). A run continued from either draws the same numbers on the same
@@ -143,7 +150,9 @@ class _NodeColumns:
         state = Grains.from_columns(specimen, columns, counts, splits, budget, capacity,
                                     consume=True, n_leaves=n - (n - n0) // 2)
         _restore_extras(z, "g_", state, _split_parents(state))
-        state.rebuild(split_cnt, leaves=not saved_leaves)
+        from trisplit.engine.contacts import rebuild_tree  # numba kernels: when a state is rebuilt
+
+        rebuild_tree(state, split_cnt, leaves=not saved_leaves)
         return state
 
     @staticmethod
@@ -175,11 +184,30 @@ class _SplitHistory:
 
     @staticmethod
     def whole(state) -> dict:
-        return _extra_rows(state, "x_", _split_parents(state))[1]
+        from trisplit.engine3d.rebuild3 import lists, n_entries
+
+        made = []  # the lists, made when the first of them is written (after the guard's check)
+
+        def part(i):
+            def get(lo, hi):
+                if not made:
+                    made.extend(lists(state))
+                return made[i][lo:hi]
+            return get
+
+        n = state.n_leaves
+        out = {"t_leaves": Rows(n, np.int32, (), part(0), cost=0),
+               "t_degree": Rows(n, np.int32, (), part(1), cost=0),
+               "t_contacts": Rows(n_entries(state), np.int32, (), part(2), cost=0)}
+        out.update(_extra_rows(state, "x_", _split_parents(state))[1])
+        return out
 
     @staticmethod
     def pending_bytes(state) -> int:
-        return 0
+        """Bytes the arrays of :meth:`whole` allocate when written: the lists, a detached live list."""
+        from trisplit.engine3d.rebuild3 import n_entries
+
+        return 4 * (state.n_leaves + n_entries(state)) + state.leaves_pending_bytes
 
     @staticmethod
     def _history(path: Path, z: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -198,6 +226,7 @@ class _SplitHistory:
     @classmethod
     def state(cls, path: Path, z: dict, meta: dict, specimen, budget, capacity):
         from trisplit.engine3d.grains3 import Grains3
+        from trisplit.engine3d.rebuild3 import RebuildError, rebuild
         from trisplit.engine3d.replay3 import ReplayError, replay
 
         parents, births = cls._history(path, z)
@@ -211,9 +240,15 @@ class _SplitHistory:
                              f"out of order")
         state = Grains3(specimen, budget=budget)
         try:
-            replay(state, parents, births)
-        except ReplayError as exc:
-            raise _bad(path, f"a split history no run makes ({exc})") from None
+            if "t_contacts" in z:
+                rebuild(state, parents, births, z.get("t_leaves"), z.get("t_degree"),
+                        z["t_contacts"])
+            else:  # a checkpoint of the split history alone (before the lists were kept)
+                replay(state, parents, births)
+        except (ReplayError, RebuildError) as exc:
+            raise _bad(path, f"a state no run makes ({exc})") from None
+        for k in ("t_leaves", "t_degree", "t_contacts"):
+            z.pop(k, None)  # used: freed
         n = state.n_nodes
         for k, v in z.items():
             if k.startswith("x_"):
