@@ -20,7 +20,7 @@ Rows:
   1e9): ``trisplit run``, ``export vtu``, ``export png``, ``validate``, and
   their total; ``export msh`` beside it (Gmsh, conforming);
 * ``3d run stats``: ``trisplit run`` of the 3D scene (4 x 4 x 4 cubes,
-  ``specimen.dim=3``), statistics only.
+  ``specimen.dim=3``), per-class sampler, statistics only, as shipped.
 
     python scripts/bench.py                 # 10^6 and 10^7 (about 5 minutes here)
     python scripts/bench.py --sizes 1e6     # a quick look
@@ -55,7 +55,7 @@ TARGETS = {
     "validate": ("pipeline: validate", None, None, None, None),
     "pipeline": ("pipeline: total", 8, 40, None, None),
     "msh": ("export msh", None, None, None, 400),
-    "3d": ("3d trisplit run stats", None, 30, 300, 150),
+    "3d": ("3d trisplit run stats (per-class)", None, 30, 300, 150),
 }
 ROWS = {"startup": ["startup"], "library": ["library"], "run": ["run", "run-nockpt"],
         "pipeline": ["run-geo", "vtu", "png", "validate", "pipeline"], "msh": ["msh"], "3d": ["3d"]}
@@ -220,6 +220,7 @@ def main(argv=None) -> int:
             r = _measure([*cli, "run", "--quiet", "--overwrite", "--out", str(out),
                           "--set", "specimen.dim=3", "--set", "specimen.nx=4", "--set", "specimen.ny=4",
                           "--set", "specimen.nz=4", "--set", "loading.sigma_max=1000",
+                          "--set", "loading.sampler=per-class",
                           "--set", "output.geometry=false", "--set", f"loading.max_grains={n}"])
             table.row("3d", n, _grains(out) if "error" not in r else n, r, _disk(out))
             shutil.rmtree(out, ignore_errors=True)
