@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from trisplit.engine3d.contacts3 import contact_pairs, split_batch, touch
+from trisplit.engine3d.contacts3 import contact_pairs, touch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.engine3d.split3 import split_batch
 from trisplit.io.validate.tetrahedra import check_state3, check_tetrahedra, overlap_area
 from trisplit.model.scene import Scene
 from trisplit.model.simulation import Simulation

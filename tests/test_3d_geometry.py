@@ -7,7 +7,6 @@ import pytest
 
 from trisplit.engine.breakage import PaperRule
 from trisplit.engine.loading import Loading, make_scheme, run_increment
-from trisplit.engine3d.contacts3 import split_batch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.lattice3 import (
     EDGE_CLASSES,
@@ -20,6 +19,7 @@ from trisplit.engine3d.lattice3 import (
     volume6,
 )
 from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.engine3d.split3 import split_batch
 from trisplit.errors import DepthLimitError, SceneError
 
 

@@ -14,11 +14,12 @@ import pytest
 from helpers import slow_but
 from trisplit.cli.main import main
 from trisplit.engine.constants import SAMPLERS
-from trisplit.engine3d.contacts3 import contact_pairs, split_batch
+from trisplit.engine3d.contacts3 import contact_pairs
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.rebuild3 import RebuildError, rebuild, saved
 from trisplit.engine3d.replay3 import ReplayError, replay, split_history
 from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.engine3d.split3 import split_batch
 from trisplit.errors import RunDirError
 from trisplit.io import checkpoint
 from trisplit.io.checkpoint import CHECKPOINT

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from trisplit.engine3d.contacts3 import split_batch
 from trisplit.engine3d.grains3 import Grains3
 from trisplit.engine3d.specimen3 import Specimen3
+from trisplit.engine3d.split3 import split_batch
 from trisplit.plots.sections import draw_exterior, draw_section, section_polygons
 
 

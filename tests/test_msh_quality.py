@@ -200,5 +200,6 @@ def test_mesh_quality_equals_the_numpy_formulas_on_any_triangles():
     aspect = (a * b * c / (4 * area)) / (2 * area / s)
     q = mesh_quality(pts, tri)
     assert q["triangles"] == len(tri) and q["under_1_deg"] == int(np.count_nonzero(ang.min(axis=1) < 1.0)) > 0
-    assert np.isclose(q["min_angle_deg"], ang.min(), rtol=1e-12) and np.isclose(q["max_angle_deg"], ang.max(), rtol=1e-12)
+    assert np.isclose(q["min_angle_deg"], ang.min(), rtol=1e-12)
+    assert np.isclose(q["max_angle_deg"], ang.max(), rtol=1e-12)
     assert q["min_aspect"] == aspect.min() and q["max_aspect"] == aspect.max()

@@ -2,7 +2,7 @@
 
 :mod:`trisplit.engine.sampler` keeps the live grains in (level, C) classes
 (:mod:`trisplit.engine.classes`) and draws each round per class. In 3D a
-split of ``g`` into ``a, b`` (:func:`trisplit.engine3d.contacts3._split_one`)
+split of ``g`` into ``a, b`` (:func:`trisplit.engine3d.split3._split_one`)
 moves, in class terms:
 
 * ``g`` out of its class, ``a`` and ``b`` into theirs (level ``k + 1``);
@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine.classes import W, _cls
-from trisplit.engine3d.contacts3 import _split_one
+from trisplit.engine3d.split3 import _split_one
 
 __all__ = ["class_chunks", "split_order"]
 

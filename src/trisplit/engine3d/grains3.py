@@ -257,8 +257,8 @@ class Grains3(GrainState):
         return self.grain_columns()
 
     def split(self, positions: np.ndarray, increment: int) -> None:
-        """Split the live grains at ``positions`` of ``leaves`` (:func:`~.contacts3.split_batch`)."""
-        from trisplit.engine3d.contacts3 import split_batch
+        """Split the live grains at ``positions`` of ``leaves`` (:func:`~.split3.split_batch`)."""
+        from trisplit.engine3d.split3 import split_batch
 
         split_batch(self, positions, increment)
 

@@ -32,7 +32,8 @@ Examples
 >>> import numpy as np
 >>> from trisplit.engine3d.grains3 import Grains3
 >>> from trisplit.engine3d.specimen3 import Specimen3
->>> from trisplit.engine3d.contacts3 import contact_pairs, split_batch
+>>> from trisplit.engine3d.contacts3 import contact_pairs
+>>> from trisplit.engine3d.split3 import split_batch
 >>> g = Grains3(Specimen3(1, 1, 1))
 >>> split_batch(g, np.array([0, 3]), 1); split_batch(g, np.array([6]), 2)
 >>> h = rebuild(Grains3(Specimen3(1, 1, 1)), *saved(g))

@@ -4,7 +4,7 @@ A 3D state is a function of the sequence of splits made on it: node pairs
 ``n0 + 2i, n0 + 2i + 1`` are the children of the ``i``-th split, whose
 parent is ``parent[n0 + 2i]`` and whose increment is ``birth[n0 + 2i]``.
 Replaying that sequence through the split kernel of
-:mod:`trisplit.engine3d.contacts3` (one split at a time, in order, as the
+:mod:`trisplit.engine3d.split3` (one split at a time, in order, as the
 batches of the run did) gives the same vertices, levels, contact lists
 (entry for entry), live-grain order and per-level counts as the state that
 made it, so a resumed run draws the same numbers on the same grains. The
@@ -17,7 +17,7 @@ Examples
 >>> import numpy as np
 >>> from trisplit.engine3d.grains3 import Grains3
 >>> from trisplit.engine3d.specimen3 import Specimen3
->>> from trisplit.engine3d.contacts3 import split_batch
+>>> from trisplit.engine3d.split3 import split_batch
 >>> g = Grains3(Specimen3(1, 1, 1))
 >>> split_batch(g, np.array([0, 3]), 1); split_batch(g, np.array([6]), 2)
 >>> h = replay(Grains3(Specimen3(1, 1, 1)), *split_history(g))
@@ -30,7 +30,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine3d.contacts3 import _split_batch
+from trisplit.engine3d.split3 import _split_batch
 
 __all__ = ["split_history", "replay", "ReplayError"]
 

@@ -93,6 +93,7 @@ class Pairs:
 
     @classmethod
     def of(cls, polys, tree=None) -> Pairs:
+        """The touching pairs ``i < j`` of ``polys``: one tree query, one DE-9IM relate a pair."""
         tree = shapely.STRtree(polys) if tree is None else tree
         qi, qj = tree.query(polys)
         keep = qi < qj
