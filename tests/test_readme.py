@@ -257,9 +257,11 @@ def _compare(d):  # --grains 300 --seeds 2 instead of 20,000 grains x 3 seeds
     assert "| paper |" in (d / "cmp" / "compare_rules.md").read_text()
 
 
-def _bench(d):  # --sizes 1e4 --strtree 1e3 instead of 1e4 .. 1e7 and 1e3 .. 1e5
-    out = script(str(ROOT / "scripts" / "bench_engine.py"), "--sizes", "1e4", "--strtree", "1e3")
-    assert "grains/s" in out.stdout and "B/grain" in out.stdout
+def _bench(d):  # --sizes 1e4, the start-up and run rows, instead of every row at 1e6 and 1e7
+    out = script(str(ROOT / "scripts" / "bench.py"), "--sizes", "1e4", "--rows", "startup,run",
+                 "--markdown", "--workdir", str(d / "bench"))
+    rows = [line for line in out.stdout.splitlines() if line.startswith("| trisplit run stats")]
+    assert len(rows) == 2 and all(float(r.split("|")[3]) > 0 for r in rows), out.stdout
 
 
 def _speed_accuracy(d):  # --replot from a copy of the saved table instead of the ~10 min study
@@ -325,7 +327,7 @@ CASES = {
     "trisplit validate RUN_DIR\\|FILE.vtu": _validate,
     "trisplit sweep SWEEP.toml [--scheduler ADDR]": _sweep,
     "trisplit compare": _compare,
-    "python scripts/bench_engine.py": _bench,
+    "python scripts/bench.py --sizes 1e6 1e7 --markdown": _bench,
     "scripts/speed_accuracy.py": _speed_accuracy,
 }
 
@@ -339,7 +341,7 @@ def test_every_readme_command_has_a_case():
 
 # the commands taking several seconds each (reproduce, the scripts, figures, gif, sweep)
 SLOW = {"trisplit reproduce", "trisplit reproduce [--seeds N]", "python scripts/reproduce_paper.py",
-        "python scripts/bench_engine.py", "trisplit figures RUN_DIR",
+        "python scripts/bench.py --sizes 1e6 1e7 --markdown", "trisplit figures RUN_DIR",
         "trisplit export trisplit-out --format gif", "trisplit sweep SWEEP.toml [--scheduler ADDR]",
         "scripts/speed_accuracy.py"}
 
