@@ -590,7 +590,7 @@ _WRITES = {"export vtu": (["export", "{d}", "--format", "vtu", "--quiet"], "expo
 
 
 @pytest.mark.slow
-@settings(FUZZ, max_examples=N or 12)
+@settings(FUZZ, max_examples=N or 6)  # each example runs a command; test_untrusted_30 has them all
 @given(st.sampled_from(sorted(_WRITES)), st.sampled_from([2, 3]),
        st.sampled_from(["folder", "sub", "file"]))
 def test_symlinked_sub_folders(base, base3, capsys, guard, command, dim, how):
