@@ -68,7 +68,7 @@ from trisplit.model.scene import load_scene
 n = int(float(sys.argv[1]))
 keys = ["output.geometry=false", "output.state=false", "loading.sampler=per-class",
         "loading.sigma_max=1000"]
-ts.simulate(load_scene(None, keys + ["loading.max_grains=30000"]))  # the compiled kernels
+ts.simulate(load_scene(None, keys + ["loading.max_grains=300000"]))  # every kernel (some load above 3e4)
 def rss():
     with open("/proc/self/status") as fh:
         return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS"))
