@@ -8,7 +8,7 @@ grains; its order is deterministic (a split puts its first child in the
 parent's slot and appends the second), so the random draw of a round is
 tied to the same grain for the same seed. The per-class sampler keeps its
 own class lists instead and rebuilds ``leaves`` from them when it is read
-(:meth:`Grains.detach_leaves`).
+(:meth:`GrainState.detach_leaves <trisplit.engine.state.GrainState.detach_leaves>`).
 
 Columns (bytes per node): ``rx, ry`` int64 (16), ``dirs`` int8 (1),
 ``level`` int8 (1), ``child``, ``parent``, ``birth`` int32 (12) and
@@ -260,32 +260,6 @@ class Grains(GrainState):
         return self.leaf_aux[name]
 
     # -- the live-grain list ---------------------------------------------
-    @property
-    def leaves(self) -> np.ndarray:
-        """Node ids of the live grains in draw order (``[:n_leaves]``).
-
-        A sampler that keeps its own lists (:mod:`trisplit.engine.classes`)
-        detaches this array (:meth:`detach_leaves`); it is then rebuilt from
-        the sampler when read.
-        """
-        if self._leaves is None:
-            self._leaves = self._leaf_source()
-        return self._leaves
-
-    @leaves.setter
-    def leaves(self, value: np.ndarray) -> None:
-        self._leaves = value
-
-    def detach_leaves(self, source) -> None:
-        """Stop keeping :attr:`leaves`; ``source()`` rebuilds it (int32, ``n_leaves`` long)."""
-        self._leaf_source = source
-        self._leaves = None
-
-    def leaves_changed(self) -> None:
-        """Forget a rebuilt detached :attr:`leaves` (the sampler's lists changed)."""
-        if self._leaf_source is not None:
-            self._leaves = None
-
     @property
     def nbytes(self) -> int:
         """Bytes held by the state's arrays (capacity included)."""

@@ -32,6 +32,33 @@ class GrainState:
     #: grain's level and C.
     KEEPS_CLASS_CACHE: bool = False
 
+    # -- the live-grain list: kept, or detached to a sampler that keeps its own lists --
+    @property
+    def leaves(self) -> np.ndarray:
+        """Node ids of the live grains in draw order (``[:n_leaves]``).
+
+        A sampler that keeps its own lists (:mod:`trisplit.engine.classes`)
+        detaches this array (:meth:`detach_leaves`); it is then rebuilt from
+        the sampler when read.
+        """
+        if self._leaves is None:
+            self._leaves = self._leaf_source()
+        return self._leaves
+
+    @leaves.setter
+    def leaves(self, value: np.ndarray) -> None:
+        self._leaves = value
+
+    def detach_leaves(self, source) -> None:
+        """Stop keeping :attr:`leaves`; ``source()`` rebuilds it (int32, ``n_leaves`` long)."""
+        self._leaf_source = source
+        self._leaves = None
+
+    def leaves_changed(self) -> None:
+        """Forget a rebuilt detached :attr:`leaves` (the sampler's lists changed)."""
+        if self._leaf_source is not None:
+            self._leaves = None
+
     def leaf_ids(self) -> np.ndarray:
         """Node ids of the live grains, in draw order."""
         return self.leaves[: self.n_leaves]

@@ -189,28 +189,6 @@ class Grains3(GrainState):
         held += 0 if self._leaves is None else self._leaves.nbytes
         return held + (0 if self._slot is None else self._slot.nbytes) + self.side_bytes
 
-    # -- the live-grain list (as :class:`~trisplit.engine.grains.Grains`) --
-    @property
-    def leaves(self) -> np.ndarray:
-        """Node ids of the live grains in draw order (``[:n_leaves]``); rebuilt if detached."""
-        if self._leaves is None:
-            self._leaves = self._leaf_source()
-        return self._leaves
-
-    @leaves.setter
-    def leaves(self, value: np.ndarray) -> None:
-        self._leaves = value
-
-    def detach_leaves(self, source) -> None:
-        """Stop keeping :attr:`leaves`; ``source()`` rebuilds it (the per-class sampler's lists)."""
-        self._leaf_source = source
-        self._leaves = None
-
-    def leaves_changed(self) -> None:
-        """Forget a rebuilt detached :attr:`leaves` (the sampler's lists changed)."""
-        if self._leaf_source is not None:
-            self._leaves = None
-
     @property
     def slot(self) -> np.ndarray:
         """Each live grain's place in its class block: the per-class sampler's field (never saved).
