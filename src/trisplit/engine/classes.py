@@ -54,6 +54,27 @@ def _cls(g, level, cnt, w):
 
 
 @_jit
+def _move_raised(h, level, cnt, w, ops, sizes, n):
+    """Write the class move of ``h``, a neighbour whose C a split raised by one; the new ``n``.
+
+    Its old class is the one of ``C - 1``; a move (out of the old class, into
+    the new) is written only if the two differ (a C past the last class stays).
+    """
+    cn = _cls(h, level, cnt, w)
+    cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
+    co = level[h] * w + (cc if cc < w - 1 else w - 1)
+    if co != cn:
+        ops[n, 0] = -1 - co
+        ops[n, 1] = h
+        ops[n + 1, 0] = cn
+        ops[n + 1, 1] = h
+        sizes[co] -= 1
+        sizes[cn] += 1
+        n += 2
+    return n
+
+
+@_jit
 def _build(leaves, n, level, cnt, w, pool, start, size, cap, slot):
     k = start.shape[0]
     size[:] = 0

@@ -34,6 +34,7 @@ from trisplit.engine.classes import (
     W,
     _cls,
     _heapify,
+    _move_raised,
     apply_ops,
 )
 from trisplit.engine.constants import SAMPLERS
@@ -80,17 +81,7 @@ def _count_tree(sel, lo, hi, walks, n_nodes, rx, level, cnt, level_counts, level
         n += 1
         n_nodes += 2
         if h >= 0:
-            cn = _cls(h, level, cnt, w)
-            cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
-            co = level[h] * w + (cc if cc < w - 1 else w - 1)
-            if co != cn:
-                ops[n, 0] = -1 - co
-                ops[n, 1] = h
-                ops[n + 1, 0] = cn
-                ops[n + 1, 1] = h
-                sizes[co] -= 1
-                sizes[cn] += 1
-                n += 2
+            n = _move_raised(h, level, cnt, w, ops, sizes, n)
     return n_nodes, n
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trisplit.engine.classes import W, _cls
+from trisplit.engine.classes import W, _cls, _move_raised
 from trisplit.engine3d.split3 import _split_one
 
 __all__ = ["class_chunks", "split_order"]
@@ -70,17 +70,7 @@ def _chunk(sel, i, hi, n_nodes, increment, V, level, child, parent, birth, cnt, 
             n += 1
         for j in range(n_raised):
             h = raised[j]
-            cn = _cls(h, level, cnt, w)
-            cc = cnt[h, 0] + cnt[h, 1] + cnt[h, 2] - 1
-            co = level[h] * w + (cc if cc < w - 1 else w - 1)
-            if co != cn:
-                ops[n, 0] = -1 - co
-                ops[n, 1] = h
-                ops[n + 1, 0] = cn
-                ops[n + 1, 1] = h
-                sizes[co] -= 1
-                sizes[cn] += 1
-                n += 2
+            n = _move_raised(h, level, cnt, w, ops, sizes, n)
         i += 1
     return i, n_nodes, n
 
