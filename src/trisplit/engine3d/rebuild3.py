@@ -47,6 +47,7 @@ import numba as nb
 import numpy as np
 
 from trisplit.engine3d.contacts3 import _set_planes, _touch, _walls
+from trisplit.engine3d.split3 import bisect_vertices
 from trisplit.errors import CapacityError
 
 __all__ = ["saved", "lists", "n_entries", "rebuild", "RebuildError"]
@@ -126,16 +127,7 @@ def _tree(parents, births, n_nodes, max_level, V, level, child, parent, birth, p
         b = a + 1
         n_nodes += 2
         lev = level[g]
-        t = 3 - lev % 3
-        for c in range(3):
-            z = (np.int64(V[g, 0, c]) + V[g, t, c]) // 2
-            for j in range(4):
-                V[a, j, c] = V[g, j, c]
-                V[b, j, c] = V[g, j, c]
-            V[a, t, c] = z
-            for j in range(t):
-                V[b, j, c] = V[g, j + 1, c]
-            V[b, t, c] = z
+        bisect_vertices(V, g, a, lev)
         for x in (a, b):
             level[x] = lev + 1
             child[x] = -1

@@ -36,6 +36,27 @@ _jit = nb.njit(cache=True, nogil=True)
 _inline = nb.njit(cache=True, nogil=True, inline="always")
 
 
+@_inline
+def bisect_vertices(V, g, a, lev):
+    """The vertices of ``g``'s children ``a, a + 1`` (Maubach's bisection at level ``lev``).
+
+    The refinement edge is ``x0 x_t`` with ``t = 3 - lev % 3`` and midpoint ``z``:
+    ``a = (x0, .., x_{t-1}, z, x_{t+1}, ..)``, ``b = (x1, .., x_t, z, x_{t+1}, ..)``
+    (:func:`trisplit.engine3d.lattice3.bisect`).
+    """
+    b = a + 1
+    t = 3 - lev % 3
+    for c in range(3):
+        z = (np.int64(V[g, 0, c]) + V[g, t, c]) // 2
+        for i in range(4):
+            V[a, i, c] = V[g, i, c]
+            V[b, i, c] = V[g, i, c]
+        V[a, t, c] = z
+        for i in range(t):
+            V[b, i, c] = V[g, i + 1, c]
+        V[b, t, c] = z
+
+
 @_jit
 def _overlap(V, x, fx, h, fh, code, P, Q):
     """Whether face ``fx`` of ``x`` and face ``fh`` of ``h`` (both in one plane) overlap."""
@@ -96,17 +117,8 @@ def _split_one(g, a, increment, V, level, child, parent, birth, cnt, pcode, head
     """
     b = a + 1
     lev = level[g]
-    t = 3 - lev % 3
-    for c in range(3):
-        z = (np.int64(V[g, 0, c]) + V[g, t, c]) // 2
-        for i in range(4):
-            V[a, i, c] = V[g, i, c]
-            V[b, i, c] = V[g, i, c]
-        # a = (x0, .., x_{t-1}, z, x_{t+1}, ..); b = (x1, .., x_t, z, x_{t+1}, ..)
-        V[a, t, c] = z
-        for i in range(t):
-            V[b, i, c] = V[g, i + 1, c]
-        V[b, t, c] = z
+    t = 3 - lev % 3  # the refinement edge x0 x_t
+    bisect_vertices(V, g, a, lev)
     for x in (a, b):
         level[x] = lev + 1
         child[x] = -1
